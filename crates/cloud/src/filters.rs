@@ -1,0 +1,254 @@
+//! Per-cluster filters: voxel grid, radius outlier removal and moving least squares, each with
+//! PCL's semantics (noted per function) so results can be compared with PCL's classes.
+
+use crate::geom::{sym3_eigen, Moments};
+use crate::kdtree::KdTree;
+use nalgebra::{DMatrix, DVector, Point3};
+
+/// The result of a voxel grid: one centroid per occupied voxel, and which voxel each input point
+/// fell into.
+#[derive(Debug, Clone)]
+pub struct VoxelGrid {
+    /// Voxel centroids, ordered by voxel key (deterministic).
+    pub centroids: Vec<Point3<f64>>,
+    /// Points per voxel.
+    pub counts: Vec<u32>,
+    /// For each input point, the index of its voxel in `centroids`.
+    pub voxel_of: Vec<u32>,
+}
+
+/// PCL's `VoxelGrid`: cubic cells of side `leaf` anchored at the origin, one centroid per occupied
+/// cell. `leaf <= 0` keeps every point as its own voxel.
+pub fn voxel_grid(points: &[Point3<f64>], leaf: f64) -> VoxelGrid {
+    if leaf.is_nan() || leaf <= 0.0 {
+        return VoxelGrid {
+            centroids: points.to_vec(),
+            counts: vec![1; points.len()],
+            voxel_of: (0..points.len() as u32).collect(),
+        };
+    }
+    let key = |p: &Point3<f64>| -> u64 {
+        let f = |v: f64| ((v / leaf).floor() as i64 + (1 << 20)).clamp(0, (1 << 21) - 1) as u64;
+        f(p.x) << 42 | f(p.y) << 21 | f(p.z)
+    };
+    let mut order: Vec<(u64, u32)> = points
+        .iter()
+        .enumerate()
+        .map(|(i, p)| (key(p), i as u32))
+        .collect();
+    order.sort_unstable();
+    let mut centroids = Vec::new();
+    let mut counts = Vec::new();
+    let mut voxel_of = vec![0u32; points.len()];
+    let mut i = 0;
+    while i < order.len() {
+        let k = order[i].0;
+        let mut j = i;
+        let mut sum = nalgebra::Vector3::zeros();
+        while j < order.len() && order[j].0 == k {
+            let idx = order[j].1 as usize;
+            sum += points[idx].coords;
+            voxel_of[idx] = centroids.len() as u32;
+            j += 1;
+        }
+        centroids.push(Point3::from(sum / (j - i) as f64));
+        counts.push((j - i) as u32);
+        i = j;
+    }
+    VoxelGrid {
+        centroids,
+        counts,
+        voxel_of,
+    }
+}
+
+/// PCL's `RadiusOutlierRemoval`: a point is kept when at least `min_neighbors` *other* points lie
+/// within `radius`. Returns a keep flag per point.
+pub fn radius_outlier_keep(
+    points: &[Point3<f64>],
+    tree: &KdTree,
+    radius: f64,
+    min_neighbors: usize,
+) -> Vec<bool> {
+    points
+        .iter()
+        .map(|p| tree.count_within(p, radius).saturating_sub(1) >= min_neighbors)
+        .collect()
+}
+
+/// Moving-least-squares parameters (PCL's `MovingLeastSquares` with `SIMPLE` projection, no
+/// upsampling).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct MlsParams {
+    /// Search radius, metres (PCL: `setSearchRadius`).
+    pub radius: f64,
+    /// Polynomial order, 0–3 (PCL: `setPolynomialOrder`, default 2).
+    pub order: usize,
+    /// Gaussian weight parameter h² in exp(−d²/h²), m²; PCL's default is radius².
+    pub sqr_gauss: f64,
+}
+
+impl MlsParams {
+    /// PCL's defaults for a radius: order 2, h² = radius².
+    pub fn new(radius: f64) -> Self {
+        Self {
+            radius,
+            order: 2,
+            sqr_gauss: radius * radius,
+        }
+    }
+}
+
+/// Smooths each point onto a local polynomial surface, as PCL's `MovingLeastSquares` does: an
+/// unweighted local plane through the neighbours' mean, then a Gaussian-weighted least-squares
+/// polynomial height field over it, evaluated at the point. Points with fewer than 3 neighbours
+/// are dropped (`None`), as in PCL; with fewer neighbours than coefficients the point is projected
+/// onto the plane.
+pub fn mls_smooth(
+    points: &[Point3<f64>],
+    tree: &KdTree,
+    params: &MlsParams,
+) -> Vec<Option<Point3<f64>>> {
+    let order = params.order.min(3);
+    let ncoef = (order + 1) * (order + 2) / 2;
+    let mut nb = Vec::new();
+    let mut a = DMatrix::<f64>::zeros(ncoef, ncoef);
+    let mut rhs = DVector::<f64>::zeros(ncoef);
+    let mut mono = vec![0.0; ncoef];
+    points
+        .iter()
+        .map(|p| {
+            tree.within(p, params.radius, &mut nb);
+            if nb.len() < 3 {
+                return None;
+            }
+            let mut m = Moments::with_origin(*p);
+            for &j in &nb {
+                m.add(&points[j], 1.0);
+            }
+            let mean = m.mean();
+            let e = sym3_eigen(&m.covariance());
+            let n = e.vectors.column(0).into_owned();
+            let u = e.vectors.column(1).into_owned();
+            let v = e.vectors.column(2).into_owned();
+            let d0 = p - mean;
+            let (u0, v0) = (d0.dot(&u), d0.dot(&v));
+            if order == 0 || nb.len() < ncoef {
+                return Some(mean + u * u0 + v * v0);
+            }
+            a.fill(0.0);
+            rhs.fill(0.0);
+            for &j in &nb {
+                let d = points[j] - mean;
+                let w = (-d.norm_squared() / params.sqr_gauss).exp();
+                monomials(d.dot(&u), d.dot(&v), order, &mut mono);
+                let h = d.dot(&n);
+                for r in 0..ncoef {
+                    rhs[r] += w * mono[r] * h;
+                    for c in 0..=r {
+                        a[(r, c)] += w * mono[r] * mono[c];
+                    }
+                }
+            }
+            for r in 0..ncoef {
+                for c in 0..r {
+                    a[(c, r)] = a[(r, c)];
+                }
+            }
+            let height = match a.clone().cholesky() {
+                Some(ch) => {
+                    let coef = ch.solve(&rhs);
+                    monomials(u0, v0, order, &mut mono);
+                    mono.iter()
+                        .zip(coef.iter())
+                        .map(|(m, c)| m * c)
+                        .sum::<f64>()
+                }
+                None => 0.0,
+            };
+            Some(mean + u * u0 + v * v0 + n * height)
+        })
+        .collect()
+}
+
+/// Monomials u^i v^j with i + j ≤ order, in PCL's order (i outer, j inner).
+fn monomials(u: f64, v: f64, order: usize, out: &mut [f64]) {
+    let mut k = 0;
+    let mut ui = 1.0;
+    for i in 0..=order {
+        let mut vj = 1.0;
+        for _ in 0..=(order - i) {
+            out[k] = ui * vj;
+            k += 1;
+            vj *= v;
+        }
+        ui *= u;
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn voxel_grid_centroids() {
+        let pts = vec![
+            Point3::new(0.001, 0.001, 0.0),
+            Point3::new(0.003, 0.001, 0.0),
+            Point3::new(0.012, 0.0, 0.0),
+        ];
+        let g = voxel_grid(&pts, 0.01);
+        assert_eq!(g.centroids.len(), 2);
+        assert_eq!(g.voxel_of, vec![0, 0, 1]);
+        assert!((g.centroids[0].x - 0.002).abs() < 1e-12);
+    }
+
+    #[test]
+    fn ror_drops_isolated_points() {
+        let mut pts: Vec<Point3<f64>> = (0..100)
+            .map(|i| Point3::new((i % 10) as f64 * 0.002, (i / 10) as f64 * 0.002, 0.0))
+            .collect();
+        pts.push(Point3::new(1.0, 1.0, 1.0));
+        let t = KdTree::new(&pts);
+        let keep = radius_outlier_keep(&pts, &t, 0.01, 5);
+        assert!(keep[..100].iter().all(|&k| k));
+        assert!(!keep[100]);
+    }
+
+    #[test]
+    fn mls_flattens_noise_on_a_plane_and_keeps_a_sphere() {
+        // Deterministic pseudo-noise on a plane z = 0.
+        let mut pts = Vec::new();
+        for i in 0..40 {
+            for j in 0..40 {
+                let n = ((i * 7919 + j * 104729) % 1000) as f64 / 1000.0 - 0.5;
+                pts.push(Point3::new(i as f64 * 0.002, j as f64 * 0.002, n * 0.002));
+            }
+        }
+        let t = KdTree::new(&pts);
+        let s = mls_smooth(&pts, &t, &MlsParams::new(0.01));
+        let rms_in = (pts.iter().map(|p| p.z * p.z).sum::<f64>() / pts.len() as f64).sqrt();
+        let out: Vec<Point3<f64>> = s.into_iter().flatten().collect();
+        let rms_out = (out.iter().map(|p| p.z * p.z).sum::<f64>() / out.len() as f64).sqrt();
+        assert!(rms_out < rms_in / 3.0, "{rms_in} -> {rms_out}");
+        // A sphere of radius 5 cm: MLS must not shrink it by more than 1 mm.
+        let mut sp = Vec::new();
+        for i in 0..30 {
+            for j in 0..30 {
+                let (th, ph) = (0.3 + i as f64 * 0.03, j as f64 * 0.05);
+                sp.push(Point3::new(
+                    0.05 * th.sin() * ph.cos(),
+                    0.05 * th.sin() * ph.sin(),
+                    0.05 * th.cos(),
+                ));
+            }
+        }
+        let t = KdTree::new(&sp);
+        for q in mls_smooth(&sp, &t, &MlsParams::new(0.015))
+            .into_iter()
+            .flatten()
+        {
+            assert!((q.coords.norm() - 0.05).abs() < 1e-3, "{}", q.coords.norm());
+        }
+    }
+}

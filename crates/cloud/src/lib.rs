@@ -1,0 +1,116 @@
+//! Point clouds for primgrasp.
+//!
+//! A [`Cloud`] is an organized (`height > 1`) or unorganized set of `f32` points in some sensor
+//! frame, with NaN marking missing points so that pixel `(row, col)` of an organized cloud stays at
+//! index `row * width + col`. Optional per-point `rgba` and `label` fields travel with it.
+//!
+//! Readers: [`pcd`] (PCD v0.7, ascii / binary / binary_compressed), [`ply`] (ascii and binary
+//! PLY, vertex x y z) and [`depth`] (16-bit depth PNG + pinhole intrinsics). Every reader returns
+//! a [`CloudError`] naming the file, the line or byte offset and what is wrong; none panics.
+//!
+//! Processing: [`kdtree`] (a thin wrapper over kiddo), [`filters`] (voxel grid, radius outlier
+//! removal, moving least squares) and [`frames`] (poses written `x,y,z,qx,qy,qz,qw`).
+//!
+//! ```
+//! use primgrasp_cloud::{pcd, Cloud};
+//! let cloud = Cloud::from_points(vec![[0.0, 0.0, 1.0], [0.1, 0.0, 1.0], [f32::NAN; 3]]);
+//! let bytes = pcd::write_pcd_bytes(&cloud, pcd::DataFormat::BinaryCompressed);
+//! let back = pcd::read_pcd_bytes(&bytes).unwrap();
+//! assert_eq!(back.len(), 3);
+//! assert_eq!(back.finite_count(), 2);
+//! ```
+#![deny(missing_docs)]
+
+pub mod depth;
+mod error;
+pub mod filters;
+pub mod frames;
+pub mod geom;
+pub mod io;
+pub mod kdtree;
+mod lzf;
+pub mod pcd;
+pub mod ply;
+
+pub use error::{CloudError, Location, ParseError};
+
+/// The pose of the sensor that took a cloud, as PCD's `VIEWPOINT` gives it: a translation and a
+/// quaternion written `w x y z` (PCD's order, not ROS's).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Viewpoint {
+    /// Translation tx ty tz, metres.
+    pub translation: [f64; 3],
+    /// Rotation as `w x y z` (PCD order).
+    pub rotation_wxyz: [f64; 4],
+}
+
+impl Default for Viewpoint {
+    fn default() -> Self {
+        Self {
+            translation: [0.0; 3],
+            rotation_wxyz: [1.0, 0.0, 0.0, 0.0],
+        }
+    }
+}
+
+/// A point cloud: `width × height` points (`height == 1` for an unorganized cloud).
+#[derive(Debug, Clone, PartialEq, Default)]
+pub struct Cloud {
+    /// Points per row.
+    pub width: usize,
+    /// Rows; 1 for an unorganized cloud.
+    pub height: usize,
+    /// Row-major points, metres; NaN coordinates mark a missing point.
+    pub points: Vec<[f32; 3]>,
+    /// Packed colour `0xAARRGGBB` per point (PCL's `rgb`/`rgba`), when the file had it.
+    pub rgba: Option<Vec<u32>>,
+    /// Per-point label (PCL's `label` field), when the file had it.
+    pub label: Option<Vec<u32>>,
+    /// The sensor pose the file recorded.
+    pub viewpoint: Viewpoint,
+}
+
+impl Cloud {
+    /// An unorganized cloud of these points.
+    pub fn from_points(points: Vec<[f32; 3]>) -> Self {
+        Self {
+            width: points.len(),
+            height: 1,
+            points,
+            ..Self::default()
+        }
+    }
+
+    /// Number of points, NaN ones included.
+    pub fn len(&self) -> usize {
+        self.points.len()
+    }
+
+    /// Whether the cloud has no points at all.
+    pub fn is_empty(&self) -> bool {
+        self.points.is_empty()
+    }
+
+    /// Whether the cloud is organized (an image of points).
+    pub fn is_organized(&self) -> bool {
+        self.height > 1
+    }
+
+    /// Number of points whose three coordinates are finite.
+    pub fn finite_count(&self) -> usize {
+        self.points.iter().filter(|p| is_finite(p)).count()
+    }
+
+    /// Indices of the finite points, in order.
+    pub fn finite_indices(&self) -> Vec<u32> {
+        (0..self.points.len() as u32)
+            .filter(|&i| is_finite(&self.points[i as usize]))
+            .collect()
+    }
+}
+
+/// Whether all three coordinates of `p` are finite.
+#[inline]
+pub fn is_finite(p: &[f32; 3]) -> bool {
+    p[0].is_finite() && p[1].is_finite() && p[2].is_finite()
+}
