@@ -109,66 +109,131 @@ pub fn mls_smooth(
     tree: &KdTree,
     params: &MlsParams,
 ) -> Vec<Option<Point3<f64>>> {
-    let order = params.order.min(3);
-    let ncoef = (order + 1) * (order + 2) / 2;
     let mut nb = Vec::new();
-    let mut a = DMatrix::<f64>::zeros(ncoef, ncoef);
-    let mut rhs = DVector::<f64>::zeros(ncoef);
-    let mut mono = vec![0.0; ncoef];
     points
         .iter()
         .map(|p| {
             tree.within(p, params.radius, &mut nb);
-            if nb.len() < 3 {
-                return None;
-            }
-            let mut m = Moments::with_origin(*p);
-            for &j in &nb {
-                m.add(&points[j], 1.0);
-            }
-            let mean = m.mean();
-            let e = sym3_eigen(&m.covariance());
-            let n = e.vectors.column(0).into_owned();
-            let u = e.vectors.column(1).into_owned();
-            let v = e.vectors.column(2).into_owned();
-            let d0 = p - mean;
-            let (u0, v0) = (d0.dot(&u), d0.dot(&v));
-            if order == 0 || nb.len() < ncoef {
-                return Some(mean + u * u0 + v * v0);
-            }
-            a.fill(0.0);
-            rhs.fill(0.0);
-            for &j in &nb {
-                let d = points[j] - mean;
-                let w = (-d.norm_squared() / params.sqr_gauss).exp();
-                monomials(d.dot(&u), d.dot(&v), order, &mut mono);
-                let h = d.dot(&n);
-                for r in 0..ncoef {
-                    rhs[r] += w * mono[r] * h;
-                    for c in 0..=r {
-                        a[(r, c)] += w * mono[r] * mono[c];
-                    }
-                }
-            }
-            for r in 0..ncoef {
-                for c in 0..r {
-                    a[(c, r)] = a[(r, c)];
-                }
-            }
-            let height = match a.clone().cholesky() {
-                Some(ch) => {
-                    let coef = ch.solve(&rhs);
-                    monomials(u0, v0, order, &mut mono);
-                    mono.iter()
-                        .zip(coef.iter())
-                        .map(|(m, c)| m * c)
-                        .sum::<f64>()
-                }
-                None => 0.0,
-            };
-            Some(mean + u * u0 + v * v0 + n * height)
+            mls_point(points, p, &nb, params)
         })
         .collect()
+}
+
+/// Radius outlier removal then MLS, with one radius query per point (at the larger radius) shared
+/// by both. Same result as [`radius_outlier_keep`] followed by [`mls_smooth`] over the kept
+/// points. Returns the keep flags and the smoothed kept points (dropped ones omitted).
+pub fn ror_then_mls(
+    points: &[Point3<f64>],
+    ror_radius: f64,
+    ror_min_neighbors: usize,
+    mls: Option<&MlsParams>,
+) -> (Vec<bool>, Vec<Point3<f64>>) {
+    let tree = KdTree::new(points);
+    let r = mls.map_or(ror_radius, |m| m.radius.max(ror_radius));
+    let r2 = ror_radius * ror_radius;
+    // Neighbour lists, flat: point i's are flat[start[i]..start[i + 1]].
+    let mut flat: Vec<u32> = Vec::with_capacity(points.len() * 32);
+    let mut start: Vec<usize> = Vec::with_capacity(points.len() + 1);
+    let mut nb = Vec::new();
+    let keep: Vec<bool> = points
+        .iter()
+        .map(|p| {
+            tree.within(p, r, &mut nb);
+            start.push(flat.len());
+            flat.extend(nb.iter().map(|&j| j as u32));
+            let close = nb
+                .iter()
+                .filter(|&&j| (points[j] - p).norm_squared() <= r2)
+                .count();
+            close.saturating_sub(1) >= ror_min_neighbors
+        })
+        .collect();
+    start.push(flat.len());
+    let Some(m) = mls else {
+        let kept = points
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| *p)
+            .collect();
+        return (keep, kept);
+    };
+    let m2 = m.radius * m.radius;
+    let mut local = Vec::new();
+    let smoothed = points
+        .iter()
+        .enumerate()
+        .filter(|(i, _)| keep[*i])
+        .filter_map(|(i, p)| {
+            local.clear();
+            local.extend(
+                flat[start[i]..start[i + 1]]
+                    .iter()
+                    .map(|&j| j as usize)
+                    .filter(|&j| keep[j] && (points[j] - p).norm_squared() <= m2),
+            );
+            mls_point(points, p, &local, m)
+        })
+        .collect();
+    (keep, smoothed)
+}
+
+/// MLS of one point from its neighbours (indices into `points`, the point itself included).
+fn mls_point(
+    points: &[Point3<f64>],
+    p: &Point3<f64>,
+    nb: &[usize],
+    params: &MlsParams,
+) -> Option<Point3<f64>> {
+    if nb.len() < 3 {
+        return None;
+    }
+    let order = params.order.min(3);
+    let ncoef = (order + 1) * (order + 2) / 2;
+    let mut m = Moments::with_origin(*p);
+    for &j in nb {
+        m.add(&points[j], 1.0);
+    }
+    let mean = m.mean();
+    let e = sym3_eigen(&m.covariance());
+    let n = e.vectors.column(0).into_owned();
+    let u = e.vectors.column(1).into_owned();
+    let v = e.vectors.column(2).into_owned();
+    let d0 = p - mean;
+    let (u0, v0) = (d0.dot(&u), d0.dot(&v));
+    if order == 0 || nb.len() < ncoef {
+        return Some(mean + u * u0 + v * v0);
+    }
+    let mut a = [[0.0f64; 10]; 10];
+    let mut rhs = [0.0f64; 10];
+    let mut mono = [0.0f64; 10];
+    for &j in nb {
+        let d = points[j] - mean;
+        let w = (-d.norm_squared() / params.sqr_gauss).exp();
+        monomials(d.dot(&u), d.dot(&v), order, &mut mono);
+        let h = d.dot(&n) * w;
+        for r in 0..ncoef {
+            let wr = w * mono[r];
+            rhs[r] += mono[r] * h;
+            for c in 0..=r {
+                a[r][c] += wr * mono[c];
+            }
+        }
+    }
+    let am = DMatrix::from_fn(ncoef, ncoef, |r, c| if c <= r { a[r][c] } else { a[c][r] });
+    let height = match am.cholesky() {
+        Some(ch) => {
+            let coef = ch.solve(&DVector::from_column_slice(&rhs[..ncoef]));
+            monomials(u0, v0, order, &mut mono);
+            mono[..ncoef]
+                .iter()
+                .zip(coef.iter())
+                .map(|(m, c)| m * c)
+                .sum::<f64>()
+        }
+        None => 0.0,
+    };
+    Some(mean + u * u0 + v * v0 + n * height)
 }
 
 /// Monomials u^i v^j with i + j ≤ order, in PCL's order (i outer, j inner).

@@ -1,1 +1,11 @@
-//! placeholder
+//! primgrasp: from one depth point cloud of a table scene to grasps (and, as the stack grows,
+//! pick trajectories) for a Kinova MICO arm.
+//!
+//! This crate is the `primgrasp` binary's library half: the JSON report types that other tools
+//! read ([`report`]), cloud loading with frames ([`input`]) and the benchmark runner ([`bench`]).
+//! The algorithms live in the `primgrasp-*` crates.
+#![deny(missing_docs)]
+
+pub mod bench;
+pub mod input;
+pub mod report;

@@ -1,0 +1,222 @@
+//! `primgrasp bench`: times the pipeline's stages on synthetic and real clouds and prints a table
+//! of medians. Each input runs in a child process of its own, so the peak resident memory it
+//! reports (Linux `VmHWM`) belongs to that input alone.
+
+use anyhow::{bail, Context, Result};
+use clap::{Args, ValueEnum};
+use primgrasp_segment::{segment, SegmentParams, Timings};
+use primgrasp_synth::{render, SceneSpec};
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// What to benchmark.
+#[derive(Clone, Copy, Debug, ValueEnum, PartialEq)]
+pub enum Target {
+    /// Cloud loading and segmentation (paper §III).
+    Segment,
+}
+
+/// `primgrasp bench` arguments.
+#[derive(Args, Debug)]
+pub struct BenchArgs {
+    /// What to time.
+    #[arg(value_enum)]
+    pub target: Target,
+    /// Clouds to time; `synthetic` is the built-in default scene. Default: `synthetic`, plus the
+    /// clouds in ../shared/data/clouds when that folder exists.
+    pub inputs: Vec<String>,
+    /// Timed runs per input (after one warm-up).
+    #[arg(long, default_value_t = 20)]
+    pub runs: usize,
+    /// Run one input in this process and print a JSON line (used by the parent).
+    #[arg(long, hide = true)]
+    pub child: bool,
+    /// Print the table as JSON lines.
+    #[arg(long)]
+    pub json: bool,
+}
+
+/// The medians of one input.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct BenchRow {
+    /// Input name.
+    pub input: String,
+    /// Points in the cloud.
+    pub points: usize,
+    /// Objects found.
+    pub objects: usize,
+    /// Runs timed.
+    pub runs: usize,
+    /// Median load time, ms (0 for the in-memory synthetic frame).
+    pub load_ms: f64,
+    /// Median stage times, ms.
+    pub plane_ms: f64,
+    /// See `plane_ms`.
+    pub prism_ms: f64,
+    /// See `plane_ms`.
+    pub clustering_ms: f64,
+    /// See `plane_ms`.
+    pub filtering_ms: f64,
+    /// Median segmentation total (load excluded), ms.
+    pub total_ms: f64,
+    /// Peak resident memory of the process, MB.
+    pub peak_rss_mb: f64,
+}
+
+/// The default real clouds, when ../shared is beside the checkout.
+pub fn shared_clouds() -> Vec<PathBuf> {
+    let dir = Path::new("../shared/data/clouds");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map(|d| {
+            d.flatten()
+                .map(|e| e.path())
+                .filter(|p| p.extension().is_some_and(|e| e == "pcd"))
+                .collect()
+        })
+        .unwrap_or_default();
+    v.sort();
+    v
+}
+
+/// Median of a slice (upper median for even lengths).
+pub fn median(v: &[f64]) -> f64 {
+    let mut s = v.to_vec();
+    s.sort_by(|a, b| a.total_cmp(b));
+    s.get(s.len() / 2).copied().unwrap_or(f64::NAN)
+}
+
+fn peak_rss_mb() -> f64 {
+    std::fs::read_to_string("/proc/self/status")
+        .ok()
+        .and_then(|s| {
+            s.lines()
+                .find(|l| l.starts_with("VmHWM:"))
+                .and_then(|l| l.split_whitespace().nth(1)?.parse::<f64>().ok())
+        })
+        .map_or(f64::NAN, |kb| kb / 1024.0)
+}
+
+fn run_child(input: &str, runs: usize) -> Result<BenchRow> {
+    let (cloud, pose, synthetic) = if input == "synthetic" {
+        let scan = render(&SceneSpec::builtin("default")?, 1)?;
+        (scan.cloud, Some(scan.base_from_camera), true)
+    } else {
+        (
+            primgrasp_cloud::io::read_cloud(Path::new(input))?,
+            None,
+            false,
+        )
+    };
+    let params = SegmentParams::default();
+    let mut load = Vec::new();
+    let mut t: Vec<Timings> = Vec::new();
+    let mut objects = 0;
+    for i in 0..=runs {
+        let l = if synthetic {
+            0.0
+        } else {
+            let s = Instant::now();
+            let c = primgrasp_cloud::io::read_cloud(Path::new(input))?;
+            std::hint::black_box(&c);
+            s.elapsed().as_secs_f64() * 1e3
+        };
+        let scene = segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?;
+        objects = scene.objects.len();
+        if i > 0 {
+            load.push(l);
+            t.push(scene.timings);
+        }
+    }
+    let m = |f: fn(&Timings) -> f64| median(&t.iter().map(f).collect::<Vec<_>>());
+    Ok(BenchRow {
+        input: input.into(),
+        points: cloud.len(),
+        objects,
+        runs,
+        load_ms: median(&load),
+        plane_ms: m(|t| t.plane),
+        prism_ms: m(|t| t.prism),
+        clustering_ms: m(|t| t.clustering),
+        filtering_ms: m(|t| t.filtering),
+        total_ms: m(|t| t.total),
+        peak_rss_mb: peak_rss_mb(),
+    })
+}
+
+/// Runs `primgrasp bench`.
+pub fn run(a: BenchArgs) -> Result<()> {
+    if a.runs == 0 {
+        bail!("--runs must be at least 1");
+    }
+    if a.child {
+        let input = a.inputs.first().context("--child needs one input")?;
+        println!("{}", serde_json::to_string(&run_child(input, a.runs)?)?);
+        return Ok(());
+    }
+    let mut inputs = a.inputs.clone();
+    if inputs.is_empty() {
+        inputs.push("synthetic".into());
+        let shared = shared_clouds();
+        if shared.is_empty() {
+            eprintln!("note: ../shared/data/clouds not found; timing the synthetic frame only");
+        }
+        inputs.extend(shared.into_iter().map(|p| p.display().to_string()));
+    }
+    let exe = std::env::current_exe()?;
+    if !a.json {
+        println!(
+            "segmentation, median of {} runs, 1 thread (ms; load excluded from total)",
+            a.runs
+        );
+        println!("| input | points | objects | load | plane | prism | clusters | ROR+MLS | total | peak RSS (MB) |");
+        println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+    }
+    let mut totals = Vec::new();
+    for input in &inputs {
+        let out = std::process::Command::new(&exe)
+            .args([
+                "bench",
+                "segment",
+                input,
+                "--child",
+                "--runs",
+                &a.runs.to_string(),
+            ])
+            .output()
+            .with_context(|| format!("running the benchmark child for {input}"))?;
+        if !out.status.success() {
+            bail!("{input}: {}", String::from_utf8_lossy(&out.stderr).trim());
+        }
+        let row: BenchRow = serde_json::from_slice(&out.stdout)
+            .with_context(|| format!("{input}: child output"))?;
+        totals.push(row.total_ms);
+        if a.json {
+            println!("{}", serde_json::to_string(&row)?);
+        } else {
+            let name = Path::new(&row.input)
+                .file_stem()
+                .map_or(row.input.clone(), |s| s.to_string_lossy().into_owned());
+            println!(
+                "| {name} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.1}** | {:.0} |",
+                row.points,
+                row.objects,
+                row.load_ms,
+                row.plane_ms,
+                row.prism_ms,
+                row.clustering_ms,
+                row.filtering_ms,
+                row.total_ms,
+                row.peak_rss_mb
+            );
+        }
+    }
+    if !a.json && totals.len() > 1 {
+        println!(
+            "median total over {} inputs: {:.1} ms",
+            totals.len(),
+            median(&totals)
+        );
+    }
+    Ok(())
+}

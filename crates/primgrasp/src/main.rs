@@ -1,0 +1,337 @@
+//! The `primgrasp` command line.
+use anyhow::{Context, Result};
+use clap::{Args, Parser, Subcommand, ValueEnum};
+use primgrasp::input::{camera_pose, load_cloud, parse_numbers};
+use primgrasp::report::SegmentJson;
+use primgrasp_cloud::filters::MlsParams;
+use primgrasp_cloud::frames::pose_to_xyz_xyzw;
+use primgrasp_cloud::pcd::{write_pcd, DataFormat};
+use primgrasp_segment::cluster::ClusterMethod;
+use primgrasp_segment::{segment, SegmentParams};
+use primgrasp_synth::{render, SceneSpec};
+use std::path::PathBuf;
+use std::time::Instant;
+
+#[derive(Parser)]
+#[command(
+    name = "primgrasp",
+    version,
+    about = "Tabletop perception and grasp planning for the Kinova MICO (Jain & Argall, ICRA 2016)"
+)]
+struct Cli {
+    #[command(subcommand)]
+    cmd: Cmd,
+}
+
+#[derive(Subcommand)]
+enum Cmd {
+    /// Find the support plane and the objects on it (paper §III).
+    Segment(SegmentArgs),
+    /// Render a synthetic Kinect-like scan with ground truth.
+    Synth(SynthArgs),
+    /// Render the built-in default scene and run the pipeline on it.
+    Demo {
+        /// Built-in scene.
+        #[arg(long, default_value = "default")]
+        builtin: String,
+        /// Noise seed.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+    /// Time the pipeline's stages and print a table of medians.
+    Bench(primgrasp::bench::BenchArgs),
+}
+
+#[derive(Args)]
+struct CloudArgs {
+    /// The cloud: .pcd, .ply, or a 16-bit depth .png (with --intrinsics).
+    cloud: PathBuf,
+    /// Camera pose in the robot base frame: x,y,z,qx,qy,qz,qw (m; quaternion x y z w). Without
+    /// it a gravity-aligned frame is estimated from the support plane.
+    #[arg(long, allow_hyphen_values = true)]
+    camera_pose: Option<String>,
+    /// Pinhole intrinsics of a depth PNG: fx,fy,cx,cy (pixels).
+    #[arg(long)]
+    intrinsics: Option<String>,
+    /// Metres per depth-PNG unit (0.001 for millimetres).
+    #[arg(long, default_value_t = 0.001)]
+    depth_scale: f64,
+}
+
+/// Overrides of the segmentation parameters; each defaults to `SegmentParams::default()`
+/// (README, "Parameters").
+#[derive(Args)]
+struct SegParamArgs {
+    /// Camera depth range kept, m: MIN,MAX [default: 0.4,1.6].
+    #[arg(long, allow_hyphen_values = true)]
+    depth_range: Option<String>,
+    /// Plane RANSAC inlier distance, m [default: 0.01].
+    #[arg(long, allow_negative_numbers = true)]
+    plane_dist: Option<f64>,
+    /// Greatest tilt of the support plane from base z with --camera-pose, degrees [default: 15].
+    #[arg(long, allow_negative_numbers = true)]
+    max_tilt_deg: Option<f64>,
+    /// Height band above the plane, m: MIN,MAX [default: 0.01,0.5].
+    #[arg(long, allow_hyphen_values = true)]
+    height_band: Option<String>,
+    /// Euclidean cluster tolerance, m [default: 0.0125].
+    #[arg(long, allow_negative_numbers = true)]
+    cluster_tol: Option<f64>,
+    /// Smallest cluster, points [default: 100].
+    #[arg(long)]
+    min_cluster: Option<usize>,
+    /// Clustering method [default: fast].
+    #[arg(long, value_enum)]
+    cluster_method: Option<Method>,
+    /// Voxel leaf for outlier removal and MLS, m; 0 filters every point, as PCL [default: 0.005].
+    #[arg(long, allow_negative_numbers = true)]
+    voxel: Option<f64>,
+    /// Radius outlier removal radius, m [default: 0.01].
+    #[arg(long, allow_negative_numbers = true)]
+    ror_radius: Option<f64>,
+    /// Radius outlier removal: fewest other points within the radius [default: 5].
+    #[arg(long)]
+    ror_min: Option<usize>,
+    /// MLS search radius, m; 0 turns smoothing off [default: 0.015].
+    #[arg(long, allow_negative_numbers = true)]
+    mls_radius: Option<f64>,
+    /// MLS polynomial order [default: 2].
+    #[arg(long)]
+    mls_order: Option<usize>,
+    /// RANSAC seed [default: 12345, PCL's].
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Method {
+    /// Image-space union plus a cell grid (same clusters as kdtree, faster).
+    Fast,
+    /// PCL's region growing over a KD-tree.
+    Kdtree,
+}
+
+impl SegParamArgs {
+    fn params(&self) -> Result<SegmentParams> {
+        let mut p = SegmentParams::default();
+        if let Some(d) = &self.depth_range {
+            let d = parse_numbers("--depth-range", d, 2)?;
+            (p.depth_min, p.depth_max) = (d[0], d[1]);
+        }
+        if let Some(h) = &self.height_band {
+            let h = parse_numbers("--height-band", h, 2)?;
+            (p.height_min, p.height_max) = (h[0], h[1]);
+        }
+        macro_rules! set {
+            ($($arg:ident => $($field:ident).+),*) => { $( if let Some(v) = self.$arg { p.$($field).+ = v; } )* };
+        }
+        set!(plane_dist => ransac.distance, seed => ransac.seed, max_tilt_deg => max_tilt_deg, cluster_tol => cluster_tolerance,
+             min_cluster => min_cluster_size, voxel => voxel_leaf, ror_radius => ror_radius, ror_min => ror_min_neighbors);
+        if let Some(m) = self.cluster_method {
+            p.cluster_method = match m {
+                Method::Fast => ClusterMethod::Fast,
+                Method::Kdtree => ClusterMethod::KdTree,
+            };
+        }
+        if let Some(r) = self.mls_radius {
+            p.mls = (r > 0.0).then(|| MlsParams::new(r));
+        }
+        if let (Some(o), Some(m)) = (self.mls_order, p.mls.as_mut()) {
+            m.order = o;
+        }
+        Ok(p)
+    }
+}
+
+#[derive(Args)]
+struct SegmentArgs {
+    #[command(flatten)]
+    input: CloudArgs,
+    #[command(flatten)]
+    params: SegParamArgs,
+    /// Print JSON (base frame) instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Include each object's point indices in the JSON.
+    #[arg(long)]
+    indices: bool,
+}
+
+#[derive(Args)]
+struct SynthArgs {
+    /// A scene file (TOML); see scenes/ for examples.
+    scene: Option<PathBuf>,
+    /// A built-in scene instead of a file: default, mug, primitives.
+    #[arg(long, conflicts_with = "scene")]
+    builtin: Option<String>,
+    /// Output cloud (.pcd, organized, camera frame, with labels).
+    #[arg(long)]
+    out: PathBuf,
+    /// Ground-truth JSON output.
+    #[arg(long)]
+    truth: Option<PathBuf>,
+    /// Noise seed.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+    /// PCD encoding.
+    #[arg(long, value_enum, default_value_t = Encoding::Binary)]
+    format: Encoding,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum Encoding {
+    Ascii,
+    Binary,
+    BinaryCompressed,
+}
+
+fn main() {
+    let cli = Cli::parse();
+    let r = match cli.cmd {
+        Cmd::Segment(a) => run_segment(a),
+        Cmd::Synth(a) => run_synth(a),
+        Cmd::Demo { builtin, seed } => run_demo(&builtin, seed),
+        Cmd::Bench(a) => primgrasp::bench::run(a),
+    };
+    if let Err(e) = r {
+        eprintln!("error: {}", chain(&e));
+        std::process::exit(1);
+    }
+}
+
+fn chain(e: &anyhow::Error) -> String {
+    let mut s = e.to_string();
+    for c in e.chain().skip(1) {
+        let t = c.to_string();
+        if !s.contains(&t) {
+            s += ": ";
+            s += &t;
+        }
+    }
+    s
+}
+
+fn run_segment(a: SegmentArgs) -> Result<()> {
+    let params = a.params.params()?;
+    let t = Instant::now();
+    let cloud = load_cloud(
+        &a.input.cloud,
+        a.input.intrinsics.as_deref(),
+        a.input.depth_scale,
+    )?;
+    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    if cloud.is_empty() {
+        anyhow::bail!("{}: the cloud has no points", a.input.cloud.display());
+    }
+    let pose = camera_pose(a.input.camera_pose.as_deref())?;
+    let scene = segment(&cloud, pose.as_ref(), &params)
+        .with_context(|| a.input.cloud.display().to_string())?;
+    if a.json {
+        println!(
+            "{}",
+            serde_json::to_string(&SegmentJson::new(&scene, a.indices, load_ms))?
+        );
+    } else {
+        print_scene(&a.input.cloud.display().to_string(), &scene, load_ms);
+    }
+    Ok(())
+}
+
+fn print_scene(name: &str, s: &primgrasp_segment::TableScene, load_ms: f64) {
+    let f = if s.frame_estimated {
+        "estimated table frame (z up, x along the view)"
+    } else {
+        "base frame"
+    };
+    let p = &s.plane;
+    let c = &s.plane_camera;
+    println!("{name}: {} objects, in the {f}", s.objects.len());
+    println!(
+        "support plane: normal ({:.4}, {:.4}, {:.4}) offset {:.4} m, {} inliers; camera frame: normal ({:.4}, {:.4}, {:.4}) offset {:.4} m",
+        p.normal.x, p.normal.y, p.normal.z, p.d, s.plane_inliers.len(), c.normal.x, c.normal.y, c.normal.z, c.d
+    );
+    let cam = pose_to_xyz_xyzw(&s.base_from_camera);
+    println!(
+        "camera pose: {:.4},{:.4},{:.4},{:.5},{:.5},{:.5},{:.5}",
+        cam[0], cam[1], cam[2], cam[3], cam[4], cam[5], cam[6]
+    );
+    for o in &s.objects {
+        let b = &o.bounds;
+        println!(
+            "  object {}: {:6} points, centroid ({:.3}, {:.3}, {:.3}) m, upright box {:.3} × {:.3} × {:.3} m",
+            o.id,
+            o.indices.len(),
+            o.centroid.x,
+            o.centroid.y,
+            o.centroid.z,
+            2.0 * b.half_extents.x,
+            2.0 * b.half_extents.y,
+            2.0 * b.half_extents.z
+        );
+    }
+    let t = &s.timings;
+    println!(
+        "time: load {load_ms:.1} ms, segmentation {:.1} ms (plane {:.1}, prism {:.1}, clusters {:.1}, outliers+MLS {:.1})",
+        t.total, t.plane, t.prism, t.clustering, t.filtering
+    );
+}
+
+fn run_synth(a: SynthArgs) -> Result<()> {
+    let spec = match (&a.scene, &a.builtin) {
+        (Some(p), _) => SceneSpec::read(p)?,
+        (None, Some(b)) => SceneSpec::builtin(b)?,
+        (None, None) => SceneSpec::builtin("default")?,
+    };
+    let scan = render(&spec, a.seed)?;
+    let fmt = match a.format {
+        Encoding::Ascii => DataFormat::Ascii,
+        Encoding::Binary => DataFormat::Binary,
+        Encoding::BinaryCompressed => DataFormat::BinaryCompressed,
+    };
+    write_pcd(&a.out, &scan.cloud, fmt)?;
+    if let Some(t) = &a.truth {
+        primgrasp_cloud::io::write_atomic(
+            t,
+            serde_json::to_string_pretty(&scan.truth)?.as_bytes(),
+        )?;
+    }
+    let c = scan.truth.base_from_camera;
+    println!(
+        "wrote {} ({}×{}, {} finite points, {} objects)",
+        a.out.display(),
+        scan.cloud.width,
+        scan.cloud.height,
+        scan.cloud.finite_count(),
+        scan.truth.objects.len()
+    );
+    println!(
+        "camera pose: --camera-pose {},{},{},{},{},{},{}",
+        c[0], c[1], c[2], c[3], c[4], c[5], c[6]
+    );
+    Ok(())
+}
+
+fn run_demo(builtin: &str, seed: u64) -> Result<()> {
+    let spec = SceneSpec::builtin(builtin)?;
+    let t = Instant::now();
+    let scan = render(&spec, seed)?;
+    println!(
+        "rendered built-in scene {builtin:?} (seed {seed}) in {:.0} ms",
+        t.elapsed().as_secs_f64() * 1e3
+    );
+    let scene = segment(
+        &scan.cloud,
+        Some(&scan.base_from_camera),
+        &SegmentParams::default(),
+    )?;
+    print_scene(&format!("builtin:{builtin}"), &scene, 0.0);
+    println!("ground truth:");
+    for o in &scan.truth.objects {
+        let c = o.visible_centroid;
+        println!(
+            "  {} {}: visible centroid ({:.3}, {:.3}, {:.3}) m",
+            o.primitive, o.kind, c[0], c[1], c[2]
+        );
+    }
+    Ok(())
+}

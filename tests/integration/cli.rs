@@ -1,0 +1,186 @@
+//! The `primgrasp` binary: JSON contract, exit codes and error messages.
+use crate::common::{bin, temp_dir};
+
+fn synth(dir: &std::path::Path, extra: &[&str]) -> (std::path::PathBuf, serde_json::Value) {
+    let pcd = dir.join("scan.pcd");
+    let truth = dir.join("truth.json");
+    let out = bin()
+        .args(["synth", "--out"])
+        .arg(&pcd)
+        .arg("--truth")
+        .arg(&truth)
+        .args(extra)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
+    (pcd, t)
+}
+
+fn pose_arg(t: &serde_json::Value) -> String {
+    t["base_from_camera"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}
+
+#[test]
+fn segment_json_has_the_contract_fields_in_the_base_frame() {
+    let dir = temp_dir("cli-json");
+    let (pcd, truth) = synth(&dir, &["--builtin", "primitives", "--seed", "2"]);
+    let out = bin()
+        .arg("segment")
+        .arg(&pcd)
+        .args(["--camera-pose", &pose_arg(&truth), "--json", "--indices"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let plane = &j["support_plane"];
+    assert!(plane["normal"][2].as_f64().unwrap() > 0.999);
+    assert!(plane["offset"].as_f64().unwrap().abs() < 0.003);
+    assert!(plane["inliers"].as_u64().unwrap() > 50_000);
+    let objects = j["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 4);
+    for o in objects {
+        assert!(o["id"].is_u64() && o["num_points"].as_u64().unwrap() > 100);
+        assert_eq!(o["centroid"].as_array().unwrap().len(), 3);
+        assert_eq!(
+            o["indices"].as_array().unwrap().len() as u64,
+            o["num_points"].as_u64().unwrap()
+        );
+    }
+    for k in ["plane", "clustering", "total"] {
+        assert!(j["timings_ms"][k].is_number(), "timings_ms.{k}");
+    }
+    assert_eq!(j["frame"]["frame_id"], "base");
+    // Without --indices there are none.
+    let out = bin()
+        .arg("segment")
+        .arg(&pcd)
+        .args(["--camera-pose", &pose_arg(&truth), "--json"])
+        .output()
+        .unwrap();
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(j["objects"][0].get("indices").is_none());
+}
+
+fn fails_with(args: &[&str], want: &str) {
+    let out = bin().args(args).output().unwrap();
+    assert!(!out.status.success(), "{args:?} should fail");
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains(want),
+        "{args:?}: stderr {err:?} lacks {want:?}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn bad_input_gets_one_clear_sentence_and_a_nonzero_exit() {
+    let dir = temp_dir("cli-bad");
+    let missing = dir.join("nope.pcd");
+    fails_with(
+        &["segment", missing.to_str().unwrap()],
+        "nope.pcd: No such file",
+    );
+    let trunc = dir.join("trunc.pcd");
+    std::fs::write(&trunc, "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 10\nHEIGHT 1\nPOINTS 10\nDATA binary\n\0\0\0\0").unwrap();
+    fails_with(&["segment", trunc.to_str().unwrap()], "trunc.pcd: byte 79: truncated binary data: 10 points of 12 bytes need 120 bytes, the file has 4");
+    let bad = dir.join("bad.pcd");
+    std::fs::write(
+        &bad,
+        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 2\nHEIGHT 2\nPOINTS 5\nDATA ascii\n",
+    )
+    .unwrap();
+    fails_with(
+        &["segment", bad.to_str().unwrap()],
+        "bad.pcd: line 6: POINTS 5 ≠ WIDTH 2 × HEIGHT 2 = 4",
+    );
+    let empty = dir.join("empty.pcd");
+    std::fs::write(
+        &empty,
+        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA ascii\n",
+    )
+    .unwrap();
+    fails_with(
+        &["segment", empty.to_str().unwrap()],
+        "empty.pcd: the cloud has no points",
+    );
+    let (pcd, _) = synth(&dir, &[]);
+    fails_with(
+        &[
+            "segment",
+            pcd.to_str().unwrap(),
+            "--camera-pose",
+            "0,0,1,0,0,0,3",
+        ],
+        "invalid --camera-pose: quaternion (x y z w) = (0, 0, 0, 3) has norm 3.000000",
+    );
+    fails_with(
+        &["segment", pcd.to_str().unwrap(), "--camera-pose", "0,0,1"],
+        "expected 7 numbers",
+    );
+    fails_with(
+        &["segment", pcd.to_str().unwrap(), "--cluster-tol", "-1"],
+        "invalid parameter cluster tolerance = -1",
+    );
+    fails_with(
+        &["synth", "--builtin", "nosuch", "--out", "x.pcd"],
+        "unknown built-in scene \"nosuch\"",
+    );
+    let scene = dir.join("s.toml");
+    std::fs::write(
+        &scene,
+        "[[objects]]\nkind = \"box\"\nposition = [0.4, 0.0]\nsize = [0.1, 0.0, 0.1]\n",
+    )
+    .unwrap();
+    fails_with(
+        &["synth", scene.to_str().unwrap(), "--out", "x.pcd"],
+        "objects[0].size[1]: 0 is not a size in metres",
+    );
+}
+
+#[test]
+fn a_failed_write_leaves_no_partial_file() {
+    let dir = temp_dir("cli-atomic");
+    let target = dir.join("no/such/dir/scan.pcd");
+    fails_with(&["synth", "--out", target.to_str().unwrap()], "scan.pcd");
+    assert!(!target.exists());
+    let leftovers: Vec<_> = std::fs::read_dir(&dir).unwrap().flatten().collect();
+    assert!(leftovers.is_empty(), "{leftovers:?}");
+}
+
+#[test]
+fn every_scene_file_renders_and_segments_to_its_object_count() {
+    let scenes = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    let mut n = 0;
+    for e in std::fs::read_dir(&scenes).unwrap().flatten() {
+        let p = e.path();
+        if p.extension().is_none_or(|x| x != "toml") {
+            continue;
+        }
+        let spec = primgrasp_synth::SceneSpec::read(&p).unwrap();
+        let scan = primgrasp_synth::render(&spec, 0).unwrap();
+        let s = primgrasp_segment::segment(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &Default::default(),
+        )
+        .unwrap();
+        assert_eq!(s.objects.len(), spec.objects.len(), "{}", p.display());
+        n += 1;
+    }
+    assert!(n >= 1, "scenes/ holds scene files");
+}

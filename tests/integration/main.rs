@@ -1,0 +1,9 @@
+//! primgrasp's integration tests: one binary, one module per area. Tests that need the real
+//! clouds in `../shared` skip, saying so, when that folder is absent.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+mod cli;
+mod common;
+mod real_clouds;
+mod synthetic;
