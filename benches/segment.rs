@@ -17,9 +17,19 @@ use std::path::PathBuf;
 use std::time::Duration;
 
 fn inputs() -> Vec<(String, Cloud, Option<Pose>, Option<PathBuf>)> {
-    let scan = primgrasp_synth::render(&primgrasp_synth::SceneSpec::builtin("default").expect("builtin"), 1).expect("render");
-    let mut v = vec![("synthetic".to_string(), scan.cloud, Some(scan.base_from_camera), None)];
-    let real = PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/clouds/learn33.pcd");
+    let scan = primgrasp_synth::render(
+        &primgrasp_synth::SceneSpec::builtin("default").expect("builtin"),
+        1,
+    )
+    .expect("render");
+    let mut v = vec![(
+        "synthetic".to_string(),
+        scan.cloud,
+        Some(scan.base_from_camera),
+        None,
+    )];
+    let real =
+        PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../../../shared/data/clouds/learn33.pcd");
     match primgrasp_cloud::io::read_cloud(&real) {
         Ok(c) => v.push(("learn33".to_string(), c, None, Some(real))),
         Err(_) => eprintln!("note: ../shared absent; benchmarking the synthetic frame only"),
@@ -30,30 +40,58 @@ fn inputs() -> Vec<(String, Cloud, Option<Pose>, Option<PathBuf>)> {
 fn stages(c: &mut Criterion) {
     let params = SegmentParams::default();
     let mut g = c.benchmark_group("segment");
-    g.sample_size(20).measurement_time(Duration::from_secs(3)).warm_up_time(Duration::from_millis(500));
+    g.sample_size(20)
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_millis(500));
     for (name, cloud, pose, path) in inputs() {
         if let Some(p) = &path {
-            g.bench_with_input(BenchmarkId::new("load", &name), p, |b, p| b.iter(|| primgrasp_cloud::io::read_cloud(black_box(p))));
+            g.bench_with_input(BenchmarkId::new("load", &name), p, |b, p| {
+                b.iter(|| primgrasp_cloud::io::read_cloud(black_box(p)))
+            });
         }
         let scene = segment(&cloud, pose.as_ref(), &params).expect("segment");
         let cand: Vec<u32> = cloud.finite_indices();
-        let pts: Vec<Point3<f64>> = cloud.points.iter().map(primgrasp_cloud::frames::p64).collect();
+        let pts: Vec<Point3<f64>> = cloud
+            .points
+            .iter()
+            .map(primgrasp_cloud::frames::p64)
+            .collect();
         g.bench_with_input(BenchmarkId::new("plane", &name), &(), |b, _| {
             b.iter(|| ransac_plane(black_box(&pts), &cand, &params.ransac, |_| true))
         });
-        let above: Vec<Point3<f64>> = scene.objects.iter().flat_map(|o| o.raw_points.iter().copied()).collect();
+        let above: Vec<Point3<f64>> = scene
+            .objects
+            .iter()
+            .flat_map(|o| o.raw_points.iter().copied())
+            .collect();
         g.bench_with_input(BenchmarkId::new("clustering", &name), &(), |b, _| {
-            b.iter(|| euclidean_clusters(black_box(&above), params.cluster_tolerance, 100, usize::MAX, ClusterMethod::Fast, None))
+            b.iter(|| {
+                euclidean_clusters(
+                    black_box(&above),
+                    params.cluster_tolerance,
+                    100,
+                    usize::MAX,
+                    ClusterMethod::Fast,
+                    None,
+                )
+            })
         });
         g.bench_with_input(BenchmarkId::new("outliers_mls", &name), &(), |b, _| {
             b.iter(|| {
                 for o in &scene.objects {
                     let grid = voxel_grid(&o.raw_points, params.voxel_leaf);
-                    black_box(ror_then_mls(&grid.centroids, params.ror_radius, params.ror_min_neighbors, params.mls.as_ref()));
+                    black_box(ror_then_mls(
+                        &grid.centroids,
+                        params.ror_radius,
+                        params.ror_min_neighbors,
+                        params.mls.as_ref(),
+                    ));
                 }
             })
         });
-        g.bench_with_input(BenchmarkId::new("total", &name), &(), |b, _| b.iter(|| segment(black_box(&cloud), pose.as_ref(), &params)));
+        g.bench_with_input(BenchmarkId::new("total", &name), &(), |b, _| {
+            b.iter(|| segment(black_box(&cloud), pose.as_ref(), &params))
+        });
     }
     g.finish();
 }

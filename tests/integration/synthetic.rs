@@ -113,39 +113,41 @@ fn without_a_camera_pose_the_estimated_frame_is_level_and_objects_agree() {
 
 #[test]
 fn objects_near_and_far_and_lying() {
-    let mut spec = SceneSpec::default();
-    spec.objects = vec![
-        ObjectSpec::Sphere {
-            position: [0.25, 0.25],
-            radius: 0.03,
-        },
-        ObjectSpec::Cylinder {
-            position: [0.75, -0.25],
-            radius: 0.04,
-            height: 0.2,
-            lying: false,
-            yaw_deg: 0.0,
-        },
-        ObjectSpec::Cylinder {
-            position: [0.6, 0.3],
-            radius: 0.035,
-            height: 0.15,
-            lying: true,
-            yaw_deg: 10.0,
-        },
-        ObjectSpec::Box {
-            position: [0.3, -0.3],
-            size: [0.1, 0.07, 0.05],
-            yaw_deg: 45.0,
-        },
-        ObjectSpec::Mug {
-            position: [0.55, 0.0],
-            radius: 0.04,
-            height: 0.1,
-            handle: true,
-            yaw_deg: 200.0,
-        },
-    ];
+    let spec = SceneSpec {
+        objects: vec![
+            ObjectSpec::Sphere {
+                position: [0.25, 0.25],
+                radius: 0.03,
+            },
+            ObjectSpec::Cylinder {
+                position: [0.75, -0.25],
+                radius: 0.04,
+                height: 0.2,
+                lying: false,
+                yaw_deg: 0.0,
+            },
+            ObjectSpec::Cylinder {
+                position: [0.6, 0.3],
+                radius: 0.035,
+                height: 0.15,
+                lying: true,
+                yaw_deg: 10.0,
+            },
+            ObjectSpec::Box {
+                position: [0.3, -0.3],
+                size: [0.1, 0.07, 0.05],
+                yaw_deg: 45.0,
+            },
+            ObjectSpec::Mug {
+                position: [0.55, 0.0],
+                radius: 0.04,
+                height: 0.1,
+                handle: true,
+                yaw_deg: 200.0,
+            },
+        ],
+        ..SceneSpec::default()
+    };
     for seed in [11, 12] {
         let scan = render(&spec, seed).unwrap();
         let scene = segment(

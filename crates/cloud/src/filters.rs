@@ -3,7 +3,7 @@
 
 use crate::geom::{sym3_eigen, Moments};
 use crate::kdtree::KdTree;
-use nalgebra::{DMatrix, DVector, Point3};
+use nalgebra::Point3;
 
 /// The result of a voxel grid: one centroid per occupied voxel, and which voxel each input point
 /// fell into.
@@ -128,8 +128,8 @@ pub fn ror_then_mls(
     ror_min_neighbors: usize,
     mls: Option<&MlsParams>,
 ) -> (Vec<bool>, Vec<Point3<f64>>) {
-    let tree = KdTree::new(points);
     let r = mls.map_or(ror_radius, |m| m.radius.max(ror_radius));
+    let grid = crate::grid::CellGrid::new(points, r);
     let r2 = ror_radius * ror_radius;
     // Neighbour lists, flat: point i's are flat[start[i]..start[i + 1]].
     let mut flat: Vec<u32> = Vec::with_capacity(points.len() * 32);
@@ -138,7 +138,7 @@ pub fn ror_then_mls(
     let keep: Vec<bool> = points
         .iter()
         .map(|p| {
-            tree.within(p, r, &mut nb);
+            grid.within(p, &mut nb);
             start.push(flat.len());
             flat.extend(nb.iter().map(|&j| j as u32));
             let close = nb
@@ -209,7 +209,7 @@ fn mls_point(
     let mut mono = [0.0f64; 10];
     for &j in nb {
         let d = points[j] - mean;
-        let w = (-d.norm_squared() / params.sqr_gauss).exp();
+        let w = exp_neg(d.norm_squared() / params.sqr_gauss);
         monomials(d.dot(&u), d.dot(&v), order, &mut mono);
         let h = d.dot(&n) * w;
         for r in 0..ncoef {
@@ -220,20 +220,75 @@ fn mls_point(
             }
         }
     }
-    let am = DMatrix::from_fn(ncoef, ncoef, |r, c| if c <= r { a[r][c] } else { a[c][r] });
-    let height = match am.cholesky() {
-        Some(ch) => {
-            let coef = ch.solve(&DVector::from_column_slice(&rhs[..ncoef]));
-            monomials(u0, v0, order, &mut mono);
-            mono[..ncoef]
-                .iter()
-                .zip(coef.iter())
-                .map(|(m, c)| m * c)
-                .sum::<f64>()
-        }
-        None => 0.0,
-    };
+    let height = solve_spd(&mut a, &mut rhs, ncoef).map_or(0.0, |coef| {
+        monomials(u0, v0, order, &mut mono);
+        mono[..ncoef]
+            .iter()
+            .zip(&coef[..ncoef])
+            .map(|(m, c)| m * c)
+            .sum::<f64>()
+    });
     Some(mean + u * u0 + v * v0 + n * height)
+}
+
+/// e^(−x) for x ≥ 0: a degree-8 Taylor polynomial about x = 0.5 on [0, 1] (relative error
+/// below 1e-7 there, where every MLS weight falls since d ≤ radius and h² = radius²), and the
+/// library function beyond.
+#[inline]
+fn exp_neg(x: f64) -> f64 {
+    if x > 1.0 {
+        return (-x).exp();
+    }
+    // e^(−x) = e^(−0.5) · e^(−(x − 0.5)), the second factor by Horner.
+    let t = -(x - 0.5);
+    let p = 1.0
+        + t * (1.0
+            + t * (0.5
+                + t * (1.0 / 6.0
+                    + t * (1.0 / 24.0
+                        + t * (1.0 / 120.0
+                            + t * (1.0 / 720.0 + t * (1.0 / 5040.0 + t / 40320.0)))))));
+    0.606_530_659_712_633_4 * p
+}
+
+/// Solves the symmetric positive-definite system whose lower triangle is in `a` (n ≤ 10) by an
+/// in-place Cholesky factorisation on the stack; `None` when it is not positive definite.
+#[allow(clippy::needless_range_loop)] // index loops are the clearest form of Cholesky
+fn solve_spd(a: &mut [[f64; 10]; 10], b: &mut [f64; 10], n: usize) -> Option<[f64; 10]> {
+    for j in 0..n {
+        let mut d = a[j][j];
+        for k in 0..j {
+            d -= a[j][k] * a[j][k];
+        }
+        if d.is_nan() || d <= 1e-300 {
+            return None;
+        }
+        let d = d.sqrt();
+        a[j][j] = d;
+        for i in j + 1..n {
+            let mut v = a[i][j];
+            for k in 0..j {
+                v -= a[i][k] * a[j][k];
+            }
+            a[i][j] = v / d;
+        }
+    }
+    let mut y = [0.0; 10];
+    for i in 0..n {
+        let mut v = b[i];
+        for k in 0..i {
+            v -= a[i][k] * y[k];
+        }
+        y[i] = v / a[i][i];
+    }
+    for i in (0..n).rev() {
+        let mut v = y[i];
+        for k in i + 1..n {
+            v -= a[k][i] * y[k];
+        }
+        y[i] = v / a[i][i];
+    }
+    Some(y)
 }
 
 /// Monomials u^i v^j with i + j ≤ order, in PCL's order (i outer, j inner).
@@ -254,6 +309,15 @@ fn monomials(u: f64, v: f64, order: usize, out: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn exp_neg_is_accurate() {
+        for i in 0..=2000 {
+            let x = i as f64 / 1000.0;
+            let (a, b) = (exp_neg(x), (-x).exp());
+            assert!(((a - b) / b).abs() < 1e-7, "{x}: {a} vs {b}");
+        }
+    }
 
     #[test]
     fn voxel_grid_centroids() {

@@ -26,6 +26,7 @@ mod error;
 pub mod filters;
 pub mod frames;
 pub mod geom;
+pub mod grid;
 pub mod io;
 pub mod kdtree;
 mod lzf;

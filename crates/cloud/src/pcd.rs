@@ -768,3 +768,51 @@ mod tests {
         }
     }
 }
+
+#[cfg(test)]
+mod robustness {
+    use super::*;
+    use proptest::prelude::*;
+
+    fn valid(format: DataFormat) -> Vec<u8> {
+        let c = Cloud {
+            width: 4,
+            height: 3,
+            points: (0..12)
+                .map(|i| {
+                    [
+                        i as f32 * 0.1,
+                        -(i as f32),
+                        if i % 5 == 0 { f32::NAN } else { 1.0 },
+                    ]
+                })
+                .collect(),
+            rgba: Some((0..12).collect()),
+            label: Some((0..12).map(|i| i * 10).collect()),
+            ..Cloud::default()
+        };
+        write_pcd_bytes(&c, format)
+    }
+
+    proptest! {
+        /// Truncated or corrupted files give an error or a cloud, never a panic, and a cloud's
+        /// fields all have one entry per point.
+        #[test]
+        fn corrupted_files_never_panic(fmt in 0usize..3, cut in 0usize..400, flips in proptest::collection::vec((0usize..400, any::<u8>()), 0..6)) {
+            let format = [DataFormat::Ascii, DataFormat::Binary, DataFormat::BinaryCompressed][fmt];
+            let mut b = valid(format);
+            for (at, v) in flips {
+                if at < b.len() {
+                    b[at] = v;
+                }
+            }
+            b.truncate(cut.min(b.len()));
+            if let Ok(c) = read_pcd_bytes(&b) {
+                prop_assert_eq!(c.points.len(), c.width * c.height);
+                if let Some(l) = &c.label {
+                    prop_assert_eq!(l.len(), c.points.len());
+                }
+            }
+        }
+    }
+}

@@ -356,3 +356,35 @@ mod tests {
         assert!(e.message.contains("truncated"), "{e}");
     }
 }
+
+#[cfg(test)]
+mod robustness {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn corrupted_files_never_panic(cut in 0usize..300, flips in proptest::collection::vec((0usize..300, any::<u8>()), 0..6), binary in any::<bool>()) {
+            let mut b = if binary {
+                let mut b = b"ply\nformat binary_little_endian 1.0\nelement vertex 3\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n".to_vec();
+                for i in 0..9 {
+                    b.extend_from_slice(&(i as f32).to_le_bytes());
+                }
+                b.push(3);
+                for i in 0..3i32 {
+                    b.extend_from_slice(&i.to_le_bytes());
+                }
+                b
+            } else {
+                b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 0\n1 1 1\n3 0 1 1\n".to_vec()
+            };
+            for (at, v) in flips {
+                if at < b.len() {
+                    b[at] = v;
+                }
+            }
+            b.truncate(cut.min(b.len()));
+            let _ = read_ply_bytes(&b);
+        }
+    }
+}

@@ -119,6 +119,9 @@ impl Dsu {
     }
 }
 
+/// A grid cell: its key, integer coordinates and the range of its points in the sorted order.
+type Cell = (u64, (i64, i64, i64), usize, usize);
+
 fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>>) -> Vec<u32> {
     let n = points.len();
     let mut dsu = Dsu::new(n);
@@ -154,20 +157,29 @@ fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>
     }
     // 2. Cells of side tol/√3: members of a cell are pairwise within tol.
     let cell = tol / 3f64.sqrt();
-    let key = |p: &Point3<f64>| -> (i32, i32, i32) {
+    const OFF: i64 = 1 << 20;
+    let pack = |i: i64, j: i64, k: i64| -> u64 {
+        let f = |v: i64| ((v + OFF).clamp(0, (1 << 21) - 1)) as u64;
+        f(i) << 42 | f(j) << 21 | f(k)
+    };
+    let coords = |p: &Point3<f64>| {
         (
-            (p.x / cell).floor() as i32,
-            (p.y / cell).floor() as i32,
-            (p.z / cell).floor() as i32,
+            (p.x / cell).floor() as i64,
+            (p.y / cell).floor() as i64,
+            (p.z / cell).floor() as i64,
         )
     };
-    let mut order: Vec<((i32, i32, i32), u32)> = points
+    let mut order: Vec<(u64, u32)> = points
         .iter()
         .enumerate()
-        .map(|(i, p)| (key(p), i as u32))
+        .map(|(i, p)| {
+            let (a, b, c) = coords(p);
+            (pack(a, b, c), i as u32)
+        })
         .collect();
     order.sort_unstable();
-    let mut cells: Vec<((i32, i32, i32), usize, usize)> = Vec::new(); // key, start, end in `order`
+    // Distinct cells: key, integer coordinates, range in `order`.
+    let mut cells: Vec<Cell> = Vec::new();
     let mut s = 0;
     while s < order.len() {
         let mut e = s;
@@ -177,43 +189,51 @@ fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>
         for k in s + 1..e {
             dsu.union(order[s].1, order[k].1);
         }
-        cells.push((order[s].0, s, e));
+        cells.push((order[s].0, coords(&points[order[s].1 as usize]), s, e));
         s = e;
     }
-    let find_cell = |k: (i32, i32, i32)| cells.binary_search_by(|c| c.0.cmp(&k)).ok();
-    // 3. Cell pairs up to two apart, nearest offsets first, each unordered pair once.
-    let mut offsets: Vec<(i32, i32, i32)> = Vec::new();
-    for dx in -2..=2 {
-        for dy in -2..=2 {
-            for dz in -2..=2 {
-                if (dx, dy, dz) > (0, 0, 0) {
-                    offsets.push((dx, dy, dz));
-                }
-            }
-        }
-    }
-    offsets.sort_by_key(|&(a, b, c)| a * a + b * b + c * c);
-    // Squared minimum distance between two cells at an offset, to skip pairs that cannot touch.
-    let gap = |d: i32| (d.abs() - 1).max(0) as f64 * cell;
-    for &(dx, dy, dz) in &offsets {
-        let min_d2 = gap(dx).powi(2) + gap(dy).powi(2) + gap(dz).powi(2);
-        if min_d2 > tol2 {
-            continue;
-        }
+    // 3. Cell pairs up to two apart along each axis, each unordered pair once: adjacent cells
+    // first (they join almost everything), then the farther ones, which are mostly skipped as
+    // already joined. The cells of one (x, y) column are consecutive keys, so one binary search
+    // finds a column's run.
+    let gap = |d: i64| (d.abs() - 1).max(0) as f64 * cell;
+    for reach in [1i64, 2] {
         for ci in 0..cells.len() {
-            let (k, s, e) = cells[ci];
-            let Some(cj) = find_cell((k.0 + dx, k.1 + dy, k.2 + dz)) else {
-                continue;
-            };
-            let (_, s2, e2) = cells[cj];
-            if dsu.find(order[s].1) == dsu.find(order[s2].1) {
-                continue;
-            }
-            'outer: for a in &order[s..e] {
-                for b in &order[s2..e2] {
-                    if close(a.1 as usize, b.1 as usize) {
-                        dsu.union(a.1, b.1);
-                        break 'outer;
+            let (_, (x, y, z), s1, e1) = cells[ci];
+            for dx in 0..=reach {
+                for dy in -reach..=reach {
+                    if dx == 0 && dy < 0 {
+                        continue;
+                    }
+                    let lo = pack(x + dx, y + dy, z - reach);
+                    let hi = pack(x + dx, y + dy, z + reach);
+                    let mut cj = cells.partition_point(|c| c.0 < lo);
+                    while cj < cells.len() && cells[cj].0 <= hi {
+                        let (_, (_, _, z2), s2, e2) = cells[cj];
+                        cj += 1;
+                        let dz = z2 - z;
+                        // Each unordered pair once (forward half-space), and in pass 2 only the
+                        // offsets pass 1 did not cover.
+                        if (dx, dy) == (0, 0) && dz <= 0 {
+                            continue;
+                        }
+                        if reach == 2 && dx.abs() <= 1 && dy.abs() <= 1 && dz.abs() <= 1 {
+                            continue;
+                        }
+                        if gap(dx).powi(2) + gap(dy).powi(2) + gap(dz).powi(2) > tol2 {
+                            continue;
+                        }
+                        if dsu.find(order[s1].1) == dsu.find(order[s2].1) {
+                            continue;
+                        }
+                        'outer: for a in &order[s1..e1] {
+                            for b in &order[s2..e2] {
+                                if close(a.1 as usize, b.1 as usize) {
+                                    dsu.union(a.1, b.1);
+                                    break 'outer;
+                                }
+                            }
+                        }
                     }
                 }
             }

@@ -172,7 +172,10 @@ impl SegmentParams {
                 why: "must not exceed depth max",
             });
         }
-        if self.height_min.is_nan() || self.height_max.is_nan() || self.height_min >= self.height_max {
+        if self.height_min.is_nan()
+            || self.height_max.is_nan()
+            || self.height_min >= self.height_max
+        {
             return Err(SegmentError::InvalidParameter {
                 name: "height min",
                 value: self.height_min,

@@ -1,0 +1,111 @@
+//! A fixed-radius neighbour search over a grid of cubic cells of side `radius`: a point's
+//! neighbours within `radius` lie in its own cell or one of the 26 around it. For the dense,
+//! small neighbourhoods of outlier removal and MLS this beats a KD-tree by several times; the
+//! [`KdTree`](crate::kdtree::KdTree) remains for k-nearest queries.
+
+use nalgebra::Point3;
+
+/// Points bucketed by cell, for radius queries at one fixed radius.
+pub struct CellGrid<'a> {
+    points: &'a [Point3<f64>],
+    radius: f64,
+    /// (cell key, point index), sorted by key.
+    order: Vec<(u64, u32)>,
+    /// Distinct cell keys and the start of each in `order` (with a final sentinel).
+    keys: Vec<u64>,
+    starts: Vec<u32>,
+}
+
+const OFF: i64 = 1 << 20;
+
+fn pack(i: i64, j: i64, k: i64) -> u64 {
+    let f = |v: i64| ((v + OFF).clamp(0, (1 << 21) - 1)) as u64;
+    f(i) << 42 | f(j) << 21 | f(k)
+}
+
+impl<'a> CellGrid<'a> {
+    /// Buckets `points` for queries at `radius` (> 0).
+    pub fn new(points: &'a [Point3<f64>], radius: f64) -> Self {
+        let mut order: Vec<(u64, u32)> = points
+            .iter()
+            .enumerate()
+            .map(|(i, p)| (Self::key_of(p, radius), i as u32))
+            .collect();
+        order.sort_unstable();
+        let mut keys = Vec::new();
+        let mut starts = Vec::new();
+        for (n, &(k, _)) in order.iter().enumerate() {
+            if keys.last() != Some(&k) {
+                keys.push(k);
+                starts.push(n as u32);
+            }
+        }
+        starts.push(order.len() as u32);
+        Self {
+            points,
+            radius,
+            order,
+            keys,
+            starts,
+        }
+    }
+
+    fn cell(p: &Point3<f64>, r: f64) -> (i64, i64, i64) {
+        (
+            (p.x / r).floor() as i64,
+            (p.y / r).floor() as i64,
+            (p.z / r).floor() as i64,
+        )
+    }
+
+    fn key_of(p: &Point3<f64>, r: f64) -> u64 {
+        let (i, j, k) = Self::cell(p, r);
+        pack(i, j, k)
+    }
+
+    /// Indices of all points within the grid's radius of `q` (inclusive), into `out`.
+    pub fn within(&self, q: &Point3<f64>, out: &mut Vec<usize>) {
+        out.clear();
+        let r2 = self.radius * self.radius;
+        let (ci, cj, ck) = Self::cell(q, self.radius);
+        for di in -1..=1 {
+            for dj in -1..=1 {
+                // The three cells along z are adjacent keys: one search finds the first.
+                let lo = pack(ci + di, cj + dj, ck - 1);
+                let hi = pack(ci + di, cj + dj, ck + 1);
+                let mut c = self.keys.partition_point(|&k| k < lo);
+                while c < self.keys.len() && self.keys[c] <= hi {
+                    for &(_, idx) in
+                        &self.order[self.starts[c] as usize..self.starts[c + 1] as usize]
+                    {
+                        if (self.points[idx as usize] - q).norm_squared() <= r2 {
+                            out.push(idx as usize);
+                        }
+                    }
+                    c += 1;
+                }
+            }
+        }
+    }
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn matches_brute_force(pts in proptest::collection::vec((-0.2f64..0.2, -0.2f64..0.2, -0.2f64..0.2), 1..300), r in 0.005f64..0.1) {
+            let points: Vec<Point3<f64>> = pts.iter().map(|&(x, y, z)| Point3::new(x, y, z)).collect();
+            let g = CellGrid::new(&points, r);
+            let mut got = Vec::new();
+            for q in points.iter().take(20) {
+                g.within(q, &mut got);
+                got.sort();
+                let want: Vec<usize> = (0..points.len()).filter(|&i| (points[i] - q).norm_squared() <= r * r).collect();
+                prop_assert_eq!(&got, &want);
+            }
+        }
+    }
+}
