@@ -5,5 +5,6 @@
 
 mod cli;
 mod common;
+mod detection;
 mod real_clouds;
 mod synthetic;

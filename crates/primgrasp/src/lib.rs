@@ -7,5 +7,7 @@
 #![deny(missing_docs)]
 
 pub mod bench;
+pub mod eval;
 pub mod input;
+pub mod pipeline;
 pub mod report;

@@ -27,6 +27,13 @@ struct Cli {
 enum Cmd {
     /// Find the support plane and the objects on it (paper §III).
     Segment(SegmentArgs),
+    /// Segment, fit shape primitives and generate grasps (paper §IV).
+    Detect(DetectArgs),
+    /// Evaluations on synthetic ground truth.
+    Eval {
+        #[command(subcommand)]
+        what: EvalCmd,
+    },
     /// Render a synthetic Kinect-like scan with ground truth.
     Synth(SynthArgs),
     /// Render the built-in default scene and run the pipeline on it.
@@ -158,6 +165,70 @@ struct SegmentArgs {
 }
 
 #[derive(Args)]
+struct DetectArgs {
+    #[command(flatten)]
+    input: CloudArgs,
+    #[command(flatten)]
+    params: SegParamArgs,
+    #[command(flatten)]
+    shape: ShapeArgs,
+    /// Print JSON (base frame) instead of a summary.
+    #[arg(long)]
+    json: bool,
+    /// Include each object's point indices in the JSON.
+    #[arg(long)]
+    indices: bool,
+}
+
+#[derive(Args)]
+struct ShapeArgs {
+    /// Primitive classifier: the paper's Δ + Table I, or Δ proposing and fit quality deciding.
+    #[arg(long, value_enum, default_value_t = ClassifierArg::FitQuality)]
+    classifier: ClassifierArg,
+    /// Robot folder with robot.toml ([gripper]); default robots/mico, else the built-in MICO figures.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum ClassifierArg {
+    /// Δ and Table I, as the paper.
+    Paper,
+    /// Δ proposes, fit quality decides.
+    FitQuality,
+}
+
+impl ShapeArgs {
+    fn params(&self) -> primgrasp_shape::classify::ShapeParams {
+        primgrasp_shape::classify::ShapeParams {
+            classifier: match self.classifier {
+                ClassifierArg::Paper => primgrasp_shape::classify::Classifier::Paper,
+                ClassifierArg::FitQuality => primgrasp_shape::classify::Classifier::FitQuality,
+            },
+            ..Default::default()
+        }
+    }
+}
+
+#[derive(Subcommand)]
+enum EvalCmd {
+    /// Classify the synthetic household objects in the paper's poses (a Table V).
+    Primitives {
+        /// Runs per pose configuration.
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        /// Seed of the noise and placement.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        #[command(flatten)]
+        shape: ShapeArgs,
+        /// Hide the progress line.
+        #[arg(long)]
+        quiet: bool,
+    },
+}
+
+#[derive(Args)]
 struct SynthArgs {
     /// A scene file (TOML); see scenes/ for examples.
     scene: Option<PathBuf>,
@@ -190,6 +261,8 @@ fn main() {
     let r = match cli.cmd {
         Cmd::Segment(a) => run_segment(a),
         Cmd::Synth(a) => run_synth(a),
+        Cmd::Detect(a) => run_detect(a),
+        Cmd::Eval { what } => run_eval(what),
         Cmd::Demo { builtin, seed } => run_demo(&builtin, seed),
         Cmd::Bench(a) => primgrasp::bench::run(a),
     };
@@ -235,6 +308,102 @@ fn run_segment(a: SegmentArgs) -> Result<()> {
         print_scene(&a.input.cloud.display().to_string(), &scene, load_ms);
     }
     Ok(())
+}
+
+fn run_detect(a: DetectArgs) -> Result<()> {
+    let params = a.params.params()?;
+    let shape = a.shape.params();
+    let gripper = primgrasp::pipeline::load_gripper(a.shape.robot.as_deref())?;
+    let t = Instant::now();
+    let cloud = load_cloud(
+        &a.input.cloud,
+        a.input.intrinsics.as_deref(),
+        a.input.depth_scale,
+    )?;
+    let load_ms = t.elapsed().as_secs_f64() * 1e3;
+    if cloud.is_empty() {
+        anyhow::bail!("{}: the cloud has no points", a.input.cloud.display());
+    }
+    let pose = camera_pose(a.input.camera_pose.as_deref())?;
+    let (scene, det, detect_ms) =
+        primgrasp::pipeline::detect(&cloud, pose.as_ref(), &params, &shape, &gripper)
+            .with_context(|| a.input.cloud.display().to_string())?;
+    if a.json {
+        let mut j = SegmentJson::new(&scene, a.indices, load_ms).with_detections(&det);
+        j.timings_ms.insert(
+            "detection".into(),
+            serde_json::json!((detect_ms * 1000.0).round() / 1000.0),
+        );
+        j.timings_ms.insert(
+            "total".into(),
+            serde_json::json!(((scene.timings.total + detect_ms) * 1000.0).round() / 1000.0),
+        );
+        println!("{}", serde_json::to_string(&j)?);
+        return Ok(());
+    }
+    print_scene(&a.input.cloud.display().to_string(), &scene, load_ms);
+    for (o, d) in scene.objects.iter().zip(&det) {
+        match d {
+            Ok((s, grasps)) => {
+                println!(
+                    "  object {}: {} (Δ = {:.2}, Table I: {}), {} grasps",
+                    o.id,
+                    s.kind.name(),
+                    s.delta,
+                    s.table_one.name(),
+                    grasps.len()
+                );
+                for g in grasps {
+                    let x = primgrasp_cloud::frames::pose_to_xyz_xyzw(&g.base_from_tool);
+                    println!("    {:5} {:22} at ({:.3}, {:.3}, {:.3}) m, q xyzw ({:.3}, {:.3}, {:.3}, {:.3})", g.kind.name(), g.label, x[0], x[1], x[2], x[3], x[4], x[5], x[6]);
+                }
+            }
+            Err(e) => println!("  object {}: {e}", o.id),
+        }
+    }
+    println!("detection: {detect_ms:.1} ms");
+    Ok(())
+}
+
+fn run_eval(what: EvalCmd) -> Result<()> {
+    match what {
+        EvalCmd::Primitives {
+            runs,
+            seed,
+            shape,
+            quiet,
+        } => {
+            anyhow::ensure!(runs >= 1, "--runs must be at least 1");
+            let mut entries = primgrasp::eval::catalogue();
+            let mesh_dir = PathBuf::from("../shared/data/meshes");
+            let meshes = primgrasp::eval::mesh_catalogue(&mesh_dir);
+            if meshes.is_empty() {
+                eprintln!("note: ../shared/data/meshes not found; the YCB meshes are left out");
+            }
+            entries.extend(meshes);
+            let params = shape.params();
+            let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let trials = primgrasp::eval::run_primitives(
+                &entries,
+                runs,
+                seed,
+                &params,
+                &mesh_dir,
+                |done, total| {
+                    if !quiet && (tty || done % 50 == 0 || done == total) {
+                        eprint!("{}{done}/{total} views", if tty { "\r" } else { "" });
+                        if !tty || done == total {
+                            eprintln!();
+                        }
+                    }
+                },
+            );
+            let (table, acc) = primgrasp::eval::table_v(&entries, &trials);
+            println!("{table}");
+            println!("overall accuracy: {acc:.1} % over {} views ({runs} runs per pose configuration, seed {seed})", trials.len());
+            Ok(())
+        }
+    }
 }
 
 fn print_scene(name: &str, s: &primgrasp_segment::TableScene, load_ms: f64) {

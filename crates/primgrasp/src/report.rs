@@ -41,6 +41,109 @@ pub struct ObjectJson {
     pub indices: Option<Vec<u32>>,
     /// Upright bounds.
     pub bounds: BoundsJson,
+    /// `detect`: the primitive (sphere, cylinder, box), or null when unclassifiable.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub primitive: Option<Option<&'static str>>,
+    /// `detect`: why the object could not be classified.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub verdict: Option<String>,
+    /// `detect`: Δ (eq. 5).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub delta: Option<f64>,
+    /// `detect`: the paper's Table I answer from Δ.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub table_one: Option<&'static str>,
+    /// `detect`: the primitive's parameters.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub fit: Option<serde_json::Value>,
+    /// `detect`: the grasps.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grasps: Option<Vec<GraspJson>>,
+}
+
+/// One grasp, base frame.
+#[derive(Debug, Serialize)]
+pub struct GraspJson {
+    /// top, side or pinch.
+    pub kind: &'static str,
+    /// Semantic label.
+    pub label: &'static str,
+    /// The object's id.
+    pub object_id: usize,
+    /// Tool-frame origin, m.
+    pub position: [f64; 3],
+    /// Tool-frame orientation, quaternion x y z w.
+    pub orientation_xyzw: [f64; 4],
+    /// The tool pose as a row-major 4×4 matrix.
+    pub pose: [[f64; 4]; 4],
+    /// The paper's g_p, g'_p, g1 and g2.
+    pub g_p: [f64; 3],
+    /// See `g_p`.
+    pub g_p_prime: [f64; 3],
+    /// See `g_p`.
+    pub g1: [f64; 3],
+    /// See `g_p`.
+    pub g2: [f64; 3],
+}
+
+fn p3(p: &nalgebra::Point3<f64>) -> [f64; 3] {
+    [p.x, p.y, p.z]
+}
+
+impl GraspJson {
+    /// From a grasp of object `object_id`.
+    pub fn new(g: &primgrasp_grasp::Grasp, object_id: usize) -> Self {
+        let x = primgrasp_cloud::frames::pose_to_xyz_xyzw(&g.base_from_tool);
+        GraspJson {
+            kind: g.kind.name(),
+            label: g.label,
+            object_id,
+            position: [x[0], x[1], x[2]],
+            orientation_xyzw: [x[3], x[4], x[5], x[6]],
+            pose: primgrasp_cloud::frames::pose_to_matrix_rows(&g.base_from_tool),
+            g_p: p3(&g.g_p),
+            g_p_prime: p3(&g.g_p_prime),
+            g1: p3(&g.g1),
+            g2: p3(&g.g2),
+        }
+    }
+}
+
+/// The `fit` object of a shape.
+pub fn fit_json(s: &primgrasp_shape::classify::Shape) -> serde_json::Value {
+    use primgrasp_shape::classify::Primitive;
+    use serde_json::json;
+    let score = |k: usize| {
+        s.scores[k]
+            .map(|sc| json!({"inlier_ratio": sc.inlier_ratio, "rms": sc.rms, "msac": sc.msac}))
+    };
+    let scores = json!({"sphere": score(0), "cylinder": score(1), "planes": score(2)});
+    match &s.primitive {
+        Primitive::Sphere(sp) => {
+            json!({"center": p3(&sp.center), "radius": sp.radius, "scores": scores})
+        }
+        Primitive::Cylinder {
+            cylinder,
+            centroid,
+            height,
+            upright,
+            protrusion,
+        } => json!({
+            "point": p3(&cylinder.point), "axis": v3(&cylinder.axis), "radius": cylinder.radius,
+            "centroid": p3(centroid), "height": height, "upright": upright,
+            "protrusion": protrusion.map(|p| json!({"centroid": p3(&p.centroid), "direction_away": v3(&p.away), "points": p.points})),
+            "scores": scores}),
+        Primitive::Box {
+            centroid,
+            v0,
+            v1,
+            extents,
+            planes,
+        } => json!({
+            "centroid": p3(centroid), "v0": v3(v0), "v1": v3(v1), "extents": v3(extents),
+            "planes": planes.iter().map(|pl| json!({"normal": v3(&pl.plane.normal), "offset": pl.plane.d, "centroid": p3(&pl.centroid), "inliers": pl.inliers.len()})).collect::<Vec<_>>(),
+            "scores": scores}),
+    }
 }
 
 /// The frame the output is in.
@@ -73,7 +176,37 @@ fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
     [v.x, v.y, v.z]
 }
 
+/// One object's detection result.
+pub type Detection = Result<
+    (
+        primgrasp_shape::classify::Shape,
+        Vec<primgrasp_grasp::Grasp>,
+    ),
+    primgrasp_shape::classify::Unclassifiable,
+>;
+
 impl SegmentJson {
+    /// Adds `detect`'s fields, one detection per object in order.
+    pub fn with_detections(mut self, detections: &[Detection]) -> Self {
+        for (o, d) in self.objects.iter_mut().zip(detections) {
+            match d {
+                Ok((s, g)) => {
+                    o.primitive = Some(Some(s.kind.name()));
+                    o.delta = Some(s.delta);
+                    o.table_one = Some(s.table_one.name());
+                    o.fit = Some(fit_json(s));
+                    o.grasps = Some(g.iter().map(|g| GraspJson::new(g, o.id)).collect());
+                }
+                Err(e) => {
+                    o.primitive = Some(None);
+                    o.verdict = Some(e.to_string());
+                    o.grasps = Some(Vec::new());
+                }
+            }
+        }
+        self
+    }
+
     /// Builds the report; `load_ms` is the file-load time.
     pub fn new(scene: &TableScene, with_indices: bool, load_ms: f64) -> Self {
         let t = &scene.timings;
@@ -116,6 +249,12 @@ impl SegmentJson {
                             yaw: b.base_from_box.rotation.euler_angles().2,
                             size: v3(&(b.half_extents * 2.0)),
                         },
+                        primitive: None,
+                        verdict: None,
+                        delta: None,
+                        table_one: None,
+                        fit: None,
+                        grasps: None,
                     }
                 })
                 .collect(),

@@ -240,6 +240,15 @@ pub enum ObjectSpec {
         #[serde(default)]
         yaw_deg: f64,
     },
+    /// A bowl: a spherical-cap shell, open at the top (a cylinder for the paper's Table V).
+    Bowl {
+        /// [x, y] on the table, m.
+        position: [f64; 2],
+        /// Rim radius, m.
+        radius: f64,
+        /// Height, m.
+        height: f64,
+    },
     /// A mesh file (OBJ or STL, metres, +z up), re-centred on its footprint and set on the table.
     Mesh {
         /// [x, y] on the table, m.
@@ -409,7 +418,8 @@ impl SceneSpec {
             match o {
                 ObjectSpec::Sphere { radius, .. } => pos(*radius, "radius")?,
                 ObjectSpec::Cylinder { radius, height, .. }
-                | ObjectSpec::Mug { radius, height, .. } => {
+                | ObjectSpec::Mug { radius, height, .. }
+                | ObjectSpec::Bowl { radius, height, .. } => {
                     pos(*radius, "radius")?;
                     pos(*height, "height")?;
                 }
@@ -760,6 +770,19 @@ fn build_object(
                 t.handle_direction = Some([d.x, d.y, d.z]);
             }
             (trimesh(&m, "mug")?, pose_foot, t)
+        }
+        ObjectSpec::Bowl {
+            position,
+            radius,
+            height,
+        } => {
+            let m = mesh::bowl(*radius, *height, (radius * 0.05).max(0.003));
+            let foot = Isometry3::translation(position[0], position[1], top);
+            let centre = Isometry3::translation(position[0], position[1], top + height / 2.0);
+            let mut t = truth(id, "cylinder", "bowl", &centre);
+            t.radius = Some(*radius);
+            t.height = Some(*height);
+            (trimesh(&m, "bowl")?, foot, t)
         }
         ObjectSpec::Mesh {
             position,

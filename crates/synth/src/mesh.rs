@@ -271,6 +271,46 @@ pub fn mug(r: f64, h: f64, wall: f64, handle: bool) -> Mesh {
     m
 }
 
+/// A bowl: a spherical-cap shell of rim radius `r` and height `h` with wall `wall`, standing on
+/// z = 0 on a flat foot, open at the top.
+pub fn bowl(r: f64, h: f64, wall: f64) -> Mesh {
+    // Sphere through the rim (r, h) and the bottom (0, 0): centre (0, R) with R = (r² + h²) / 2h.
+    let big = (r * r + h * h) / (2.0 * h);
+    let (seg, rings) = (48, 16);
+    let start = (1.0 - h / big).clamp(-1.0, 1.0).acos(); // angle of the rim from straight down
+    let mut m = Mesh::default();
+    let ring_of = |m: &mut Mesh, radius: f64| -> Vec<u32> {
+        (0..=rings)
+            .map(|k| {
+                let a = start * k as f64 / rings as f64;
+                let (rr, z) = (radius * a.sin(), big - radius * a.cos());
+                let base = m.vertices.len() as u32;
+                for i in 0..seg {
+                    let t = i as f64 / seg as f64 * std::f64::consts::TAU;
+                    m.vertices
+                        .push(Point3::new(rr * t.cos(), rr * t.sin(), z.max(0.0)));
+                }
+                base
+            })
+            .collect()
+    };
+    let outer = ring_of(&mut m, big);
+    let inner = ring_of(&mut m, big - wall);
+    let band = |m: &mut Mesh, a: u32, b: u32| {
+        for i in 0..seg as u32 {
+            let j = (i + 1) % seg as u32;
+            m.triangles.push([a + i, a + j, b + j]);
+            m.triangles.push([a + i, b + j, b + i]);
+        }
+    };
+    for k in 0..rings {
+        band(&mut m, outer[k], outer[k + 1]);
+        band(&mut m, inner[k + 1], inner[k]);
+    }
+    band(&mut m, outer[rings], inner[rings]); // rim
+    m
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;

@@ -1,0 +1,425 @@
+//! From an object's points to a primitive with its parameters (paper §IV-A and the shape
+//! parameters of §IV-B).
+//!
+//! Two classifiers, selectable:
+//! - [`Classifier::Paper`]: Δ with the paper's Table I, exactly as written.
+//! - [`Classifier::FitQuality`] (default): Δ proposes and fit quality decides. The sphere,
+//!   cylinder and plane-peeling models are all fitted (RANSAC + LM / least squares) and the one
+//!   with the lowest MSAC cost wins; when two costs are within `tie` of each other, Δ's
+//!   proposal breaks the tie. This goes beyond the paper: on the synthetic test set Table I
+//!   reaches at best 74 % at any neighbourhood (README, "Δ calibration").
+
+use crate::fit::{
+    finite_cylinder_score, fit_cylinder, fit_sphere, peel_planes, planes_score, Cylinder,
+    FitParams, PlanePatch, Score, Sphere,
+};
+use crate::variation::{
+    delta, normals, surface_variation, Neighbourhood, PrimitiveKind, TableOne, VariationParams,
+    Weighting,
+};
+use nalgebra::{Point3, Vector3};
+use primgrasp_cloud::geom::Moments;
+
+/// Which classifier decides the primitive.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum Classifier {
+    /// The paper's: Δ and Table I.
+    Paper,
+    /// Δ proposes, fit quality (MSAC) decides.
+    FitQuality,
+}
+
+/// Shape-analysis parameters.
+#[derive(Debug, Clone, PartialEq)]
+pub struct ShapeParams {
+    /// σ and Δ (default: radius 30 mm, Gaussian weights, δ = 0.01, upper quartile trimmed).
+    pub variation: VariationParams,
+    /// Table I.
+    pub table: TableOne,
+    /// The classifier.
+    pub classifier: Classifier,
+    /// Fits.
+    pub fit: FitParams,
+    /// Radius of the normals for the cylinder hypothesis, m (default 0.015).
+    pub normal_radius: f64,
+    /// Relative MSAC margin within which Δ's proposal decides (default 0.15).
+    pub tie: f64,
+    /// Plane peeling stops when fewer than this fraction remain (paper's ρ = 0.10).
+    pub rho: f64,
+    /// A cylinder counts as upright when its axis is within this of base z, degrees (45).
+    pub upright_deg: f64,
+    /// Protrusion: points farther than this outside the cylinder's surface, m (default 0.008).
+    pub protrusion_band: f64,
+    /// Protrusion: smallest cluster, as a fraction of the object's points (default 0.04).
+    pub protrusion_min_fraction: f64,
+    /// Fewest points an object needs to be analysed (default 30).
+    pub min_points: usize,
+}
+
+impl Default for ShapeParams {
+    fn default() -> Self {
+        Self {
+            variation: VariationParams {
+                neighbourhood: Neighbourhood::Radius(0.03),
+                weighting: Weighting::Gaussian,
+                delta_threshold: 0.01,
+                trim_upper_quartile: true,
+            },
+            table: TableOne::default(),
+            classifier: Classifier::FitQuality,
+            fit: FitParams::default(),
+            normal_radius: 0.015,
+            tie: 0.15,
+            rho: 0.10,
+            upright_deg: 45.0,
+            protrusion_band: 0.008,
+            protrusion_min_fraction: 0.04,
+            min_points: 30,
+        }
+    }
+}
+
+/// A handle or other protrusion of a cylinder.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Protrusion {
+    /// Centroid of the protrusion cluster.
+    pub centroid: Point3<f64>,
+    /// Unit vector across the axis, from the protrusion toward the axis (the paper's c_pr: the
+    /// side grasp goes on the far side, at c_c + c_r·c_pr).
+    pub away: Vector3<f64>,
+    /// Points in the cluster.
+    pub points: usize,
+}
+
+/// The fitted primitive.
+#[derive(Debug, Clone, PartialEq)]
+pub enum Primitive {
+    /// A sphere.
+    Sphere(Sphere),
+    /// A cylinder with its visible extent.
+    Cylinder {
+        /// The fit (axis pointing up for an upright cylinder).
+        cylinder: Cylinder,
+        /// c_c: the mean of the inliers projected onto the axis.
+        centroid: Point3<f64>,
+        /// c_h: the extent of the inliers' projections along the axis, m.
+        height: f64,
+        /// Axis within `upright_deg` of base z.
+        upright: bool,
+        /// The largest protrusion, if any.
+        protrusion: Option<Protrusion>,
+    },
+    /// A box, as planes.
+    Box {
+        /// b_c: the points' centroid.
+        centroid: Point3<f64>,
+        /// Minor horizontal principal axis (our reading of the paper's v0: the grasp's closing axis).
+        v0: Vector3<f64>,
+        /// Major horizontal principal axis (the paper's "major eigenvector" v1).
+        v1: Vector3<f64>,
+        /// Extents along v0, v1 and z, m.
+        extents: Vector3<f64>,
+        /// The peeled planes (normals turned toward the camera).
+        planes: Vec<PlanePatch>,
+    },
+}
+
+/// The result of shape analysis.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Shape {
+    /// The chosen class.
+    pub kind: PrimitiveKind,
+    /// Δ (eq. 5).
+    pub delta: f64,
+    /// Table I's answer (Δ's proposal).
+    pub table_one: PrimitiveKind,
+    /// The fitted primitive of `kind`.
+    pub primitive: Primitive,
+    /// The scores of the three models (None where a model could not be fitted).
+    pub scores: [Option<Score>; 3],
+}
+
+/// Why an object could not be analysed.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum Unclassifiable {
+    /// Too few points.
+    #[error("unclassifiable: {have} points, fewer than the {need} needed")]
+    TooFewPoints {
+        /// Points given.
+        have: usize,
+        /// Points needed.
+        need: usize,
+    },
+    /// The points are (nearly) collinear.
+    #[error(
+        "unclassifiable: the points are collinear (spread {spread_mm:.1} mm across their line)"
+    )]
+    Collinear {
+        /// Second principal spread, mm.
+        spread_mm: f64,
+    },
+    /// No model could be fitted.
+    #[error("unclassifiable: no {0} could be fitted to the points")]
+    NoFit(&'static str),
+    /// Non-finite coordinates.
+    #[error("unclassifiable: {0} points have non-finite coordinates")]
+    NonFinite(usize),
+}
+
+/// Analyses one object's (filtered) points in the base frame; `camera` is the sensor position.
+pub fn analyse(
+    points: &[Point3<f64>],
+    camera: &Point3<f64>,
+    params: &ShapeParams,
+) -> Result<Shape, Unclassifiable> {
+    let bad = points
+        .iter()
+        .filter(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
+        .count();
+    if bad > 0 {
+        return Err(Unclassifiable::NonFinite(bad));
+    }
+    if points.len() < params.min_points {
+        return Err(Unclassifiable::TooFewPoints {
+            have: points.len(),
+            need: params.min_points,
+        });
+    }
+    let mut m = Moments::with_origin(points[0]);
+    for p in points {
+        m.add(p, 1.0);
+    }
+    let eig = primgrasp_cloud::geom::sym3_eigen(&m.covariance());
+    if eig.values[1].max(0.0).sqrt() < 0.002 {
+        return Err(Unclassifiable::Collinear {
+            spread_mm: eig.values[1].max(0.0).sqrt() * 1e3,
+        });
+    }
+    let sigma = surface_variation(points, &params.variation);
+    let d = delta(&sigma, &params.variation).unwrap_or(1.0);
+    let proposal = params.table.classify(d);
+    let nrm = normals(points, params.normal_radius, camera);
+    // A sphere seen from outside is convex toward the camera: its outward radii point the way of
+    // the surface normals. A bowl's inside fits a sphere too, from within; that is no sphere.
+    let sphere = fit_sphere(points, &params.fit).filter(|(s, _)| {
+        let outward = points
+            .iter()
+            .zip(&nrm)
+            .filter(|(p, n)| (*p - s.center).dot(n) > 0.0)
+            .count();
+        outward * 2 > points.len()
+    });
+    // The cylinder is scored with its caps: a can shows its top or end as well as its side.
+    let cylinder = fit_cylinder(points, &nrm, &params.fit).map(|(c, _)| {
+        let (sc, _, _) = finite_cylinder_score(points, &c, params.fit.distance);
+        (c, sc)
+    });
+    let min_plane = (points.len() / 20).max(10);
+    // At most three faces of a box face one camera.
+    let planes = peel_planes(points, params.rho, min_plane, 3, &params.fit);
+    let pscore = (!planes.is_empty()).then(|| planes_score(points, &planes, params.fit.distance));
+    let scores = [sphere.map(|s| s.1), cylinder.map(|c| c.1), pscore];
+    let kind = match params.classifier {
+        Classifier::Paper => proposal,
+        Classifier::FitQuality => {
+            let kinds = [
+                PrimitiveKind::Sphere,
+                PrimitiveKind::Cylinder,
+                PrimitiveKind::Box,
+            ];
+            let costs: Vec<(PrimitiveKind, f64)> = kinds
+                .iter()
+                .zip(&scores)
+                .filter_map(|(k, s)| s.map(|s| (*k, s.msac)))
+                .collect();
+            let best = costs
+                .iter()
+                .copied()
+                .min_by(|a, b| a.1.total_cmp(&b.1))
+                .ok_or(Unclassifiable::NoFit("sphere, cylinder or plane"))?;
+            match costs.iter().find(|c| c.0 == proposal) {
+                Some(p) if p.1 <= best.1 * (1.0 + params.tie) => proposal,
+                _ => best.0,
+            }
+        }
+    };
+    let up = Vector3::z();
+    let primitive = match kind {
+        PrimitiveKind::Sphere => {
+            Primitive::Sphere(sphere.ok_or(Unclassifiable::NoFit("sphere"))?.0)
+        }
+        PrimitiveKind::Cylinder => {
+            let (mut c, _) = cylinder.ok_or(Unclassifiable::NoFit("cylinder"))?;
+            if c.axis.dot(&up) < 0.0 {
+                c.axis = -c.axis;
+            }
+            let eps = 2.0 * params.fit.distance;
+            let inl: Vec<&Point3<f64>> = points
+                .iter()
+                .filter(|p| c.distance(p).abs() <= eps)
+                .collect();
+            let t: Vec<f64> = inl.iter().map(|p| c.along(p)).collect();
+            let (lo, hi) = t.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
+                (a.0.min(v), a.1.max(v))
+            });
+            let mean = t.iter().sum::<f64>() / t.len().max(1) as f64;
+            let upright = c.axis.angle(&up).to_degrees() <= params.upright_deg;
+            // An upright cylinder's visible extent runs from its top down to the table (z = 0
+            // of the base frame is not assumed: the lowest point stands for the table).
+            let (centroid, height) = (c.point + c.axis * mean, (hi - lo).max(0.0));
+            let protrusion = protrusion(points, &c, params);
+            Primitive::Cylinder {
+                cylinder: c,
+                centroid,
+                height,
+                upright,
+                protrusion,
+            }
+        }
+        PrimitiveKind::Box => {
+            let mut planes = if planes.is_empty() {
+                return Err(Unclassifiable::NoFit("plane"));
+            } else {
+                planes
+            };
+            for pl in &mut planes {
+                if pl.plane.signed_distance(camera) < 0.0 {
+                    pl.plane = pl.plane.flipped();
+                }
+            }
+            let centroid = m.mean();
+            let (v0, v1) = horizontal_axes(points, &centroid);
+            let ext = |ax: &Vector3<f64>| {
+                let (lo, hi) = points
+                    .iter()
+                    .map(|p| (p - centroid).dot(ax))
+                    .fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+                        (a.0.min(v), a.1.max(v))
+                    });
+                hi - lo
+            };
+            let extents = Vector3::new(ext(&v0), ext(&v1), ext(&up));
+            Primitive::Box {
+                centroid,
+                v0,
+                v1,
+                extents,
+                planes,
+            }
+        }
+    };
+    Ok(Shape {
+        kind,
+        delta: d,
+        table_one: proposal,
+        primitive,
+        scores,
+    })
+}
+
+/// Minor and major principal axes of the points' horizontal spread.
+fn horizontal_axes(points: &[Point3<f64>], c: &Point3<f64>) -> (Vector3<f64>, Vector3<f64>) {
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for p in points {
+        let d = p - c;
+        sxx += d.x * d.x;
+        sxy += d.x * d.y;
+        syy += d.y * d.y;
+    }
+    let yaw = 0.5 * (2.0 * sxy).atan2(sxx - syy);
+    let major = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+    let minor = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
+    (minor, major)
+}
+
+/// The largest cluster of points beyond the cylinder's surface band (paper Fig. 4 right).
+fn protrusion(points: &[Point3<f64>], c: &Cylinder, params: &ShapeParams) -> Option<Protrusion> {
+    let out: Vec<Point3<f64>> = points
+        .iter()
+        .copied()
+        .filter(|p| c.distance(p) > params.protrusion_band)
+        .collect();
+    let need = ((params.protrusion_min_fraction * points.len() as f64).ceil() as usize).max(5);
+    if out.len() < need {
+        return None;
+    }
+    let clusters = primgrasp_cloud_cluster(&out, 0.015);
+    let big = clusters.into_iter().max_by_key(|c| c.len())?;
+    if big.len() < need {
+        return None;
+    }
+    let cen =
+        Point3::from(big.iter().map(|&i| out[i].coords).sum::<Vector3<f64>>() / big.len() as f64);
+    let foot = c.point + c.axis * c.along(&cen);
+    let across = foot - cen;
+    let across = across - c.axis * across.dot(&c.axis);
+    (across.norm() > 1e-6).then(|| Protrusion {
+        centroid: cen,
+        away: across.normalize(),
+        points: big.len(),
+    })
+}
+
+/// Single-linkage clusters (tolerance `tol`) of a few hundred points, by brute force.
+fn primgrasp_cloud_cluster(points: &[Point3<f64>], tol: f64) -> Vec<Vec<usize>> {
+    let mut label = vec![usize::MAX; points.len()];
+    let mut out = Vec::new();
+    for s in 0..points.len() {
+        if label[s] != usize::MAX {
+            continue;
+        }
+        let id = out.len();
+        label[s] = id;
+        let mut stack = vec![s];
+        let mut members = vec![s];
+        while let Some(i) = stack.pop() {
+            for j in 0..points.len() {
+                if label[j] == usize::MAX && (points[i] - points[j]).norm() <= tol {
+                    label[j] = id;
+                    stack.push(j);
+                    members.push(j);
+                }
+            }
+        }
+        out.push(members);
+    }
+    out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    #[test]
+    fn degenerate_clusters_get_a_verdict() {
+        let cam = Point3::new(-0.3, 0.0, 0.75);
+        let p = ShapeParams::default();
+        let few: Vec<Point3<f64>> = (0..10)
+            .map(|i| Point3::new(i as f64 * 0.01, 0.0, 0.0))
+            .collect();
+        assert_eq!(
+            analyse(&few, &cam, &p).unwrap_err().to_string(),
+            "unclassifiable: 10 points, fewer than the 30 needed"
+        );
+        let line: Vec<Point3<f64>> = (0..100)
+            .map(|i| Point3::new(i as f64 * 0.001, 0.0, 0.0))
+            .collect();
+        assert!(analyse(&line, &cam, &p)
+            .unwrap_err()
+            .to_string()
+            .contains("collinear"));
+        let mut nan = line.clone();
+        nan[3].x = f64::NAN;
+        assert_eq!(
+            analyse(&nan, &cam, &p).unwrap_err(),
+            Unclassifiable::NonFinite(1)
+        );
+        // A flat sheet is a box: a single plane.
+        let sheet: Vec<Point3<f64>> = (0..400)
+            .map(|i| Point3::new((i % 20) as f64 * 0.004, (i / 20) as f64 * 0.004, 0.0))
+            .collect();
+        let s = analyse(&sheet, &cam, &p).unwrap();
+        assert_eq!(s.kind, PrimitiveKind::Box);
+    }
+}

@@ -1,0 +1,576 @@
+//! Primitive fits (paper §IV-B): a RANSAC hypothesis, then refinement: least squares for a
+//! plane, Levenberg–Marquardt on geometric distance for a sphere and a cylinder. Every fit is
+//! deterministic by seed and scored by MSAC (the mean of min(d², ε²)), which the fit-quality
+//! classifier compares across models.
+
+use nalgebra::{Point3, SMatrix, SVector, Vector3};
+use primgrasp_cloud::geom::{any_perpendicular, Plane};
+use rand::{Rng, SeedableRng};
+use rand_pcg::Pcg64;
+
+/// Fit parameters.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FitParams {
+    /// Inlier distance ε, m (PCL reference: 0.005).
+    pub distance: f64,
+    /// RANSAC hypotheses.
+    pub iterations: usize,
+    /// Largest sphere or cylinder radius accepted, m (PCL reference: 0.15).
+    pub max_radius: f64,
+    /// Seed.
+    pub seed: u64,
+}
+
+impl Default for FitParams {
+    fn default() -> Self {
+        Self {
+            distance: 0.004,
+            iterations: 300,
+            max_radius: 0.15,
+            seed: 7,
+        }
+    }
+}
+
+/// A fitted sphere.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Sphere {
+    /// Centre s_c.
+    pub center: Point3<f64>,
+    /// Radius s_r.
+    pub radius: f64,
+}
+
+/// A fitted cylinder (infinite; `extent` gives its visible length).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Cylinder {
+    /// A point on the axis, c_p.
+    pub point: Point3<f64>,
+    /// Unit axis, c_a.
+    pub axis: Vector3<f64>,
+    /// Radius, c_r.
+    pub radius: f64,
+}
+
+/// A fit's quality over the points it was fitted to.
+#[derive(Debug, Clone, Copy, PartialEq, Default)]
+pub struct Score {
+    /// Fraction of points within ε.
+    pub inlier_ratio: f64,
+    /// RMS distance of the inliers, m.
+    pub rms: f64,
+    /// MSAC cost: mean of min(d², ε²), m².
+    pub msac: f64,
+}
+
+fn score(dist: impl Iterator<Item = f64>, eps: f64) -> Score {
+    let (mut n, mut k, mut s2, mut m) = (0usize, 0usize, 0.0, 0.0);
+    for d in dist {
+        n += 1;
+        let d2 = d * d;
+        if d.abs() <= eps {
+            k += 1;
+            s2 += d2;
+        }
+        m += d2.min(eps * eps);
+    }
+    if n == 0 {
+        return Score {
+            inlier_ratio: 0.0,
+            rms: f64::INFINITY,
+            msac: f64::INFINITY,
+        };
+    }
+    Score {
+        inlier_ratio: k as f64 / n as f64,
+        rms: if k > 0 {
+            (s2 / k as f64).sqrt()
+        } else {
+            f64::INFINITY
+        },
+        msac: m / n as f64,
+    }
+}
+
+impl Sphere {
+    /// Signed distance of `p` from the surface.
+    pub fn distance(&self, p: &Point3<f64>) -> f64 {
+        (p - self.center).norm() - self.radius
+    }
+    /// The sphere through four points, if they are not coplanar.
+    pub fn from_four(p: [&Point3<f64>; 4]) -> Option<Self> {
+        // |x|² + D x + E y + F z + G = 0, linear in (D, E, F, G).
+        let mut a = SMatrix::<f64, 4, 4>::zeros();
+        let mut b = SVector::<f64, 4>::zeros();
+        for (i, q) in p.iter().enumerate() {
+            a[(i, 0)] = q.x;
+            a[(i, 1)] = q.y;
+            a[(i, 2)] = q.z;
+            a[(i, 3)] = 1.0;
+            b[i] = -q.coords.norm_squared();
+        }
+        let s = a.lu().solve(&b)?;
+        let c = Point3::new(-s[0] / 2.0, -s[1] / 2.0, -s[2] / 2.0);
+        let r2 = c.coords.norm_squared() - s[3];
+        (r2 > 0.0 && r2.is_finite()).then(|| Sphere {
+            center: c,
+            radius: r2.sqrt(),
+        })
+    }
+}
+
+impl Cylinder {
+    /// Radial distance of `p` from the axis minus the radius.
+    pub fn distance(&self, p: &Point3<f64>) -> f64 {
+        let v = p - self.point;
+        (v - self.axis * v.dot(&self.axis)).norm() - self.radius
+    }
+    /// Position of `p` along the axis.
+    pub fn along(&self, p: &Point3<f64>) -> f64 {
+        (p - self.point).dot(&self.axis)
+    }
+    /// The cylinder through two points with their surface normals (PCL's hypothesis): the axis
+    /// is n1 × n2, the centre where the two normal lines meet in the plane across the axis.
+    pub fn from_two(
+        p1: &Point3<f64>,
+        n1: &Vector3<f64>,
+        p2: &Point3<f64>,
+        n2: &Vector3<f64>,
+    ) -> Option<Self> {
+        let a = n1.cross(n2);
+        let l = a.norm();
+        if l < 1e-3 {
+            return None;
+        }
+        let a = a / l;
+        // In the plane across the axis: p1 + t n1' = p2 + s n2' (n' = n projected).
+        let u = any_perpendicular(&a);
+        let v = a.cross(&u);
+        let to2 = |x: &Vector3<f64>| nalgebra::Vector2::new(x.dot(&u), x.dot(&v));
+        let (q1, q2, m1, m2) = (to2(&p1.coords), to2(&p2.coords), to2(n1), to2(n2));
+        let det = m1.x * -m2.y - m1.y * -m2.x;
+        if det.abs() < 1e-9 {
+            return None;
+        }
+        let d = q2 - q1;
+        let t = (d.x * -m2.y - d.y * -m2.x) / det;
+        let c2 = q1 + m1 * t;
+        let r = (q1 - c2).norm();
+        let centre = u * c2.x + v * c2.y + a * p1.coords.dot(&a);
+        Some(Cylinder {
+            point: Point3::from(centre),
+            axis: a,
+            radius: r,
+        })
+    }
+}
+
+/// Sphere by RANSAC (four points) then Levenberg–Marquardt on its inliers.
+pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere, Score)> {
+    if points.len() < 4 {
+        return None;
+    }
+    let mut rng = Pcg64::seed_from_u64(params.seed);
+    let n = points.len();
+    let mut best: Option<(Sphere, f64)> = None;
+    for _ in 0..params.iterations {
+        let i: [usize; 4] = [
+            rng.random_range(0..n),
+            rng.random_range(0..n),
+            rng.random_range(0..n),
+            rng.random_range(0..n),
+        ];
+        let Some(s) =
+            Sphere::from_four([&points[i[0]], &points[i[1]], &points[i[2]], &points[i[3]]])
+        else {
+            continue;
+        };
+        if s.radius > params.max_radius {
+            continue;
+        }
+        let m = score(points.iter().map(|p| s.distance(p)), params.distance).msac;
+        if best.is_none_or(|b| m < b.1) {
+            best = Some((s, m));
+        }
+    }
+    let (mut s, _) = best?;
+    // LM over (cx, cy, cz, r) on the points within 3ε.
+    let inl: Vec<&Point3<f64>> = points
+        .iter()
+        .filter(|p| s.distance(p).abs() <= 3.0 * params.distance)
+        .collect();
+    let mut x = SVector::<f64, 4>::new(s.center.x, s.center.y, s.center.z, s.radius);
+    lm(&mut x, 30, |x, jtj, jtr| {
+        let c = Vector3::new(x[0], x[1], x[2]);
+        let mut cost = 0.0;
+        for p in &inl {
+            let d = p.coords - c;
+            let l = d.norm().max(1e-12);
+            let r = l - x[3];
+            let j = SVector::<f64, 4>::new(-d.x / l, -d.y / l, -d.z / l, -1.0);
+            *jtj += j * j.transpose();
+            *jtr += j * r;
+            cost += r * r;
+        }
+        cost
+    });
+    s = Sphere {
+        center: Point3::new(x[0], x[1], x[2]),
+        radius: x[3].abs(),
+    };
+    let sc = score(points.iter().map(|p| s.distance(p)), params.distance);
+    Some((s, sc))
+}
+
+/// Cylinder by RANSAC (two points with normals) then Levenberg–Marquardt on its inliers.
+pub fn fit_cylinder(
+    points: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    params: &FitParams,
+) -> Option<(Cylinder, Score)> {
+    if points.len() < 6 || normals.len() != points.len() {
+        return None;
+    }
+    let mut rng = Pcg64::seed_from_u64(params.seed ^ 0x9e37);
+    let n = points.len();
+    let mut best: Option<(Cylinder, f64)> = None;
+    for _ in 0..params.iterations {
+        let (i, j) = (rng.random_range(0..n), rng.random_range(0..n));
+        let Some(c) = Cylinder::from_two(&points[i], &normals[i], &points[j], &normals[j]) else {
+            continue;
+        };
+        if c.radius > params.max_radius || c.radius < 0.003 {
+            continue;
+        }
+        let m = score(points.iter().map(|p| c.distance(p)), params.distance).msac;
+        if best.is_none_or(|b| m < b.1) {
+            best = Some((c, m));
+        }
+    }
+    let (c, _) = best?;
+    let c = refine_cylinder(points, &c, params);
+    let sc = score(points.iter().map(|p| c.distance(p)), params.distance);
+    Some((c, sc))
+}
+
+/// Levenberg–Marquardt on the geometric distance of the points within 3ε of `c`, over
+/// (point, axis, radius); the axis is renormalised and the point moved to the foot of the
+/// points' centroid after each step (the two gauge freedoms).
+pub fn refine_cylinder(points: &[Point3<f64>], c: &Cylinder, params: &FitParams) -> Cylinder {
+    let inl: Vec<&Point3<f64>> = points
+        .iter()
+        .filter(|p| c.distance(p).abs() <= 1.5 * params.distance)
+        .collect();
+    if inl.len() < 6 {
+        return *c;
+    }
+    let mut x = SVector::<f64, 7>::from_column_slice(&[
+        c.point.x, c.point.y, c.point.z, c.axis.x, c.axis.y, c.axis.z, c.radius,
+    ]);
+    lm(&mut x, 30, |x, jtj, jtr| {
+        let p0 = Vector3::new(x[0], x[1], x[2]);
+        let d = Vector3::new(x[3], x[4], x[5]).normalize();
+        let mut cost = 0.0;
+        for p in &inl {
+            let v = p.coords - p0;
+            let t = v.dot(&d);
+            let w = v - d * t;
+            let l = w.norm().max(1e-12);
+            let r = l - x[6];
+            let g = w / l;
+            let dd = -g * t;
+            let j =
+                SVector::<f64, 7>::from_column_slice(&[-g.x, -g.y, -g.z, dd.x, dd.y, dd.z, -1.0]);
+            *jtj += j * j.transpose();
+            *jtr += j * r;
+            cost += r * r;
+        }
+        cost
+    });
+    let axis = Vector3::new(x[3], x[4], x[5]).normalize();
+    let p0 = Vector3::new(x[0], x[1], x[2]);
+    let mean = inl.iter().map(|p| p.coords).sum::<Vector3<f64>>() / inl.len() as f64;
+    let foot = p0 + axis * (mean - p0).dot(&axis);
+    Cylinder {
+        point: Point3::from(foot),
+        axis,
+        radius: x[6].abs(),
+    }
+}
+
+/// A small dense Levenberg–Marquardt: `eval(x, JᵀJ, Jᵀr)` accumulates the normal equations and
+/// returns the cost Σr²; steps that lower the cost are taken and λ shrinks, others grow λ.
+fn lm<const N: usize>(
+    x: &mut SVector<f64, N>,
+    iters: usize,
+    mut eval: impl FnMut(&SVector<f64, N>, &mut SMatrix<f64, N, N>, &mut SVector<f64, N>) -> f64,
+) {
+    let mut lambda = 1e-3;
+    let (mut jtj, mut jtr) = (SMatrix::<f64, N, N>::zeros(), SVector::<f64, N>::zeros());
+    let mut cost = eval(x, &mut jtj, &mut jtr);
+    for _ in 0..iters {
+        let mut a = jtj;
+        for i in 0..N {
+            a[(i, i)] += lambda * (jtj[(i, i)] + 1e-12);
+        }
+        let Some(step) = a.cholesky().map(|c| c.solve(&(-jtr))) else {
+            break;
+        };
+        let cand = *x + step;
+        let (mut j2, mut r2) = (SMatrix::<f64, N, N>::zeros(), SVector::<f64, N>::zeros());
+        let c2 = eval(&cand, &mut j2, &mut r2);
+        if c2 < cost {
+            let done = (cost - c2) < 1e-12 * cost.max(1e-30);
+            *x = cand;
+            cost = c2;
+            jtj = j2;
+            jtr = r2;
+            lambda = (lambda * 0.3).max(1e-9);
+            if done {
+                break;
+            }
+        } else {
+            lambda *= 10.0;
+            if lambda > 1e8 {
+                break;
+            }
+        }
+    }
+}
+
+/// A plane of a box decomposition.
+#[derive(Debug, Clone, PartialEq)]
+pub struct PlanePatch {
+    /// The plane (normal toward the camera side is not guaranteed).
+    pub plane: Plane,
+    /// Centroid p_c of its inliers.
+    pub centroid: Point3<f64>,
+    /// Indices of its inliers in the input.
+    pub inliers: Vec<u32>,
+}
+
+/// Peels planes off by RANSAC + least squares until fewer than `rho` of the points remain (paper:
+/// ρ = 10 %) or a plane would take fewer than `min_points`, at most `max_planes` planes.
+pub fn peel_planes(
+    points: &[Point3<f64>],
+    rho: f64,
+    min_points: usize,
+    max_planes: usize,
+    params: &FitParams,
+) -> Vec<PlanePatch> {
+    let mut rng = Pcg64::seed_from_u64(params.seed ^ 0x51ab);
+    let mut left: Vec<u32> = (0..points.len() as u32).collect();
+    let stop = (rho * points.len() as f64).ceil() as usize;
+    let mut out = Vec::new();
+    while left.len() > stop.max(3) && out.len() < max_planes {
+        let n = left.len();
+        let mut best: Option<(Plane, usize)> = None;
+        for _ in 0..params.iterations {
+            let (a, b, c) = (
+                left[rng.random_range(0..n)],
+                left[rng.random_range(0..n)],
+                left[rng.random_range(0..n)],
+            );
+            let Some(pl) = Plane::from_points(
+                &points[a as usize],
+                &points[b as usize],
+                &points[c as usize],
+            ) else {
+                continue;
+            };
+            let k = left
+                .iter()
+                .filter(|&&i| pl.signed_distance(&points[i as usize]).abs() <= params.distance)
+                .count();
+            if best.as_ref().is_none_or(|b| k > b.1) {
+                best = Some((pl, k));
+            }
+        }
+        let Some((mut pl, _)) = best else { break };
+        let mut inl: Vec<u32> = left
+            .iter()
+            .copied()
+            .filter(|&i| pl.signed_distance(&points[i as usize]).abs() <= params.distance)
+            .collect();
+        if let Some((refit, _)) = Plane::fit(inl.iter().map(|&i| &points[i as usize])) {
+            let again: Vec<u32> = left
+                .iter()
+                .copied()
+                .filter(|&i| refit.signed_distance(&points[i as usize]).abs() <= params.distance)
+                .collect();
+            if again.len() >= inl.len() {
+                pl = refit;
+                inl = again;
+            }
+        }
+        if inl.len() < min_points {
+            break;
+        }
+        // Faces of a box meet at right angles: a plane that is neither perpendicular nor
+        // parallel (within 15°) to those found is not a face.
+        let (sin15, cos15) = (15f64.to_radians().sin(), 15f64.to_radians().cos());
+        if out.iter().any(|q: &PlanePatch| {
+            let c = q.plane.normal.dot(&pl.normal).abs();
+            c > sin15 && c < cos15
+        }) {
+            break;
+        }
+        let set: std::collections::HashSet<u32> = inl.iter().copied().collect();
+        left.retain(|i| !set.contains(i));
+        let centroid = Point3::from(
+            inl.iter()
+                .map(|&i| points[i as usize].coords)
+                .sum::<Vector3<f64>>()
+                / inl.len() as f64,
+        );
+        out.push(PlanePatch {
+            plane: pl,
+            centroid,
+            inliers: inl,
+        });
+    }
+    out
+}
+
+/// The distance from `p` to the surface of the finite cylinder `c` whose axial extent is
+/// [`lo`, `hi`] (side and both caps).
+pub fn finite_cylinder_distance(c: &Cylinder, lo: f64, hi: f64, p: &Point3<f64>) -> f64 {
+    let t = c.along(p);
+    let radial = c.distance(p) + c.radius;
+    let side = if t >= lo && t <= hi {
+        (radial - c.radius).abs()
+    } else {
+        f64::INFINITY
+    };
+    let cap = |z: f64| {
+        if radial <= c.radius {
+            (t - z).abs()
+        } else {
+            ((t - z).powi(2) + (radial - c.radius).powi(2)).sqrt()
+        }
+    };
+    side.min(cap(lo)).min(cap(hi))
+}
+
+/// MSAC score of a cylinder with its caps: the caps sit at the extremes of the side inliers'
+/// projections onto the axis.
+pub fn finite_cylinder_score(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> (Score, f64, f64) {
+    let t: Vec<f64> = points
+        .iter()
+        .filter(|p| c.distance(p).abs() <= eps)
+        .map(|p| c.along(p))
+        .collect();
+    if t.is_empty() {
+        return (score(std::iter::empty(), eps), 0.0, 0.0);
+    }
+    let (lo, hi) = t.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
+        (a.0.min(v), a.1.max(v))
+    });
+    (
+        score(
+            points
+                .iter()
+                .map(|p| finite_cylinder_distance(c, lo, hi, p)),
+            eps,
+        ),
+        lo,
+        hi,
+    )
+}
+
+/// MSAC score of a plane decomposition: each point's distance to its nearest plane.
+pub fn planes_score(points: &[Point3<f64>], planes: &[PlanePatch], eps: f64) -> Score {
+    score(
+        points.iter().map(|p| {
+            planes
+                .iter()
+                .map(|pl| pl.plane.signed_distance(p).abs())
+                .fold(f64::INFINITY, f64::min)
+        }),
+        eps,
+    )
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+    use rand_distr::{Distribution, Normal};
+
+    fn noisy(rng: &mut Pcg64, sd: f64) -> f64 {
+        Normal::new(0.0, sd).unwrap().sample(rng)
+    }
+
+    #[test]
+    fn sphere_under_kinect_like_noise() {
+        let mut rng = Pcg64::seed_from_u64(3);
+        let (c, r) = (Point3::new(0.4, 0.1, 0.05), 0.04);
+        // The half facing a camera at (−0.3, 0, 0.75), noise 1.5 mm along the view ray.
+        let cam = Point3::new(-0.3, 0.0, 0.75);
+        let mut pts = Vec::new();
+        while pts.len() < 1500 {
+            let d = Vector3::new(
+                noisy(&mut rng, 1.0),
+                noisy(&mut rng, 1.0),
+                noisy(&mut rng, 1.0),
+            )
+            .normalize();
+            let p = c + d * r;
+            if d.dot(&(cam - p).normalize()) > 0.2 {
+                pts.push(p + (cam - p).normalize() * noisy(&mut rng, 0.0015));
+            }
+        }
+        let (s, sc) = fit_sphere(&pts, &FitParams::default()).unwrap();
+        assert!((s.radius - r).abs() < 0.003, "radius {}", s.radius);
+        assert!((s.center - c).norm() < 0.004, "centre {}", s.center);
+        assert!(sc.inlier_ratio > 0.9);
+    }
+
+    #[test]
+    fn cylinder_under_kinect_like_noise() {
+        let mut rng = Pcg64::seed_from_u64(4);
+        let axis = Vector3::new(0.2, 0.1, 1.0).normalize();
+        let (c0, r) = (Point3::new(0.45, 0.0, 0.06), 0.035);
+        let u = any_perpendicular(&axis);
+        let v = axis.cross(&u);
+        let mut pts = Vec::new();
+        let mut nrm = Vec::new();
+        for _ in 0..2000 {
+            let th: f64 = rng.random_range(-1.8..1.8) + std::f64::consts::PI; // the half facing −x
+            let h: f64 = rng.random_range(-0.05..0.05);
+            let radial = u * th.cos() + v * th.sin();
+            let p = c0 + axis * h + radial * (r + noisy(&mut rng, 0.0015));
+            pts.push(p);
+            nrm.push(
+                (radial
+                    + Vector3::new(
+                        noisy(&mut rng, 0.05),
+                        noisy(&mut rng, 0.05),
+                        noisy(&mut rng, 0.05),
+                    ))
+                .normalize(),
+            );
+        }
+        let (c, sc) = fit_cylinder(&pts, &nrm, &FitParams::default()).unwrap();
+        assert!((c.radius - r).abs() < 0.003, "radius {}", c.radius);
+        let ang = c.axis.angle(&axis).min(c.axis.angle(&-axis)).to_degrees();
+        assert!(ang < 3.0, "axis {ang}°");
+        assert!(c.distance(&c0).abs() - r < 0.003 + 1e-9 || (c.distance(&c0) + r).abs() < 0.003);
+        assert!(sc.inlier_ratio > 0.8, "{sc:?}");
+    }
+
+    #[test]
+    fn peels_the_three_visible_faces_of_a_box() {
+        let mut pts = Vec::new();
+        let mut rng = Pcg64::seed_from_u64(5);
+        for _ in 0..900 {
+            let (a, b): (f64, f64) = (rng.random_range(-1.0..1.0), rng.random_range(-1.0..1.0));
+            pts.push(Point3::new(a * 0.05, b * 0.03, 0.1)); // top
+            pts.push(Point3::new(-0.05, a * 0.03, 0.05 + b * 0.05)); // front
+            pts.push(Point3::new(a * 0.05, -0.03, 0.05 + b * 0.05)); // side
+        }
+        let planes = peel_planes(&pts, 0.1, 30, 6, &FitParams::default());
+        assert_eq!(planes.len(), 3);
+        let sc = planes_score(&pts, &planes, 0.004);
+        assert!(sc.inlier_ratio > 0.99);
+    }
+}

@@ -1,0 +1,321 @@
+//! Shape primitives and grasps (paper §IV) against ground truth.
+use crate::common::{bin, shared_cloud};
+use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
+use primgrasp::pipeline::detect;
+use primgrasp_grasp::{GraspKind, Gripper};
+use primgrasp_segment::SegmentParams;
+use primgrasp_shape::classify::{Primitive, ShapeParams};
+use primgrasp_shape::variation::PrimitiveKind;
+use primgrasp_synth::{render, ObjectSpec, SceneSpec};
+
+fn truth_rotation(v: &[f64; 7]) -> UnitQuaternion<f64> {
+    UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5]))
+}
+
+#[test]
+fn fits_recover_true_parameters_under_kinect_noise() {
+    let spec = SceneSpec {
+        objects: vec![
+            ObjectSpec::Sphere {
+                position: [0.40, 0.22],
+                radius: 0.04,
+            },
+            ObjectSpec::Cylinder {
+                position: [0.50, 0.05],
+                radius: 0.035,
+                height: 0.13,
+                lying: false,
+                yaw_deg: 0.0,
+            },
+            ObjectSpec::Cylinder {
+                position: [0.38, -0.12],
+                radius: 0.03,
+                height: 0.14,
+                lying: true,
+                yaw_deg: 70.0,
+            },
+        ],
+        ..SceneSpec::default()
+    };
+    for seed in 0..3 {
+        let scan = render(&spec, seed).unwrap();
+        let labels = scan.cloud.label.clone().unwrap();
+        let (scene, det, _) = detect(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &SegmentParams::default(),
+            &ShapeParams::default(),
+            &Gripper::MICO,
+        )
+        .unwrap();
+        for t in &scan.truth.objects {
+            let k = scene
+                .objects
+                .iter()
+                .position(|o| {
+                    o.indices
+                        .iter()
+                        .filter(|&&i| labels[i as usize] == t.label)
+                        .count()
+                        * 2
+                        > o.indices.len()
+                })
+                .unwrap();
+            let (shape, _) = det[k].as_ref().unwrap();
+            let r = t.radius.unwrap();
+            match &shape.primitive {
+                Primitive::Sphere(s) => {
+                    assert_eq!(t.primitive, "sphere");
+                    assert!(
+                        (s.radius - r).abs() < 0.003,
+                        "seed {seed}: sphere radius {:.4} vs {r}",
+                        s.radius
+                    );
+                }
+                Primitive::Cylinder { cylinder, .. } => {
+                    assert_eq!(t.primitive, "cylinder");
+                    assert!(
+                        (cylinder.radius - r).abs() < 0.003,
+                        "seed {seed}: cylinder radius {:.4} vs {r}",
+                        cylinder.radius
+                    );
+                    let axis = truth_rotation(&t.base_from_object) * Vector3::z();
+                    let ang = cylinder
+                        .axis
+                        .angle(&axis)
+                        .min(cylinder.axis.angle(&-axis))
+                        .to_degrees();
+                    assert!(
+                        ang < 3.0,
+                        "seed {seed}: cylinder (lying {}) axis {ang:.2}° off",
+                        t.lying
+                    );
+                }
+                Primitive::Box { .. } => {
+                    panic!("seed {seed}: {} {} classified as a box", t.kind, t.id)
+                }
+            }
+        }
+    }
+}
+
+#[test]
+fn the_side_grasp_of_a_mug_is_opposite_its_handle() {
+    for yaw in [0.0, 60.0, 135.0, 200.0, 290.0] {
+        let spec = SceneSpec {
+            objects: vec![ObjectSpec::Mug {
+                position: [0.45, 0.0],
+                radius: 0.04,
+                height: 0.10,
+                handle: true,
+                yaw_deg: yaw,
+            }],
+            ..SceneSpec::default()
+        };
+        let scan = render(&spec, 2).unwrap();
+        let handle = Vector3::from(scan.truth.objects[0].handle_direction.unwrap());
+        let (_, det, _) = detect(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &SegmentParams::default(),
+            &ShapeParams::default(),
+            &Gripper::MICO,
+        )
+        .unwrap();
+        let (shape, grasps) = det[0].as_ref().unwrap();
+        assert_eq!(shape.kind, PrimitiveKind::Cylinder, "yaw {yaw}");
+        let Primitive::Cylinder { centroid, .. } = &shape.primitive else {
+            unreachable!()
+        };
+        // A handle seen edge-on from the camera may hide behind the body; where it is visible it
+        // must be found, and the side grasp must then be on the far side of it.
+        let side = grasps.iter().find(|g| g.kind == GraspKind::Side).unwrap();
+        let to_grasp = (side.g_p - centroid).xy().normalize();
+        let cos = to_grasp.dot(&handle.xy().normalize());
+        if side.label == "side-opposite-handle" {
+            assert!(cos < -0.9, "yaw {yaw}: grasp at cos {cos:.2} to the handle");
+        } else {
+            // The handle points away from the camera (behind the mug): not visible.
+            let view = (Point3::new(0.45, 0.0, 0.05)
+                - Point3::from(scan.base_from_camera.translation.vector))
+            .xy()
+            .normalize();
+            assert!(
+                handle.xy().normalize().dot(&view) > 0.5,
+                "yaw {yaw}: a visible handle was missed"
+            );
+        }
+    }
+}
+
+#[test]
+fn grasp_geometry_follows_tables_two_to_four() {
+    let spec = SceneSpec::builtin("default").unwrap();
+    let scan = render(&spec, 1).unwrap();
+    let g = Gripper::MICO;
+    let (scene, det, _) = detect(
+        &scan.cloud,
+        Some(&scan.base_from_camera),
+        &SegmentParams::default(),
+        &ShapeParams::default(),
+        &g,
+    )
+    .unwrap();
+    for (o, d) in scene.objects.iter().zip(&det) {
+        let (shape, grasps) = d.as_ref().unwrap();
+        assert!(!grasps.is_empty(), "object {} has grasps", o.id);
+        for gr in grasps {
+            let r = gr.base_from_tool.rotation;
+            let (x, z) = (r * Vector3::x(), r * Vector3::z());
+            // g1, g2 are Ω apart along the closing axis, centred on g'_p.
+            assert!(((gr.g1 - gr.g2).norm() - g.opening).abs() < 1e-9);
+            assert!((gr.g1 - gr.g2).normalize().dot(&x) > 0.999999);
+            // The tool origin is pad_depth behind g'_p along the approach.
+            assert!(
+                (gr.base_from_tool.translation.vector + z * g.pad_depth - gr.g_p_prime.coords)
+                    .norm()
+                    < 1e-9
+            );
+            match gr.kind {
+                GraspKind::Top | GraspKind::Pinch => {
+                    assert!(z.z < -0.999, "{:?} approaches from above", gr.kind)
+                }
+                GraspKind::Side => assert!(z.z.abs() < 0.2, "side approach is horizontal: {z}"),
+            }
+        }
+        if let Primitive::Sphere(s) = &shape.primitive {
+            let side = grasps.iter().find(|g| g.kind == GraspKind::Side).unwrap();
+            let yhat = primgrasp_grasp::toward_robot(&s.center);
+            assert!(
+                (side.g_p - (s.center + yhat * s.radius)).norm() < 1e-9,
+                "Table II side g_p"
+            );
+        }
+    }
+}
+
+#[test]
+fn eval_primitives_reaches_97_percent_with_fit_quality() {
+    let entries = primgrasp::eval::catalogue();
+    let trials = primgrasp::eval::run_primitives(
+        &entries,
+        1,
+        1,
+        &ShapeParams::default(),
+        std::path::Path::new("."),
+        |_, _| {},
+    );
+    let (table, acc) = primgrasp::eval::table_v(&entries, &trials);
+    assert_eq!(trials.len(), 158);
+    assert!(acc >= 97.0, "accuracy {acc:.1} %\n{table}");
+}
+
+#[test]
+fn pcl_mug_cylinder_matches_pcl_and_its_handle_is_found() {
+    let Some(p) = shared_cloud("table_scene_mug_stereo_textured.pcd") else {
+        return;
+    };
+    let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
+    let (scene, det, _) = detect(
+        &c,
+        None,
+        &SegmentParams::default(),
+        &ShapeParams::default(),
+        &Gripper::MICO,
+    )
+    .unwrap();
+    let (shape, grasps) = det[0].as_ref().unwrap();
+    let Primitive::Cylinder {
+        cylinder,
+        centroid,
+        protrusion,
+        ..
+    } = &shape.primitive
+    else {
+        panic!("the mug is a {:?}", shape.kind)
+    };
+    // PCL's tutorial: radius 0.0396 m.
+    assert!(
+        (cylinder.radius - 0.0396).abs() < 0.005,
+        "radius {}",
+        cylinder.radius
+    );
+    // Axis, camera frame: within 5° of PCL 1.13's fit of this cloud (the anchor's default run:
+    // (0.045, −0.823, −0.567)) and of the table normal. The tutorial's printed axis
+    // (0.205, −0.722, −0.661) is 14° from its own table normal; PCL 1.13 is 12° from it too.
+    let axis_cam = scene.base_from_camera.rotation.inverse() * cylinder.axis;
+    let pcl = Vector3::new(0.045, -0.823, -0.567).normalize();
+    let ang = axis_cam.angle(&pcl).min(axis_cam.angle(&-pcl)).to_degrees();
+    assert!(ang < 5.0, "axis {axis_cam} is {ang:.1}° from PCL 1.13's");
+    assert!(
+        cylinder.axis.angle(&Vector3::z()).to_degrees() < 5.0,
+        "upright"
+    );
+    let handle = protrusion.expect("the mug's handle is found");
+    let side = grasps
+        .iter()
+        .find(|g| g.label == "side-opposite-handle")
+        .expect("a side grasp opposite the handle");
+    assert!(
+        (side.g_p - centroid)
+            .xy()
+            .normalize()
+            .dot(&(handle.centroid - centroid).xy().normalize())
+            < -0.9
+    );
+}
+
+#[test]
+fn detect_json_extends_segment_json() {
+    let dir = crate::common::temp_dir("cli-detect");
+    let pcd = dir.join("scan.pcd");
+    let out = bin()
+        .args(["synth", "--builtin", "primitives", "--seed", "4", "--out"])
+        .arg(&pcd)
+        .output()
+        .unwrap();
+    assert!(out.status.success());
+    let pose = String::from_utf8_lossy(&out.stdout)
+        .lines()
+        .last()
+        .unwrap()
+        .trim_start_matches("camera pose: --camera-pose ")
+        .to_string();
+    let out = bin()
+        .arg("detect")
+        .arg(&pcd)
+        .args(["--camera-pose", &pose, "--json"])
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert!(j["support_plane"]["normal"].is_array());
+    let objects = j["objects"].as_array().unwrap();
+    assert_eq!(objects.len(), 4);
+    let mut kinds: Vec<&str> = objects
+        .iter()
+        .map(|o| o["primitive"].as_str().unwrap())
+        .collect();
+    kinds.sort();
+    assert_eq!(kinds, ["box", "cylinder", "cylinder", "sphere"]);
+    for o in objects {
+        assert!(o["delta"].is_number() && o["fit"].is_object());
+        for g in o["grasps"].as_array().unwrap() {
+            assert!(["top", "side", "pinch"].contains(&g["kind"].as_str().unwrap()));
+            let q: Vec<f64> = g["orientation_xyzw"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|v| v.as_f64().unwrap())
+                .collect();
+            assert!((q.iter().map(|v| v * v).sum::<f64>() - 1.0).abs() < 1e-9);
+            assert_eq!(g["pose"].as_array().unwrap().len(), 4);
+            assert_eq!(g["position"][0], g["pose"][0][3]);
+        }
+    }
+    assert!(j["timings_ms"]["detection"].is_number());
+}
