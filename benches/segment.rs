@@ -96,5 +96,48 @@ fn stages(c: &mut Criterion) {
     g.finish();
 }
 
-criterion_group!(benches, stages);
+/// Classification, fits and grasps per object (paper §IV), on the objects of each input.
+fn detection(c: &mut Criterion) {
+    let shape = primgrasp_shape::classify::ShapeParams::default();
+    let mut g = c.benchmark_group("detect");
+    g.sample_size(20)
+        .measurement_time(Duration::from_secs(3))
+        .warm_up_time(Duration::from_millis(500));
+    for (name, cloud, pose, _) in inputs() {
+        let scene = segment(&cloud, pose.as_ref(), &SegmentParams::default()).expect("segment");
+        let cam = Point3::from(scene.base_from_camera.translation.vector);
+        g.bench_with_input(
+            BenchmarkId::new("shape_and_grasps_all_objects", &name),
+            &(),
+            |b, _| {
+                b.iter(|| {
+                    for o in &scene.objects {
+                        if let Ok(s) = primgrasp_shape::classify::analyse(
+                            black_box(&o.points),
+                            &o.voxels,
+                            &cam,
+                            &shape,
+                        ) {
+                            black_box(primgrasp_grasp::grasps(&s, &primgrasp_grasp::Gripper::MICO));
+                        }
+                    }
+                })
+            },
+        );
+        g.bench_with_input(BenchmarkId::new("frame", &name), &(), |b, _| {
+            b.iter(|| {
+                primgrasp::pipeline::detect(
+                    black_box(&cloud),
+                    pose.as_ref(),
+                    &SegmentParams::default(),
+                    &shape,
+                    &primgrasp_grasp::Gripper::MICO,
+                )
+            })
+        });
+    }
+    g.finish();
+}
+
+criterion_group!(benches, stages, detection);
 criterion_main!(benches);

@@ -319,3 +319,45 @@ fn detect_json_extends_segment_json() {
     }
     assert!(j["timings_ms"]["detection"].is_number());
 }
+
+/// mOSD objects and the primitive detection gives them at the default settings, by scene and
+/// cluster size (the clusters' order is largest first). `Some(kind)` is asserted; the comments
+/// say which are wrong and why.
+#[test]
+fn mosd_primitives_pinned() {
+    use PrimitiveKind::{Box as B, Cylinder as C, Sphere as S};
+    let want: &[(&str, &[PrimitiveKind])] = &[
+        // Boxes subset: both boxes are boxes.
+        ("learn10.pcd", &[B, B]),
+        // Cylindric subset. learn33: the bowl (0) is called a box: its wide flat rim and
+        // inside outweigh the curved side; the pot (1) and the tin (3) are wider than Ω/2 and
+        // get pinch grasps; the mugs (2, 4) are cylinders; object 5 is called a sphere. Known
+        // misses: 0 and 5.
+        ("learn33.pcd", &[B, C, C, C, C, S]),
+        // learn44: the cookie tin (0), seen mostly from its flat top, is called a box (a miss);
+        // the Pringles can and the mug are cylinders.
+        ("learn44.pcd", &[B, C, C]),
+        // test31 / test38: cluster 0 joins two touching or stacked objects (segmentation's known
+        // misses), and the merged shape is a box; the other is a cylinder.
+        ("test31.pcd", &[B, C]),
+        ("test38.pcd", &[B, C]),
+    ];
+    for (name, kinds) in want {
+        let Some(p) = shared_cloud(name) else { return };
+        let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
+        let (_, det, _) = detect(
+            &c,
+            None,
+            &SegmentParams::default(),
+            &ShapeParams::default(),
+            &Gripper::MICO,
+        )
+        .unwrap();
+        let got: Vec<Option<PrimitiveKind>> = det
+            .iter()
+            .map(|d| d.as_ref().ok().map(|(s, _)| s.kind))
+            .collect();
+        let want: Vec<Option<PrimitiveKind>> = kinds.iter().map(|k| Some(*k)).collect();
+        assert_eq!(got, want, "{name}");
+    }
+}

@@ -15,6 +15,8 @@ use std::time::Instant;
 pub enum Target {
     /// Cloud loading and segmentation (paper §III).
     Segment,
+    /// Segmentation plus shape primitives and grasps (paper §IV).
+    Detect,
 }
 
 /// `primgrasp bench` arguments.
@@ -58,7 +60,10 @@ pub struct BenchRow {
     pub clustering_ms: f64,
     /// See `plane_ms`.
     pub filtering_ms: f64,
-    /// Median segmentation total (load excluded), ms.
+    /// Median shape analysis and grasps, all objects, ms (`detect` only; 0 for `segment`).
+    #[serde(default)]
+    pub detection_ms: f64,
+    /// Median total (load excluded), ms.
     pub total_ms: f64,
     /// Peak resident memory of the process, MB.
     pub peak_rss_mb: f64,
@@ -97,7 +102,7 @@ fn peak_rss_mb() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-fn run_child(input: &str, runs: usize) -> Result<BenchRow> {
+fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
     let (cloud, pose, synthetic) = if input == "synthetic" {
         let scan = render(&SceneSpec::builtin("default")?, 1)?;
         (scan.cloud, Some(scan.base_from_camera), true)
@@ -109,7 +114,10 @@ fn run_child(input: &str, runs: usize) -> Result<BenchRow> {
         )
     };
     let params = SegmentParams::default();
+    let shape = primgrasp_shape::classify::ShapeParams::default();
+    let gripper = primgrasp_grasp::Gripper::MICO;
     let mut load = Vec::new();
+    let mut det_ms = Vec::new();
     let mut t: Vec<Timings> = Vec::new();
     let mut objects = 0;
     for i in 0..=runs {
@@ -121,11 +129,25 @@ fn run_child(input: &str, runs: usize) -> Result<BenchRow> {
             std::hint::black_box(&c);
             s.elapsed().as_secs_f64() * 1e3
         };
-        let scene = segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?;
+        let (scene, d) = match target {
+            Target::Segment => (
+                segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?,
+                0.0,
+            ),
+            Target::Detect => {
+                let (s, _, d) =
+                    crate::pipeline::detect(&cloud, pose.as_ref(), &params, &shape, &gripper)
+                        .with_context(|| input.to_string())?;
+                (s, d)
+            }
+        };
         objects = scene.objects.len();
         if i > 0 {
             load.push(l);
-            t.push(scene.timings);
+            det_ms.push(d);
+            let mut tt = scene.timings;
+            tt.total += d;
+            t.push(tt);
         }
     }
     let m = |f: fn(&Timings) -> f64| median(&t.iter().map(f).collect::<Vec<_>>());
@@ -139,6 +161,7 @@ fn run_child(input: &str, runs: usize) -> Result<BenchRow> {
         prism_ms: m(|t| t.prism),
         clustering_ms: m(|t| t.clustering),
         filtering_ms: m(|t| t.filtering),
+        detection_ms: median(&det_ms),
         total_ms: m(|t| t.total),
         peak_rss_mb: peak_rss_mb(),
     })
@@ -151,7 +174,10 @@ pub fn run(a: BenchArgs) -> Result<()> {
     }
     if a.child {
         let input = a.inputs.first().context("--child needs one input")?;
-        println!("{}", serde_json::to_string(&run_child(input, a.runs)?)?);
+        println!(
+            "{}",
+            serde_json::to_string(&run_child(input, a.runs, a.target)?)?
+        );
         return Ok(());
     }
     let mut inputs = a.inputs.clone();
@@ -164,20 +190,24 @@ pub fn run(a: BenchArgs) -> Result<()> {
         inputs.extend(shared.into_iter().map(|p| p.display().to_string()));
     }
     let exe = std::env::current_exe()?;
+    let target = match a.target {
+        Target::Segment => "segment",
+        Target::Detect => "detect",
+    };
     if !a.json {
         println!(
-            "segmentation, median of {} runs, 1 thread (ms; load excluded from total)",
+            "{target}, median of {} runs, 1 thread (ms; load excluded from total)",
             a.runs
         );
-        println!("| input | points | objects | load | plane | prism | clusters | ROR+MLS | total | peak RSS (MB) |");
-        println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        println!("| input | points | objects | load | plane | prism | clusters | ROR+MLS | detection | total | peak RSS (MB) |");
+        println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     }
     let mut totals = Vec::new();
     for input in &inputs {
         let out = std::process::Command::new(&exe)
             .args([
                 "bench",
-                "segment",
+                target,
                 input,
                 "--child",
                 "--runs",
@@ -198,7 +228,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 .file_stem()
                 .map_or(row.input.clone(), |s| s.to_string_lossy().into_owned());
             println!(
-                "| {name} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.1}** | {:.0} |",
+                "| {name} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.1}** | {:.0} |",
                 row.points,
                 row.objects,
                 row.load_ms,
@@ -206,6 +236,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
                 row.prism_ms,
                 row.clustering_ms,
                 row.filtering_ms,
+                row.detection_ms,
                 row.total_ms,
                 row.peak_rss_mb
             );

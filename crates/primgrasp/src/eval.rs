@@ -298,7 +298,7 @@ fn classify_view(
         return (None, f64::NAN);
     };
     let cam = nalgebra::Point3::from(scan.base_from_camera.translation.vector);
-    match primgrasp_shape::classify::analyse(&o.points, &cam, params) {
+    match primgrasp_shape::classify::analyse(&o.points, &o.voxels, &cam, params) {
         Ok(s) => (Some(s.kind), s.delta),
         Err(_) => (None, f64::NAN),
     }

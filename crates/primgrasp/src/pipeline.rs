@@ -26,7 +26,7 @@ pub fn detect(
         .objects
         .iter()
         .map(|o| {
-            let s = analyse(&o.points, &camera, shape)?;
+            let s = analyse(&o.points, &o.voxels, &camera, shape)?;
             let g = primgrasp_grasp::grasps(&s, gripper);
             Ok((s, g))
         })

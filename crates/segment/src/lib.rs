@@ -214,6 +214,9 @@ pub struct ObjectCloud {
     pub raw_points: Vec<Point3<f64>>,
     /// The filtered and smoothed points (voxel grid, ROR, MLS), base frame.
     pub points: Vec<Point3<f64>>,
+    /// The voxel centroids that survived outlier removal, before MLS, base frame: the same
+    /// sampling as `points` without the smoothing, whose edges stay sharp.
+    pub voxels: Vec<Point3<f64>>,
     /// Centroid of `raw_points`, base frame.
     pub centroid: Point3<f64>,
     /// Upright bounding box of `raw_points`, from the table up.
@@ -463,6 +466,13 @@ pub fn segment(
             params.ror_min_neighbors,
             params.mls.as_ref(),
         );
+        let voxels: Vec<Point3<f64>> = grid
+            .centroids
+            .iter()
+            .zip(&keep)
+            .filter(|(_, k)| **k)
+            .map(|(p, _)| *p)
+            .collect();
         let mut indices = Vec::with_capacity(members.len());
         let mut raw_points = Vec::with_capacity(members.len());
         for (m, &k) in members.iter().enumerate() {
@@ -492,6 +502,7 @@ pub fn segment(
             indices,
             raw_points,
             points,
+            voxels,
             centroid,
             bounds,
         });

@@ -167,8 +167,11 @@ pub enum Unclassifiable {
     NonFinite(usize),
 }
 
-/// Analyses one object's (filtered) points in the base frame; `camera` is the sensor position.
+/// Analyses one object in the base frame: σ and Δ on `smoothed` (the paper's MLS output), the
+/// fits on `points` (the same sampling before smoothing, whose edges MLS has not rounded; pass
+/// the smoothed points twice to fit those). `camera` is the sensor position.
 pub fn analyse(
+    smoothed: &[Point3<f64>],
     points: &[Point3<f64>],
     camera: &Point3<f64>,
     params: &ShapeParams,
@@ -196,7 +199,14 @@ pub fn analyse(
             spread_mm: eig.values[1].max(0.0).sqrt() * 1e3,
         });
     }
-    let sigma = surface_variation(points, &params.variation);
+    let sigma = surface_variation(
+        if smoothed.len() >= 3 {
+            smoothed
+        } else {
+            points
+        },
+        &params.variation,
+    );
     let d = delta(&sigma, &params.variation).unwrap_or(1.0);
     let proposal = params.table.classify(d);
     let nrm = normals(points, params.normal_radius, camera);
@@ -399,27 +409,27 @@ mod tests {
             .map(|i| Point3::new(i as f64 * 0.01, 0.0, 0.0))
             .collect();
         assert_eq!(
-            analyse(&few, &cam, &p).unwrap_err().to_string(),
+            analyse(&few, &few, &cam, &p).unwrap_err().to_string(),
             "unclassifiable: 10 points, fewer than the 30 needed"
         );
         let line: Vec<Point3<f64>> = (0..100)
             .map(|i| Point3::new(i as f64 * 0.001, 0.0, 0.0))
             .collect();
-        assert!(analyse(&line, &cam, &p)
+        assert!(analyse(&line, &line, &cam, &p)
             .unwrap_err()
             .to_string()
             .contains("collinear"));
         let mut nan = line.clone();
         nan[3].x = f64::NAN;
         assert_eq!(
-            analyse(&nan, &cam, &p).unwrap_err(),
+            analyse(&nan, &nan, &cam, &p).unwrap_err(),
             Unclassifiable::NonFinite(1)
         );
         // A flat sheet is a box: a single plane.
         let sheet: Vec<Point3<f64>> = (0..400)
             .map(|i| Point3::new((i % 20) as f64 * 0.004, (i / 20) as f64 * 0.004, 0.0))
             .collect();
-        let s = analyse(&sheet, &cam, &p).unwrap();
+        let s = analyse(&sheet, &sheet, &cam, &p).unwrap();
         assert_eq!(s.kind, PrimitiveKind::Box);
     }
 }
