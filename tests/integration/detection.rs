@@ -211,6 +211,49 @@ fn eval_primitives_reaches_97_percent_with_fit_quality() {
 }
 
 #[test]
+fn learn33_mugs_show_no_handle_and_are_grasped_from_the_camera_side() {
+    // Both mugs' handles face away from the camera in this frame (checked on the RGB image):
+    // no protrusion may be invented, and the side grasp, toward the robot (the estimated
+    // frame's foot point, below the camera), is on the side away from the hidden handle.
+    let Some(p) = shared_cloud("learn33.pcd") else {
+        return;
+    };
+    let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
+    let (scene, det, _) = detect(
+        &c,
+        None,
+        &SegmentParams::default(),
+        &ShapeParams::default(),
+        &Gripper::MICO,
+    )
+    .unwrap();
+    let cam = Point3::from(scene.base_from_camera.translation.vector);
+    for id in [2, 4] {
+        let (shape, grasps) = det[id].as_ref().unwrap();
+        let Primitive::Cylinder {
+            centroid,
+            protrusion,
+            cylinder,
+            ..
+        } = &shape.primitive
+        else {
+            panic!("mug {id} is a {:?}", shape.kind)
+        };
+        assert!(protrusion.is_none(), "mug {id}: no visible handle");
+        assert!(
+            (cylinder.radius - 0.037).abs() < 0.005,
+            "mug {id}: radius {}",
+            cylinder.radius
+        );
+        let side = grasps.iter().find(|g| g.label == "side").unwrap();
+        assert!(
+            (side.g_p - centroid).xy().dot(&(cam - centroid).xy()) > 0.0,
+            "mug {id}: grasped from the camera side"
+        );
+    }
+}
+
+#[test]
 fn pcl_mug_cylinder_matches_pcl_and_its_handle_is_found() {
     let Some(p) = shared_cloud("table_scene_mug_stereo_textured.pcd") else {
         return;
@@ -325,17 +368,19 @@ fn detect_json_extends_segment_json() {
 /// say which are wrong and why.
 #[test]
 fn mosd_primitives_pinned() {
-    use PrimitiveKind::{Box as B, Cylinder as C, Sphere as S};
+    use PrimitiveKind::{Box as B, Cylinder as C};
     let want: &[(&str, &[PrimitiveKind])] = &[
         // Boxes subset: both boxes are boxes.
         ("learn10.pcd", &[B, B]),
-        // Cylindric subset. learn33: the bowl (0) is called a box: its wide flat rim and
-        // inside outweigh the curved side; the pot (1) and the tin (3) are wider than Ω/2 and
-        // get pinch grasps; the mugs (2, 4) are cylinders; object 5 is called a sphere. Known
-        // misses: 0 and 5.
-        ("learn33.pcd", &[B, C, C, C, C, S]),
-        // learn44: the cookie tin (0), seen mostly from its flat top, is called a box (a miss);
-        // the Pringles can and the mug are cylinders.
+        // Cylindric subset. learn33: the bowl (0) is called a box, its wide flat rim and inside
+        // outweighing the curved side (a miss); the pot (1) and the tin, seen in two pieces
+        // split by occlusion (3, 5), are wider than Ω/2 and get pinch grasps; the mugs (2, 4),
+        // whose handles face away from the camera, are cylinders.
+        ("learn33.pcd", &[B, C, C, C, C, C]),
+        // learn44: the cookie tin (0) is called a box (a miss): the cylinder fit is right
+        // (r 0.097 m, axis vertical) but its lid, 2° off square and embossed, falls outside
+        // ε = 4 mm of the cap, where a free plane takes it; the Pringles can and the mug are
+        // cylinders.
         ("learn44.pcd", &[B, C, C]),
         // test31 / test38: cluster 0 joins two touching or stacked objects (segmentation's known
         // misses), and the merged shape is a box; the other is a cylinder.

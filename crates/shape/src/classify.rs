@@ -221,7 +221,7 @@ pub fn analyse(
         outward * 2 > points.len()
     });
     // The cylinder is scored with its caps: a can shows its top or end as well as its side.
-    let cylinder = fit_cylinder(points, &nrm, &params.fit).map(|(c, _)| {
+    let cylinder = fit_cylinder(points, &nrm, Some(&Vector3::z()), &params.fit).map(|(c, _)| {
         let (sc, _, _) = finite_cylinder_score(points, &c, params.fit.distance);
         (c, sc)
     });

@@ -13,8 +13,13 @@ use rand_pcg::Pcg64;
 pub struct FitParams {
     /// Inlier distance ε, m (PCL reference: 0.005).
     pub distance: f64,
-    /// RANSAC hypotheses.
+    /// Most RANSAC hypotheses; fewer are drawn once PCL's stopping rule (p = `probability` of
+    /// having drawn one all-inlier sample, at the best inlier ratio so far) is met.
     pub iterations: usize,
+    /// RANSAC's confidence (PCL: 0.99).
+    pub probability: f64,
+    /// Hypotheses are scored on at most this many points (the final score uses all).
+    pub score_sample: usize,
     /// Largest sphere or cylinder radius accepted, m (PCL reference: 0.15).
     pub max_radius: f64,
     /// Seed.
@@ -26,6 +31,8 @@ impl Default for FitParams {
         Self {
             distance: 0.004,
             iterations: 300,
+            probability: 0.99,
+            score_sample: 1000,
             max_radius: 0.15,
             seed: 7,
         }
@@ -61,6 +68,38 @@ pub struct Score {
     pub rms: f64,
     /// MSAC cost: mean of min(d², ε²), m².
     pub msac: f64,
+}
+
+/// RANSAC bookkeeping: a fixed scoring subsample and PCL's adaptive iteration count.
+struct Ransac {
+    sample: Vec<usize>,
+    needed: f64,
+    min_iterations: usize,
+}
+
+impl Ransac {
+    fn new(n: usize, params: &FitParams, rng: &mut Pcg64) -> Self {
+        let sample = if n <= params.score_sample {
+            (0..n).collect()
+        } else {
+            (0..params.score_sample)
+                .map(|_| rng.random_range(0..n))
+                .collect()
+        };
+        Self {
+            sample,
+            needed: params.iterations as f64,
+            min_iterations: 20,
+        }
+    }
+    /// Updates the iteration count from a new best inlier ratio `w` for a model of `m` points.
+    fn improved(&mut self, w: f64, m: i32, params: &FitParams) {
+        let miss = (1.0 - w.powi(m)).clamp(f64::EPSILON, 1.0 - f64::EPSILON);
+        self.needed = ((1.0 - params.probability).ln() / miss.ln()).min(params.iterations as f64);
+    }
+    fn done(&self, it: usize) -> bool {
+        it >= self.min_iterations && it as f64 >= self.needed
+    }
 }
 
 fn score(dist: impl Iterator<Item = f64>, eps: f64) -> Score {
@@ -129,6 +168,34 @@ impl Cylinder {
     pub fn along(&self, p: &Point3<f64>) -> f64 {
         (p - self.point).dot(&self.axis)
     }
+    /// The cylinder with axis `axis` (unit) whose circle passes through the three points'
+    /// projections onto the plane across the axis.
+    pub fn from_three_across(
+        a: &Point3<f64>,
+        b: &Point3<f64>,
+        c: &Point3<f64>,
+        axis: &Vector3<f64>,
+    ) -> Option<Self> {
+        let u = any_perpendicular(axis);
+        let v = axis.cross(&u);
+        let q = |p: &Point3<f64>| (p.coords.dot(&u), p.coords.dot(&v));
+        let ((ax, ay), (bx, by), (cx, cy)) = (q(a), q(b), q(c));
+        let d = 2.0 * (ax * (by - cy) + bx * (cy - ay) + cx * (ay - by));
+        if d.abs() < 1e-12 {
+            return None;
+        }
+        let (a2, b2, c2) = (ax * ax + ay * ay, bx * bx + by * by, cx * cx + cy * cy);
+        let ux = (a2 * (by - cy) + b2 * (cy - ay) + c2 * (ay - by)) / d;
+        let uy = (a2 * (cx - bx) + b2 * (ax - cx) + c2 * (bx - ax)) / d;
+        let r = ((ax - ux).powi(2) + (ay - uy).powi(2)).sqrt();
+        let centre = u * ux + v * uy + axis * a.coords.dot(axis);
+        Some(Cylinder {
+            point: Point3::from(centre),
+            axis: *axis,
+            radius: r,
+        })
+    }
+
     /// The cylinder through two points with their surface normals (PCL's hypothesis): the axis
     /// is n1 × n2, the centre where the two normal lines meet in the plane across the axis.
     pub fn from_two(
@@ -173,7 +240,11 @@ pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere,
     let mut rng = Pcg64::seed_from_u64(params.seed);
     let n = points.len();
     let mut best: Option<(Sphere, f64)> = None;
-    for _ in 0..params.iterations {
+    let mut rs = Ransac::new(n, params, &mut rng);
+    for it in 0..params.iterations {
+        if rs.done(it) {
+            break;
+        }
         let i: [usize; 4] = [
             rng.random_range(0..n),
             rng.random_range(0..n),
@@ -188,9 +259,13 @@ pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere,
         if s.radius > params.max_radius {
             continue;
         }
-        let m = score(points.iter().map(|p| s.distance(p)), params.distance).msac;
-        if best.is_none_or(|b| m < b.1) {
-            best = Some((s, m));
+        let sc = score(
+            rs.sample.iter().map(|&k| s.distance(&points[k])),
+            params.distance,
+        );
+        if best.is_none_or(|b| sc.msac < b.1) {
+            best = Some((s, sc.msac));
+            rs.improved(sc.inlier_ratio, 4, params);
         }
     }
     let (mut s, _) = best?;
@@ -222,10 +297,14 @@ pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere,
     Some((s, sc))
 }
 
-/// Cylinder by RANSAC (two points with normals) then Levenberg–Marquardt on its inliers.
+/// Cylinder by RANSAC then Levenberg–Marquardt on its inliers. Hypotheses come from two
+/// points with their normals (PCL's), and, when `up` is given, every other one from three
+/// points' circle across `up` (an upright cylinder, the common case on a table, whose side
+/// may show only a thin band under a wide flat top).
 pub fn fit_cylinder(
     points: &[Point3<f64>],
     normals: &[Vector3<f64>],
+    up: Option<&Vector3<f64>>,
     params: &FitParams,
 ) -> Option<(Cylinder, Score)> {
     if points.len() < 6 || normals.len() != points.len() {
@@ -234,17 +313,43 @@ pub fn fit_cylinder(
     let mut rng = Pcg64::seed_from_u64(params.seed ^ 0x9e37);
     let n = points.len();
     let mut best: Option<(Cylinder, f64)> = None;
-    for _ in 0..params.iterations {
+    let mut rs = Ransac::new(n, params, &mut rng);
+    // Candidates for an upright side: points whose normal is within 30° of horizontal.
+    let side: Vec<usize> = match up {
+        Some(u) => (0..n)
+            .filter(|&k| normals[k].dot(u).abs() < 0.5 && normals[k].norm() > 0.5)
+            .collect(),
+        None => Vec::new(),
+    };
+    for it in 0..params.iterations {
+        if rs.done(it) {
+            break;
+        }
         let (i, j) = (rng.random_range(0..n), rng.random_range(0..n));
-        let Some(c) = Cylinder::from_two(&points[i], &normals[i], &points[j], &normals[j]) else {
+        let hyp = match up {
+            Some(u) if it % 2 == 1 && side.len() >= 3 => {
+                let m = side.len();
+                let (a, b, c) = (
+                    side[rng.random_range(0..m)],
+                    side[rng.random_range(0..m)],
+                    side[rng.random_range(0..m)],
+                );
+                Cylinder::from_three_across(&points[a], &points[b], &points[c], u)
+            }
+            _ => Cylinder::from_two(&points[i], &normals[i], &points[j], &normals[j]),
+        };
+        let Some(c) = hyp else {
             continue;
         };
         if c.radius > params.max_radius || c.radius < 0.003 {
             continue;
         }
-        let m = score(points.iter().map(|p| c.distance(p)), params.distance).msac;
-        if best.is_none_or(|b| m < b.1) {
-            best = Some((c, m));
+        // Ranked as a finite cylinder, caps included: a wide, short can shows mostly its top.
+        let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
+        let (sc, _, _) = finite_cylinder_score(&sample, &c, params.distance);
+        if best.is_none_or(|b| sc.msac < b.1) {
+            best = Some((c, sc.msac));
+            rs.improved(sc.inlier_ratio, 2, params);
         }
     }
     let (c, _) = best?;
@@ -365,7 +470,11 @@ pub fn peel_planes(
     while left.len() > stop.max(3) && out.len() < max_planes {
         let n = left.len();
         let mut best: Option<(Plane, usize)> = None;
-        for _ in 0..params.iterations {
+        let mut rs = Ransac::new(n, params, &mut rng);
+        for it in 0..params.iterations {
+            if rs.done(it) {
+                break;
+            }
             let (a, b, c) = (
                 left[rng.random_range(0..n)],
                 left[rng.random_range(0..n)],
@@ -378,11 +487,15 @@ pub fn peel_planes(
             ) else {
                 continue;
             };
-            let k = left
+            let k = rs
+                .sample
                 .iter()
-                .filter(|&&i| pl.signed_distance(&points[i as usize]).abs() <= params.distance)
+                .filter(|&&j| {
+                    pl.signed_distance(&points[left[j] as usize]).abs() <= params.distance
+                })
                 .count();
             if best.as_ref().is_none_or(|b| k > b.1) {
+                rs.improved(k as f64 / rs.sample.len() as f64, 3, params);
                 best = Some((pl, k));
             }
         }
@@ -550,7 +663,7 @@ mod tests {
                 .normalize(),
             );
         }
-        let (c, sc) = fit_cylinder(&pts, &nrm, &FitParams::default()).unwrap();
+        let (c, sc) = fit_cylinder(&pts, &nrm, None, &FitParams::default()).unwrap();
         assert!((c.radius - r).abs() < 0.003, "radius {}", c.radius);
         let ang = c.axis.angle(&axis).min(c.axis.angle(&-axis)).to_degrees();
         assert!(ang < 3.0, "axis {ang}°");
