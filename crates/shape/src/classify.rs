@@ -14,7 +14,7 @@ use crate::fit::{
     FitParams, PlanePatch, Score, Sphere,
 };
 use crate::variation::{
-    delta, normals, surface_variation, Neighbourhood, PrimitiveKind, TableOne, VariationParams,
+    delta, normals, surface_variation_at, Neighbourhood, PrimitiveKind, TableOne, VariationParams,
     Weighting,
 };
 use nalgebra::{Point3, Vector3};
@@ -42,7 +42,8 @@ pub struct ShapeParams {
     pub fit: FitParams,
     /// Radius of the normals for the cylinder hypothesis, m (default 0.015).
     pub normal_radius: f64,
-    /// Relative MSAC margin within which Δ's proposal decides (default 0.15).
+    /// Relative MSAC margin within which Δ's proposal decides (default 0.25; on `eval primitives
+    /// --runs 3`: 0.15 → 96.8 %, 0.25 → 98.1 %, 0.4 → 98.0 %).
     pub tie: f64,
     /// Plane peeling stops when fewer than this fraction remain (paper's ρ = 0.10).
     pub rho: f64,
@@ -54,6 +55,10 @@ pub struct ShapeParams {
     pub protrusion_min_fraction: f64,
     /// Fewest points an object needs to be analysed (default 30).
     pub min_points: usize,
+    /// σ is evaluated at this many evenly spaced points to estimate Δ, a fraction (binomial
+    /// error ≤ 2.5 % at 400), their neighbourhoods drawn from all points; 0 evaluates every
+    /// point, as the paper (default 400).
+    pub delta_sample: usize,
 }
 
 impl Default for ShapeParams {
@@ -69,12 +74,13 @@ impl Default for ShapeParams {
             classifier: Classifier::FitQuality,
             fit: FitParams::default(),
             normal_radius: 0.015,
-            tie: 0.15,
+            tie: 0.25,
             rho: 0.10,
             upright_deg: 45.0,
             protrusion_band: 0.008,
             protrusion_min_fraction: 0.04,
             min_points: 30,
+            delta_sample: 400,
         }
     }
 }
@@ -199,14 +205,20 @@ pub fn analyse(
             spread_mm: eig.values[1].max(0.0).sqrt() * 1e3,
         });
     }
-    let sigma = surface_variation(
-        if smoothed.len() >= 3 {
-            smoothed
-        } else {
-            points
-        },
-        &params.variation,
-    );
+    let sig_pts = if smoothed.len() >= 3 {
+        smoothed
+    } else {
+        points
+    };
+    let n = sig_pts.len();
+    let queries: Vec<usize> = if params.delta_sample == 0 || n <= params.delta_sample {
+        (0..n).collect()
+    } else {
+        (0..params.delta_sample)
+            .map(|k| k * n / params.delta_sample)
+            .collect()
+    };
+    let sigma = surface_variation_at(sig_pts, &queries, &params.variation);
     let d = delta(&sigma, &params.variation).unwrap_or(1.0);
     let proposal = params.table.classify(d);
     let nrm = normals(points, params.normal_radius, camera);

@@ -16,7 +16,8 @@ pub struct FitParams {
     /// Most RANSAC hypotheses; fewer are drawn once PCL's stopping rule (p = `probability` of
     /// having drawn one all-inlier sample, at the best inlier ratio so far) is met.
     pub iterations: usize,
-    /// RANSAC's confidence (PCL: 0.99).
+    /// RANSAC's confidence (PCL: 0.99; 0.9999 here: on `eval primitives --runs 3`, 0.99 gives
+    /// 96.5 % and 0.9999 gives 97.5 %, the sphere and cylinder fits needing the extra draws).
     pub probability: f64,
     /// Hypotheses are scored on at most this many points (the final score uses all).
     pub score_sample: usize,
@@ -31,7 +32,7 @@ impl Default for FitParams {
         Self {
             distance: 0.004,
             iterations: 300,
-            probability: 0.99,
+            probability: 0.9999,
             score_sample: 1000,
             max_radius: 0.15,
             seed: 7,

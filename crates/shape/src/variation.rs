@@ -104,6 +104,17 @@ impl TableOne {
 
 /// σ for every point; NaN where the neighbourhood has fewer than 3 points or no spread.
 pub fn surface_variation(points: &[Point3<f64>], params: &VariationParams) -> Vec<f64> {
+    let all: Vec<usize> = (0..points.len()).collect();
+    surface_variation_at(points, &all, params)
+}
+
+/// σ at the points `queries` (indices into `points`), their neighbourhoods taken from all of
+/// `points`.
+pub fn surface_variation_at(
+    points: &[Point3<f64>],
+    queries: &[usize],
+    params: &VariationParams,
+) -> Vec<f64> {
     let mut nb: Vec<usize> = Vec::new();
     let mut knn: Vec<(usize, f64)> = Vec::new();
     let sigma_of = |p: &Point3<f64>, nb: &[usize]| -> f64 {
@@ -136,9 +147,10 @@ pub fn surface_variation(points: &[Point3<f64>], params: &VariationParams) -> Ve
     match params.neighbourhood {
         Neighbourhood::Radius(r) => {
             let g = CellGrid::new(points, r);
-            points
+            queries
                 .iter()
-                .map(|p| {
+                .map(|&q| {
+                    let p = &points[q];
                     g.within(p, &mut nb);
                     sigma_of(p, &nb)
                 })
@@ -146,9 +158,10 @@ pub fn surface_variation(points: &[Point3<f64>], params: &VariationParams) -> Ve
         }
         Neighbourhood::Knn(k) => {
             let t = KdTree::new(points);
-            points
+            queries
                 .iter()
-                .map(|p| {
+                .map(|&q| {
+                    let p = &points[q];
                     t.nearest_n(p, k, &mut knn);
                     nb.clear();
                     nb.extend(knn.iter().map(|x| x.0));
