@@ -240,6 +240,9 @@ pub struct Trial {
     pub got: Option<PrimitiveKind>,
     /// Δ.
     pub delta: f64,
+    /// When the class is right: for each detected grasp with a label the analytic grasps also
+    /// have, the distance between the two g_p, m.
+    pub grasp_errors: Vec<f64>,
 }
 
 /// Renders, segments and classifies every entry in every pose, `runs` times with different
@@ -265,12 +268,16 @@ pub fn run_primitives(
                     objects: vec![object(e, pose, [0.45 + jitter[0], jitter[1]], mesh_dir)],
                     ..Default::default()
                 };
-                let (got, delta) = classify_view(&spec, noise_seed, params);
+                let (got, delta, mut grasp_errors) = classify_view(&spec, noise_seed, params);
+                if got.is_none_or(|g| g != e.class) {
+                    grasp_errors.clear();
+                }
                 out.push(Trial {
                     entry: ei,
                     pose,
                     got,
                     delta,
+                    grasp_errors,
                 });
                 progress(out.len(), total);
             }
@@ -283,25 +290,174 @@ fn classify_view(
     spec: &primgrasp_synth::SceneSpec,
     seed: u64,
     params: &primgrasp_shape::classify::ShapeParams,
-) -> (Option<PrimitiveKind>, f64) {
+) -> (Option<PrimitiveKind>, f64, Vec<f64>) {
+    let none = (None, f64::NAN, Vec::new());
     let Ok(scan) = primgrasp_synth::render(spec, seed) else {
-        return (None, f64::NAN);
+        return none;
     };
     let Ok(scene) = primgrasp_segment::segment(
         &scan.cloud,
         Some(&scan.base_from_camera),
         &Default::default(),
     ) else {
-        return (None, f64::NAN);
+        return none;
     };
     let Some(o) = scene.objects.first() else {
-        return (None, f64::NAN);
+        return none;
     };
     let cam = nalgebra::Point3::from(scan.base_from_camera.translation.vector);
-    match primgrasp_shape::classify::analyse(&o.points, &o.voxels, &cam, params) {
-        Ok(s) => (Some(s.kind), s.delta),
-        Err(_) => (None, f64::NAN),
+    let Ok(s) = primgrasp_shape::classify::analyse(&o.points, &o.voxels, &cam, params) else {
+        return none;
+    };
+    let g = primgrasp_grasp::Gripper::MICO;
+    let detected = primgrasp_grasp::grasps(&s, &g);
+    let errors = match scan
+        .truth
+        .objects
+        .first()
+        .and_then(|t| analytic_shape(t, &cam))
+    {
+        Some(truth) => {
+            let want = primgrasp_grasp::grasps(&truth, &g);
+            detected
+                .iter()
+                .filter_map(|d| {
+                    want.iter()
+                        .filter(|w| w.label == d.label)
+                        .map(|w| (w.g_p - d.g_p).norm())
+                        .min_by(|a, b| a.total_cmp(b))
+                })
+                .collect()
+        }
+        None => Vec::new(),
+    };
+    (Some(s.kind), s.delta, errors)
+}
+
+/// The shape the ground truth describes, as the detector would report it had it measured
+/// perfectly: for a box, its top face and the end face along its major axis toward the camera.
+pub fn analytic_shape(
+    t: &primgrasp_synth::ObjectTruth,
+    camera: &nalgebra::Point3<f64>,
+) -> Option<primgrasp_shape::classify::Shape> {
+    use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
+    use primgrasp_shape::classify::{Primitive, Protrusion, Shape};
+    use primgrasp_shape::fit::{Cylinder, PlanePatch, Sphere};
+    let v = t.base_from_object;
+    let centre = Point3::new(v[0], v[1], v[2]);
+    let rot = UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5]));
+    let primitive = match t.primitive.as_str() {
+        "sphere" => Primitive::Sphere(Sphere {
+            center: centre,
+            radius: t.radius?,
+        }),
+        "cylinder" => {
+            let axis = rot * Vector3::z();
+            let axis = if axis.z < 0.0 { -axis } else { axis };
+            let protrusion = t.handle_direction.map(|h| {
+                let h = Vector3::from(h);
+                Protrusion {
+                    centroid: centre + h * t.radius.unwrap_or(0.0) * 1.5,
+                    away: -h,
+                    points: 0,
+                }
+            });
+            Primitive::Cylinder {
+                cylinder: Cylinder {
+                    point: centre,
+                    axis,
+                    radius: t.radius?,
+                },
+                centroid: centre,
+                height: t.height?,
+                upright: !t.lying,
+                protrusion,
+            }
+        }
+        _ => {
+            let size = Vector3::from(t.size?);
+            let (ax, ay) = (rot * Vector3::x(), rot * Vector3::y());
+            let (v1, v0, l1, l0) = if size.x >= size.y {
+                (ax, ay, size.x, size.y)
+            } else {
+                (ay, ax, size.y, size.x)
+            };
+            let face = |n: Vector3<f64>, c: Point3<f64>| PlanePatch {
+                plane: primgrasp_cloud::geom::Plane {
+                    normal: n,
+                    d: -n.dot(&c.coords),
+                },
+                centroid: c,
+                inliers: Vec::new(),
+            };
+            let toward = if v1.dot(&(camera - centre)) >= 0.0 {
+                v1
+            } else {
+                -v1
+            };
+            let planes = vec![
+                face(Vector3::z(), centre + Vector3::z() * size.z / 2.0),
+                face(toward, centre + toward * l1 / 2.0),
+            ];
+            Primitive::Box {
+                centroid: centre,
+                v0,
+                v1,
+                extents: Vector3::new(l0, l1, size.z),
+                planes,
+            }
+        }
+    };
+    let kind = match primitive {
+        Primitive::Sphere(_) => PrimitiveKind::Sphere,
+        Primitive::Cylinder { .. } => PrimitiveKind::Cylinder,
+        Primitive::Box { .. } => PrimitiveKind::Box,
+    };
+    Some(Shape {
+        kind,
+        delta: f64::NAN,
+        table_one: kind,
+        primitive,
+        scores: [None; 3],
+    })
+}
+
+/// Mean and median g_p error (m) and the number of matched grasps, by primitive of the truth.
+pub fn grasp_error_summary(entries: &[Entry], trials: &[Trial]) -> String {
+    use std::fmt::Write;
+    let mut s = String::from("| primitive | matched grasps | mean g_p error (mm) | median (mm) |\n|---|---:|---:|---:|\n");
+    let mut all = Vec::new();
+    for k in [S, C, B] {
+        let mut e: Vec<f64> = trials
+            .iter()
+            .filter(|t| entries[t.entry].class == k)
+            .flat_map(|t| t.grasp_errors.iter().copied())
+            .collect();
+        all.extend_from_slice(&e);
+        if e.is_empty() {
+            continue;
+        }
+        e.sort_by(|a, b| a.total_cmp(b));
+        let _ = writeln!(
+            s,
+            "| {} | {} | {:.1} | {:.1} |",
+            k.name(),
+            e.len(),
+            1e3 * e.iter().sum::<f64>() / e.len() as f64,
+            1e3 * e[e.len() / 2]
+        );
     }
+    all.sort_by(|a, b| a.total_cmp(b));
+    if !all.is_empty() {
+        let _ = writeln!(
+            s,
+            "| **all** | {} | **{:.1}** | {:.1} |",
+            all.len(),
+            1e3 * all.iter().sum::<f64>() / all.len() as f64,
+            1e3 * all[all.len() / 2]
+        );
+    }
+    s
 }
 
 /// The Table V-like report and the overall accuracy.

@@ -400,6 +400,11 @@ fn run_eval(what: EvalCmd) -> Result<()> {
             );
             let (table, acc) = primgrasp::eval::table_v(&entries, &trials);
             println!("{table}");
+            println!("grasp positions against the analytic grasps of the ground-truth primitive (correctly classified views, grasps matched by label):");
+            println!(
+                "{}",
+                primgrasp::eval::grasp_error_summary(&entries, &trials)
+            );
             println!("overall accuracy: {acc:.1} % over {} views ({runs} runs per pose configuration, seed {seed})", trials.len());
             Ok(())
         }
