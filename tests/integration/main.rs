@@ -6,5 +6,6 @@
 mod cli;
 mod common;
 mod detection;
+mod feasibility;
 mod real_clouds;
 mod synthetic;

@@ -33,6 +33,8 @@ pub struct Gripper {
     pub opening: f64,
     /// Knuckle to fingertip, m (MICO: ≈ 0.088).
     pub finger_length: f64,
+    /// From the tool frame's origin back to the finger knuckles (the palm), m (MICO ≈ 0.045).
+    pub palm_depth: f64,
     /// From the tool frame's origin to where the fingertips close, along the approach, m.
     pub pad_depth: f64,
     /// Deepest g'_p goes past g_p into the object, m.
@@ -44,6 +46,7 @@ impl Gripper {
     pub const MICO: Gripper = Gripper {
         opening: 0.12,
         finger_length: 0.088,
+        palm_depth: 0.045,
         pad_depth: 0.04,
         max_depth: 0.03,
     };

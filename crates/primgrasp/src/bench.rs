@@ -17,6 +17,8 @@ pub enum Target {
     Segment,
     /// Segmentation plus shape primitives and grasps (paper §IV).
     Detect,
+    /// IK: TRAC-IK's protocol, k's solver, and IK into grasp TSRs against exact grasp poses.
+    Ik,
 }
 
 /// `primgrasp bench` arguments.
@@ -37,6 +39,12 @@ pub struct BenchArgs {
     /// Print the table as JSON lines.
     #[arg(long)]
     pub json: bool,
+    /// `bench ik`: random configurations of the TRAC-IK protocol.
+    #[arg(long, default_value_t = 10_000)]
+    pub samples: usize,
+    /// `bench ik`: robot folder (default robots/mico, else the built-in MICO).
+    #[arg(long)]
+    pub robot: Option<PathBuf>,
 }
 
 /// The medians of one input.
@@ -130,7 +138,7 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
             s.elapsed().as_secs_f64() * 1e3
         };
         let (scene, d) = match target {
-            Target::Segment => (
+            Target::Segment | Target::Ik => (
                 segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?,
                 0.0,
             ),
@@ -172,6 +180,12 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }
+    if a.target == Target::Ik {
+        if a.samples == 0 {
+            bail!("--samples must be at least 1");
+        }
+        return crate::benchik::run(a.robot.as_deref(), a.samples, a.json);
+    }
     if a.child {
         let input = a.inputs.first().context("--child needs one input")?;
         println!(
@@ -193,6 +207,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
     let target = match a.target {
         Target::Segment => "segment",
         Target::Detect => "detect",
+        Target::Ik => "ik",
     };
     if !a.json {
         println!(

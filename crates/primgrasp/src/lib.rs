@@ -7,7 +7,9 @@
 #![deny(missing_docs)]
 
 pub mod bench;
+pub mod benchik;
 pub mod eval;
 pub mod input;
 pub mod pipeline;
 pub mod report;
+pub mod robotcmd;

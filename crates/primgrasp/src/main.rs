@@ -45,8 +45,61 @@ enum Cmd {
         #[arg(long, default_value_t = 1)]
         seed: u64,
     },
+    /// Inverse kinematics of the tool link to poses in the base frame.
+    Ik(IkArgs),
+    /// Detect grasps, then give each a feasibility verdict with a reason (reach, IK into its
+    /// TSR, collisions at the grasp and the pre-grasp).
+    Feasible(FeasibleArgs),
     /// Time the pipeline's stages and print a table of medians.
     Bench(primgrasp::bench::BenchArgs),
+}
+
+#[derive(Args)]
+struct IkArgs {
+    /// Tool pose in the base frame: x,y,z,qx,qy,qz,qw (m; quaternion x y z w).
+    #[arg(long, allow_hyphen_values = true)]
+    pose: Option<String>,
+    /// A JSON array of [x, y, z, qx, qy, qz, qw] tool poses.
+    #[arg(long)]
+    poses: Option<PathBuf>,
+    /// Robot folder with robot.toml; default robots/mico, else the built-in MICO.
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
+    /// Distinct solutions wanted per pose (the first is `solutions`, all are `all_solutions`).
+    #[arg(long, default_value_t = 1)]
+    count: usize,
+    /// Time budget per pose, ms.
+    #[arg(long, default_value_t = 5.0)]
+    budget_ms: f64,
+    /// Seed of the random restarts.
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
+}
+
+#[derive(Args)]
+struct FeasibleArgs {
+    #[command(flatten)]
+    input: CloudArgs,
+    #[command(flatten)]
+    params: SegParamArgs,
+    #[command(flatten)]
+    shape: ShapeArgs,
+    /// Print JSON: `detect`'s, with a `feasibility` object on every grasp.
+    #[arg(long)]
+    json: bool,
+    /// Wall-clock safety net per grasp, ms (the search is bounded by solve and restart counts,
+    /// so verdicts depend only on the seed unless this cuts a search short).
+    #[arg(long, default_value_t = 500.0)]
+    budget_ms: f64,
+    /// Pre-grasp offset back along the approach, m.
+    #[arg(long, default_value_t = 0.10)]
+    pregrasp: f64,
+    /// Seed of every random step of the check.
+    #[arg(long, default_value_t = 0)]
+    ik_seed: u64,
 }
 
 #[derive(Args)]
@@ -264,6 +317,16 @@ fn main() {
         Cmd::Detect(a) => run_detect(a),
         Cmd::Eval { what } => run_eval(what),
         Cmd::Demo { builtin, seed } => run_demo(&builtin, seed),
+        Cmd::Ik(a) => primgrasp::robotcmd::run_ik(
+            a.pose.as_deref(),
+            a.poses.as_deref(),
+            a.robot.as_deref(),
+            a.json,
+            a.count,
+            a.budget_ms,
+            a.seed,
+        ),
+        Cmd::Feasible(a) => run_feasible(a),
         Cmd::Bench(a) => primgrasp::bench::run(a),
     };
     if let Err(e) = r {
@@ -363,6 +426,26 @@ fn run_detect(a: DetectArgs) -> Result<()> {
     }
     println!("detection: {detect_ms:.1} ms");
     Ok(())
+}
+
+fn run_feasible(a: FeasibleArgs) -> Result<()> {
+    let params = a.params.params()?;
+    let shape = a.shape.params();
+    primgrasp::robotcmd::run_feasible(
+        &a.input.cloud,
+        a.input.intrinsics.as_deref(),
+        a.input.depth_scale,
+        a.input.camera_pose.as_deref(),
+        &params,
+        &shape,
+        a.shape.robot.as_deref(),
+        a.json,
+        primgrasp::robotcmd::FeasibleOptions {
+            budget_ms: a.budget_ms,
+            pregrasp: a.pregrasp,
+            seed: a.ik_seed,
+        },
+    )
 }
 
 fn run_eval(what: EvalCmd) -> Result<()> {

@@ -55,6 +55,7 @@ pub fn load_gripper(dir: Option<&Path>) -> Result<Gripper> {
     for (name, v) in [
         ("opening", c.gripper.opening),
         ("finger_length", c.gripper.finger_length),
+        ("palm_depth", c.gripper.palm_depth),
         ("pad_depth", c.gripper.pad_depth),
         ("max_depth", c.gripper.max_depth),
     ] {

@@ -84,6 +84,84 @@ pub struct GraspJson {
     pub g1: [f64; 3],
     /// See `g_p`.
     pub g2: [f64; 3],
+    /// `feasible`'s verdict.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub feasibility: Option<FeasibilityJson>,
+}
+
+/// `feasible`'s verdict on one grasp.
+#[derive(Debug, Serialize)]
+pub struct FeasibilityJson {
+    /// `feasible` or `rejected`.
+    pub verdict: &'static str,
+    /// Rejection code: too_wide, out_of_reach, ik_failed, collision_at_grasp, collision_at_pregrasp.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub reason: Option<&'static str>,
+    /// Figures or what touched what.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub detail: Option<String>,
+    /// For collisions: table, object, target or self.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub with: Option<&'static str>,
+    /// The grasp configuration (rad, `robot.joint_names` order).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub q: Option<Vec<f64>>,
+    /// The pre-grasp configuration.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub pregrasp_q: Option<Vec<f64>>,
+    /// The tool pose reached, `[x, y, z, qx, qy, qz, qw]` (inside the grasp's TSR).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub tool_pose: Option<[f64; 7]>,
+    /// Time spent on this grasp, ms.
+    pub ms: f64,
+}
+
+impl FeasibilityJson {
+    /// From a verdict.
+    pub fn new(v: &primgrasp_plan::Verdict) -> Self {
+        use primgrasp_plan::Verdict;
+        match v {
+            Verdict::Feasible {
+                q,
+                pregrasp_q,
+                tool,
+                ms,
+            } => FeasibilityJson {
+                verdict: "feasible",
+                reason: None,
+                detail: None,
+                with: None,
+                q: Some(q.clone()),
+                pregrasp_q: Some(pregrasp_q.clone()),
+                tool_pose: Some(primgrasp_cloud::frames::pose_to_xyz_xyzw(tool)),
+                ms: *ms,
+            },
+            Verdict::Rejected {
+                reason,
+                detail,
+                with,
+                ms,
+            } => FeasibilityJson {
+                verdict: "rejected",
+                reason: Some(reason.code()),
+                detail: Some(detail.clone()),
+                with: *with,
+                q: None,
+                pregrasp_q: None,
+                tool_pose: None,
+                ms: *ms,
+            },
+        }
+    }
+}
+
+/// The robot a report's configurations belong to.
+#[derive(Debug, Serialize)]
+pub struct RobotJson {
+    /// The tool link.
+    pub tip_link: String,
+    /// Planning joints, URDF order.
+    pub joint_names: Vec<String>,
 }
 
 fn p3(p: &nalgebra::Point3<f64>) -> [f64; 3] {
@@ -105,6 +183,7 @@ impl GraspJson {
             g_p_prime: p3(&g.g_p_prime),
             g1: p3(&g.g1),
             g2: p3(&g.g2),
+            feasibility: None,
         }
     }
 }
@@ -170,6 +249,9 @@ pub struct SegmentJson {
     pub frame: FrameJson,
     /// Stage times, ms.
     pub timings_ms: serde_json::Map<String, serde_json::Value>,
+    /// `feasible`: the robot whose configurations the grasps carry.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub robot: Option<RobotJson>,
 }
 
 fn v3(v: &nalgebra::Vector3<f64>) -> [f64; 3] {
@@ -268,6 +350,7 @@ impl SegmentJson {
                 estimated: scene.frame_estimated,
             },
             timings_ms: timings,
+            robot: None,
         }
     }
 }

@@ -25,16 +25,15 @@
 //! ```
 #![deny(missing_docs)]
 
-pub mod convert;
 pub mod mesh;
 
-use convert::{point_to_parry, pose_to_parry, vec_from_parry, vec_to_parry};
 use mesh::Mesh;
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::query::{Ray, RayCast};
 use parry3d_f64::shape::{Ball, Cuboid, Cylinder, TriMesh};
 use primgrasp_cloud::frames::{pose_to_xyz_xyzw, Pose};
 use primgrasp_cloud::Cloud;
+use primgrasp_world::convert::{point_to_parry, pose_to_parry, vec_from_parry, vec_to_parry};
 use rand::{Rng, SeedableRng};
 use rand_distr::{Distribution, Normal};
 use rand_pcg::Pcg64;

@@ -1,0 +1,212 @@
+//! Grasp → TSR: each grasp kind on each primitive gets tolerances from its geometry.
+//!
+//! The TSR frame w is put where the grasp's freedom is a rotation or a slide about w's axes:
+//!
+//! | grasp | w origin | free / bounded |
+//! |---|---|---|
+//! | sphere, any | sphere centre, axes of the tool | yaw (spin about the approach) free; roll, pitch ± `sphere_tilt` (rolling the tool over the ball); depth ± `depth` |
+//! | upright cylinder, `top` | top-face centre, axes of the tool | yaw (about the axis) free; x, y ± `lateral`; depth ± `depth`; roll, pitch ± `tilt` |
+//! | upright cylinder, `side` / `side-opposite-handle` | on the axis at grasp height; y = axis | slide along the axis ± min(`slide`, room left by the fingers); pitch (about the axis) ± `around` (± `around_handle` opposite a handle); depth ± `depth` |
+//! | lying cylinder, `top-lateral` | on the axis below g_p; y = axis | slide along the axis ± min(`slide`, room); pitch (rolling over the axis) ± `around`; depth ± `depth` |
+//! | wide cylinder, `pinch-rim` | top of the axis; z = approach | yaw (along the rim, about the axis) ± `rim`; depth ± `depth`; roll, pitch ± `tilt` |
+//! | box, `top` / `side` | face centre, axes of the tool | slide across the closing axis ± min(`slide`, room on the face); along the closing axis ± `lateral`; depth ± `depth`; yaw (about the approach) ± `box_yaw`; roll, pitch ± `tilt` |
+//!
+//! "Room" is how far the fingers (width `finger_width`) can slide before they leave the face or
+//! the visible length: (extent − finger_width)/2, and never negative.
+
+use crate::{Tsr, TsrError};
+use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
+use primgrasp_grasp::{Grasp, GraspKind};
+use primgrasp_shape::classify::{Primitive, Shape};
+use serde::{Deserialize, Serialize};
+
+/// Tolerances of the grasp TSRs, m and rad.
+#[derive(Debug, Clone, Copy, PartialEq, Serialize, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TsrParams {
+    /// Depth tolerance along the approach, each way (m).
+    pub depth: f64,
+    /// Sideways tolerance of the fingertip centre where the geometry fixes it (m).
+    pub lateral: f64,
+    /// Largest slide along a cylinder's axis or a box face (m).
+    pub slide: f64,
+    /// Finger width across the closing axis (MICO: 23 mm, MICO_KINEMATICS.md §4).
+    pub finger_width: f64,
+    /// Tilt of the approach allowed where the geometry does not free it (rad).
+    pub tilt: f64,
+    /// Tilt over a sphere (rad).
+    pub sphere_tilt: f64,
+    /// Rotation about a cylinder's axis for side and top-lateral grasps (rad).
+    pub around: f64,
+    /// The same, opposite a handle (rad): the fingers must stay clear of it.
+    pub around_handle: f64,
+    /// Rotation along a rim for pinch grasps (rad).
+    pub rim: f64,
+    /// Yaw about the approach on a box face (rad).
+    pub box_yaw: f64,
+}
+
+impl Default for TsrParams {
+    fn default() -> Self {
+        TsrParams {
+            depth: 0.01,
+            lateral: 0.005,
+            slide: 0.02,
+            finger_width: 0.023,
+            tilt: 10f64.to_radians(),
+            sphere_tilt: 30f64.to_radians(),
+            around: 30f64.to_radians(),
+            around_handle: 20f64.to_radians(),
+            rim: 30f64.to_radians(),
+            box_yaw: 10f64.to_radians(),
+        }
+    }
+}
+
+fn frame(origin: Point3<f64>, x: Vector3<f64>, y: Vector3<f64>, z: Vector3<f64>) -> Isometry3<f64> {
+    let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
+    Isometry3::from_parts(
+        Translation3::from(origin.coords),
+        UnitQuaternion::from_rotation_matrix(&r),
+    )
+}
+
+/// A frame at `origin` whose y axis is `axis` (signed like the tool's y) and whose z is the
+/// tool's approach made perpendicular to it.
+fn axis_frame(origin: Point3<f64>, axis: Vector3<f64>, tool: &Isometry3<f64>) -> Isometry3<f64> {
+    let ty = tool.rotation * Vector3::y();
+    let tz = tool.rotation * Vector3::z();
+    let y = if axis.dot(&ty) < 0.0 { -axis } else { axis };
+    let z = (tz - y * tz.dot(&y)).try_normalize(1e-9).unwrap_or(tz);
+    let x = y.cross(&z);
+    frame(origin, x, y, z)
+}
+
+fn room(extent: f64, p: &TsrParams) -> f64 {
+    ((extent - p.finger_width) / 2.0).clamp(0.0, p.slide)
+}
+
+/// The TSR of `grasp`, one of the grasps of `shape`.
+pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, TsrError> {
+    use std::f64::consts::PI;
+    let tool = grasp.base_from_tool;
+    let at_tool = |origin: Point3<f64>| {
+        Isometry3::from_parts(Translation3::from(origin.coords), tool.rotation)
+    };
+    let (t0w, bounds) = match (&shape.primitive, grasp.kind) {
+        (Primitive::Sphere(s), _) => (
+            at_tool(s.center),
+            [
+                [0.0, 0.0],
+                [0.0, 0.0],
+                [-p.depth, p.depth],
+                [-p.sphere_tilt, p.sphere_tilt],
+                [-p.sphere_tilt, p.sphere_tilt],
+                [-PI, PI],
+            ],
+        ),
+        (
+            Primitive::Cylinder {
+                cylinder,
+                centroid,
+                height,
+                ..
+            },
+            GraspKind::Pinch,
+        ) => {
+            let top = centroid + cylinder.axis * (height / 2.0);
+            (
+                at_tool(top),
+                [
+                    [0.0, 0.0],
+                    [0.0, 0.0],
+                    [-p.depth, p.depth],
+                    [-p.tilt, p.tilt],
+                    [-p.tilt, p.tilt],
+                    [-p.rim, p.rim],
+                ],
+            )
+        }
+        (
+            Primitive::Cylinder {
+                cylinder, centroid, ..
+            },
+            GraspKind::Top,
+        ) if grasp.label == "top" => (
+            at_tool(centroid + cylinder.axis * (grasp.g_p - centroid).dot(&cylinder.axis)),
+            [
+                [-p.lateral, p.lateral],
+                [-p.lateral, p.lateral],
+                [-p.depth, p.depth],
+                [-p.tilt, p.tilt],
+                [-p.tilt, p.tilt],
+                [-PI, PI],
+            ],
+        ),
+        (
+            Primitive::Cylinder {
+                cylinder,
+                centroid,
+                height,
+                protrusion,
+                ..
+            },
+            _,
+        ) => {
+            // Side grasps and top-lateral grasps: about and along the axis.
+            let a = cylinder.axis;
+            let along = (grasp.g_p_prime - centroid).dot(&a);
+            let origin = centroid + a * along;
+            let half = height / 2.0;
+            // Keep the fingers on the visible length: room on each side of the grasp height.
+            let up = (half - along - p.finger_width / 2.0).clamp(0.0, p.slide);
+            let down = (half + along - p.finger_width / 2.0).clamp(0.0, p.slide);
+            let around = if protrusion.is_some() && grasp.kind == GraspKind::Side {
+                p.around_handle
+            } else {
+                p.around
+            };
+            let t0w = axis_frame(origin, a, &tool);
+            // The frame's y is ±axis; slide bounds follow its sign.
+            let ya = t0w.rotation * Vector3::y();
+            let (lo, hi) = if ya.dot(&a) >= 0.0 {
+                (-down, up)
+            } else {
+                (-up, down)
+            };
+            (
+                t0w,
+                [
+                    [-p.lateral, p.lateral],
+                    [lo, hi],
+                    [-p.depth, p.depth],
+                    [-p.tilt, p.tilt],
+                    [-around, around],
+                    [-p.tilt, p.tilt],
+                ],
+            )
+        }
+        (Primitive::Box { extents, .. }, kind) => {
+            // Slide across the closing axis (tool y): along v1 on the top face, vertically on a
+            // side face.
+            let across = if kind == GraspKind::Top {
+                extents.y
+            } else {
+                extents.z
+            };
+            let s = room(across, p);
+            (
+                at_tool(grasp.g_p_prime),
+                [
+                    [-p.lateral, p.lateral],
+                    [-s, s],
+                    [-p.depth, p.depth],
+                    [-p.tilt, p.tilt],
+                    [-p.tilt, p.tilt],
+                    [-p.box_yaw, p.box_yaw],
+                ],
+            )
+        }
+    };
+    Tsr::new(t0w, t0w.inverse() * tool, bounds)
+}

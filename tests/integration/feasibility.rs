@@ -1,0 +1,330 @@
+//! Feasibility on synthetic scenes with known answers (scenes/feasibility_*.toml), and the
+//! `ik` / `feasible` command-line contract.
+use crate::common::{bin, temp_dir};
+use nalgebra::Point3;
+use primgrasp::pipeline::detect;
+use primgrasp_grasp::{GraspKind, Gripper};
+use primgrasp_plan::{scene_world, Checker, FeasibilityParams, Reason, Verdict};
+use primgrasp_robot::Robot;
+use primgrasp_synth::{render, SceneSpec};
+use std::path::Path;
+
+fn mico() -> Robot {
+    Robot::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/mico")).unwrap()
+}
+
+/// Verdicts per ground-truth object (in scene-file order): (kind, label, verdict). `drop`
+/// removes the obstacle of a ground-truth object from the collision world.
+fn verdicts_without(
+    scene_file: &str,
+    seed: u64,
+    drop: Option<usize>,
+) -> Vec<Vec<(GraspKind, &'static str, Verdict)>> {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes")
+        .join(scene_file);
+    let spec = SceneSpec::read(&p).unwrap();
+    let scan = render(&spec, seed).unwrap();
+    let (scene, det, _) = detect(
+        &scan.cloud,
+        Some(&scan.base_from_camera),
+        &Default::default(),
+        &Default::default(),
+        &Gripper::MICO,
+    )
+    .unwrap();
+    assert_eq!(
+        scene.objects.len(),
+        scan.truth.objects.len(),
+        "{scene_file}"
+    );
+    let robot = mico();
+    let params = FeasibilityParams::default();
+    // Detected object of each ground-truth object, by nearest centroid on the table.
+    let ids: Vec<usize> = scan
+        .truth
+        .objects
+        .iter()
+        .map(|t| {
+            let c = Point3::new(t.base_from_object[0], t.base_from_object[1], 0.0);
+            scene
+                .objects
+                .iter()
+                .min_by(|a, b| {
+                    let da = (Point3::new(a.centroid.x, a.centroid.y, 0.0) - c).norm();
+                    let db = (Point3::new(b.centroid.x, b.centroid.y, 0.0) - c).norm();
+                    da.total_cmp(&db)
+                })
+                .unwrap()
+                .id
+        })
+        .collect();
+    let mut world = scene_world(&scan.cloud, &scene, params.table_thickness).unwrap();
+    if let Some(k) = drop {
+        world
+            .obstacles
+            .retain(|o| o.kind != primgrasp_world::ObstacleKind::Object(ids[k]));
+    }
+    let checker = Checker::new(&robot, world, Gripper::MICO, params);
+    ids.iter()
+        .map(|&id| {
+            let (o, d) = scene
+                .objects
+                .iter()
+                .zip(&det)
+                .find(|(o, _)| o.id == id)
+                .unwrap();
+            let (shape, grasps) = d.as_ref().expect("classified");
+            grasps
+                .iter()
+                .enumerate()
+                .map(|(k, g)| (g.kind, g.label, checker.check(o.id, g, shape, k as u64)))
+                .collect()
+        })
+        .collect()
+}
+
+fn verdicts(scene_file: &str, seed: u64) -> Vec<Vec<(GraspKind, &'static str, Verdict)>> {
+    verdicts_without(scene_file, seed, None)
+}
+
+fn assert_feasible_and_valid(robot: &Robot, v: &Verdict, what: &str) {
+    match v {
+        Verdict::Feasible {
+            q,
+            pregrasp_q,
+            tool,
+            ..
+        } => {
+            assert!(robot.arm.within_limits(q, 0.0), "{what}: {q:?}");
+            assert!(robot.arm.within_limits(pregrasp_q, 0.0), "{what}");
+            let reached = robot.arm.fk(q);
+            assert!((reached.translation.vector - tool.translation.vector).norm() < 1e-9);
+            // The pre-grasp is 10 cm back along the approach.
+            let pre = robot.arm.fk(pregrasp_q);
+            let back = tool.translation.vector - tool.rotation * nalgebra::Vector3::z() * 0.10;
+            assert!((pre.translation.vector - back).norm() < 1e-4, "{what}");
+        }
+        Verdict::Rejected { reason, detail, .. } => {
+            panic!("{what}: rejected ({reason:?}: {detail})")
+        }
+    }
+}
+
+#[test]
+fn object_beyond_reach_is_out_of_reach_and_the_near_one_is_feasible() {
+    let robot = mico();
+    for seed in [0, 1] {
+        let v = verdicts("feasibility_reach.toml", seed);
+        assert!(!v[0].is_empty() && !v[1].is_empty());
+        for (kind, label, verdict) in &v[0] {
+            assert_feasible_and_valid(&robot, verdict, &format!("near can {kind:?} {label}"));
+        }
+        for (kind, label, verdict) in &v[1] {
+            assert_eq!(
+                verdict.reason(),
+                Some(Reason::OutOfReach),
+                "far can {kind:?} {label}: {verdict:?}"
+            );
+        }
+    }
+}
+
+#[test]
+fn can_behind_a_taller_box_side_blocked_top_free() {
+    let robot = mico();
+    for seed in [0, 1] {
+        let v = verdicts("feasibility_occluded.toml", seed);
+        let can = &v[1];
+        let side = can
+            .iter()
+            .find(|g| g.0 == GraspKind::Side)
+            .expect("side grasp");
+        let top = can
+            .iter()
+            .find(|g| g.0 == GraspKind::Top)
+            .expect("top grasp");
+        match &side.2 {
+            Verdict::Rejected { reason, detail, .. } => assert!(
+                matches!(
+                    reason,
+                    Reason::CollisionAtGrasp | Reason::CollisionAtPregrasp
+                ),
+                "{reason:?}: {detail}"
+            ),
+            f => panic!("side grasp behind the box should be blocked, got {f:?}"),
+        }
+        assert_feasible_and_valid(&robot, &top.2, "top grasp over the box");
+        // It is the box that blocks: without it the same side grasp is feasible.
+        let free = verdicts_without("feasibility_occluded.toml", seed, Some(0));
+        let side = free[1]
+            .iter()
+            .find(|g| g.0 == GraspKind::Side)
+            .expect("side grasp");
+        assert_feasible_and_valid(&robot, &side.2, "side grasp with the box removed");
+    }
+}
+
+#[test]
+fn box_wider_than_the_gripper_is_too_wide() {
+    let v = verdicts("feasibility_wide_box.toml", 0);
+    assert!(!v[0].is_empty());
+    for (kind, label, verdict) in &v[0] {
+        assert_eq!(
+            verdict.reason(),
+            Some(Reason::TooWide),
+            "{kind:?} {label}: {verdict:?}"
+        );
+    }
+}
+
+#[test]
+fn feasible_cli_reports_every_grasp_with_a_verdict() {
+    let dir = temp_dir("feasible-cli");
+    let pcd = dir.join("reach.pcd");
+    let out = bin()
+        .args(["synth", "scenes/feasibility_reach.toml", "--out"])
+        .arg(&pcd)
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let text = String::from_utf8_lossy(&out.stdout);
+    let pose = text
+        .lines()
+        .find_map(|l| l.strip_prefix("camera pose: --camera-pose "))
+        .unwrap();
+    let out = bin()
+        .arg("feasible")
+        .arg(&pcd)
+        .args(["--camera-pose", pose, "--json"])
+        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["robot"]["tip_link"], "m1n6s200_end_effector");
+    let mut n = 0;
+    for o in j["objects"].as_array().unwrap() {
+        for g in o["grasps"].as_array().unwrap() {
+            let f = &g["feasibility"];
+            n += 1;
+            match f["verdict"].as_str().unwrap() {
+                "feasible" => assert_eq!(f["q"].as_array().unwrap().len(), 6),
+                "rejected" => {
+                    assert!(f["reason"].is_string() && f["detail"].is_string(), "{f}")
+                }
+                v => panic!("verdict {v}"),
+            }
+        }
+    }
+    assert!(n >= 4);
+}
+
+#[test]
+fn ik_cli_solves_a_poses_file_and_names_bad_entries() {
+    let dir = temp_dir("ik-cli");
+    let robot = mico();
+    let q = [0.4, 2.6, 1.4, 0.8, 1.0, -0.5];
+    let t = primgrasp_cloud::frames::pose_to_xyz_xyzw(&robot.arm.fk(&q));
+    let file = dir.join("poses.json");
+    std::fs::write(
+        &file,
+        serde_json::to_string(&vec![t.to_vec(), vec![2.0, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0]]).unwrap(),
+    )
+    .unwrap();
+    let out = bin()
+        .args(["ik", "--json", "--poses"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["tip_link"], "m1n6s200_end_effector");
+    assert_eq!(j["joint_names"].as_array().unwrap().len(), 6);
+    assert_eq!(j["timings_ms"].as_array().unwrap().len(), 2);
+    let sol: Vec<f64> = serde_json::from_value(j["solutions"][0].clone()).unwrap();
+    let reached = robot.arm.fk(&sol);
+    assert!(primgrasp_robot::ik::within_tolerance(
+        &reached,
+        &robot.arm.fk(&q),
+        1e-5
+    ));
+    assert!(j["solutions"][1].is_null(), "2 m away is out of reach");
+
+    // A quaternion 1e-4 off unit length is normalised with a warning; 0.1 off is rejected.
+    let s = format!(
+        "{},{},{},{},{},{},{}",
+        t[0],
+        t[1],
+        t[2],
+        t[3] * 1.0001,
+        t[4] * 1.0001,
+        t[5] * 1.0001,
+        t[6] * 1.0001
+    );
+    let out = bin().args(["ik", "--pose", &s]).output().unwrap();
+    assert!(out.status.success());
+    assert!(String::from_utf8_lossy(&out.stderr).contains("normalised"));
+    std::fs::write(&file, "[[0.3, 0, 0.3, 0, 0, 0, 1.1]]").unwrap();
+    let out = bin()
+        .args(["ik", "--json", "--poses"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        err.contains("poses.json[0]") && err.contains("norm"),
+        "{err}"
+    );
+    std::fs::write(&file, "[[0.3, 0, 0.3]]").unwrap();
+    let out = bin()
+        .args(["ik", "--json", "--poses"])
+        .arg(&file)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("poses.json[0]") && err.contains("7 numbers"),
+        "{err}"
+    );
+    // A missing robot folder is named.
+    let out = bin()
+        .args(["ik", "--pose", &s, "--robot", "/nonexistent/robot"])
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(
+        !out.status.success() && err.contains("/nonexistent/robot"),
+        "{err}"
+    );
+}
+
+#[test]
+fn same_seed_same_verdicts() {
+    let key = |v: &Vec<Vec<(GraspKind, &'static str, Verdict)>>| -> Vec<(Option<Reason>, Option<Vec<f64>>)> {
+        v.iter()
+            .flatten()
+            .map(|(_, _, x)| match x {
+                Verdict::Feasible { q, .. } => (None, Some(q.clone())),
+                Verdict::Rejected { reason, .. } => (Some(*reason), None),
+            })
+            .collect()
+    };
+    let a = verdicts("feasibility_occluded.toml", 2);
+    let b = verdicts("feasibility_occluded.toml", 2);
+    assert_eq!(key(&a), key(&b));
+}
