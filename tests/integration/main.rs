@@ -7,5 +7,6 @@ mod cli;
 mod common;
 mod detection;
 mod feasibility;
+mod pick;
 mod real_clouds;
 mod synthetic;

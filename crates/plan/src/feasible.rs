@@ -180,7 +180,8 @@ pub struct Checker<'a> {
     pub shoulder: Point3<f64>,
     /// Largest shoulder–tool distance over sampled configurations, m.
     pub reach: f64,
-    fingers: Vec<usize>,
+    /// Finger links (under a held moving joint), which may touch the target at the grasp.
+    pub fingers: Vec<usize>,
 }
 
 impl<'a> Checker<'a> {
@@ -241,7 +242,8 @@ impl<'a> Checker<'a> {
         }
     }
 
-    fn contact_at(&self, q: &[f64], target: Option<usize>) -> Option<Contact> {
+    /// The first contact at configuration `q`; with `target`, its contacts with the fingers are allowed.
+    pub fn contact_at(&self, q: &[f64], target: Option<usize>) -> Option<Contact> {
         let mut poses = Vec::with_capacity(self.robot.tree.links.len());
         self.robot.tree.link_poses(q, &mut poses);
         let fingers = &self.fingers;

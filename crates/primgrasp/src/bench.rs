@@ -19,6 +19,8 @@ pub enum Target {
     Detect,
     /// IK: TRAC-IK's protocol, k's solver, and IK into grasp TSRs against exact grasp poses.
     Ik,
+    /// Pick planning on scenes/pick, one collision check, and the openrr-planner anchor's query.
+    Pick,
 }
 
 /// `primgrasp bench` arguments.
@@ -138,7 +140,7 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
             s.elapsed().as_secs_f64() * 1e3
         };
         let (scene, d) = match target {
-            Target::Segment | Target::Ik => (
+            Target::Segment | Target::Ik | Target::Pick => (
                 segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?,
                 0.0,
             ),
@@ -180,6 +182,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }
+    if a.target == Target::Pick {
+        return crate::benchpick::run(a.runs);
+    }
     if a.target == Target::Ik {
         if a.samples == 0 {
             bail!("--samples must be at least 1");
@@ -208,6 +213,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Target::Segment => "segment",
         Target::Detect => "detect",
         Target::Ik => "ik",
+        Target::Pick => "pick",
     };
     if !a.json {
         println!(

@@ -8,8 +8,10 @@
 
 pub mod bench;
 pub mod benchik;
+pub mod benchpick;
 pub mod eval;
 pub mod input;
+pub mod pickcmd;
 pub mod pipeline;
 pub mod report;
 pub mod robotcmd;

@@ -50,8 +50,57 @@ enum Cmd {
     /// Detect grasps, then give each a feasibility verdict with a reason (reach, IK into its
     /// TSR, collisions at the grasp and the pre-grasp).
     Feasible(FeasibleArgs),
+    /// Plan a pick: detect, feasibility, RRT-Connect to the pre-grasp, approach, close, lift,
+    /// smoothing and validation; write a JointTrajectory-shaped plan.json.
+    Pick(PickArgs),
+    /// Re-check a plan file independently: limits, velocities, accelerations and collisions.
+    Validate(ValidateArgs),
     /// Time the pipeline's stages and print a table of medians.
     Bench(primgrasp::bench::BenchArgs),
+}
+
+#[derive(Args)]
+struct PickSource {
+    /// A pick scene file (scenes/pick/*.toml).
+    scene: Option<PathBuf>,
+    /// Instead of a scene: a cloud (.pcd, .ply), with --camera-pose.
+    #[arg(long)]
+    cloud: Option<PathBuf>,
+    /// base_from_camera for --cloud: x,y,z,qx,qy,qz,qw.
+    #[arg(long, allow_hyphen_values = true)]
+    camera_pose: Option<String>,
+    /// Start configuration q1,…,q6 (rad) or a [named] one (default: the scene's, else Home).
+    #[arg(long, allow_hyphen_values = true)]
+    start: Option<String>,
+    /// Robot folder (with --cloud).
+    #[arg(long)]
+    robot: Option<PathBuf>,
+    /// Seed (OMPL's process seed and every IK seed); default: the scene's, else 0.
+    #[arg(long)]
+    seed: Option<u64>,
+}
+
+#[derive(Args)]
+struct PickArgs {
+    #[command(flatten)]
+    source: PickSource,
+    /// Write the plan here (atomically).
+    #[arg(long)]
+    out: Option<PathBuf>,
+    /// Put stage timings in plan.json's stats (they make the file differ from run to run).
+    #[arg(long)]
+    timings: bool,
+    /// No progress lines.
+    #[arg(long)]
+    quiet: bool,
+}
+
+#[derive(Args)]
+struct ValidateArgs {
+    #[command(flatten)]
+    source: PickSource,
+    /// The plan file (`validate SCENE.toml plan.json`, or `validate --cloud … plan.json`).
+    plan: Option<PathBuf>,
 }
 
 #[derive(Args)]
@@ -327,6 +376,8 @@ fn main() {
             a.seed,
         ),
         Cmd::Feasible(a) => run_feasible(a),
+        Cmd::Pick(a) => run_pick(a),
+        Cmd::Validate(a) => run_validate(a),
         Cmd::Bench(a) => primgrasp::bench::run(a),
     };
     if let Err(e) = r {
@@ -426,6 +477,114 @@ fn run_detect(a: DetectArgs) -> Result<()> {
     }
     println!("detection: {detect_ms:.1} ms");
     Ok(())
+}
+
+fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
+    use primgrasp::pickcmd::{resolve_start, scene_input, Start};
+    let mut input = match (&s.scene, &s.cloud) {
+        (Some(_), Some(_)) => anyhow::bail!("give a pick scene file or --cloud, not both"),
+        (Some(p), _) => scene_input(p, s.seed)?.0,
+        (None, Some(c)) => {
+            let camera = camera_pose(s.camera_pose.as_deref())?
+                .context("--cloud needs --camera-pose x,y,z,qx,qy,qz,qw (base_from_camera)")?;
+            let robot = primgrasp::robotcmd::load_robot(s.robot.as_deref())?;
+            let gripper = primgrasp::pipeline::load_gripper(s.robot.as_deref())?;
+            let cloud = load_cloud(c, None, 0.001)?;
+            if cloud.is_empty() {
+                anyhow::bail!("{}: the cloud has no points", c.display());
+            }
+            let start = resolve_start(&robot, None, "start")?;
+            primgrasp::pickcmd::PickInput {
+                cloud,
+                camera,
+                robot,
+                gripper,
+                start,
+                target: None,
+                params: Default::default(),
+                seed: s.seed.unwrap_or(0),
+                name: c.display().to_string(),
+            }
+        }
+        (None, None) => anyhow::bail!("give a pick scene file, or --cloud FILE --camera-pose …"),
+    };
+    if let Some(st) = &s.start {
+        let start = if st.contains(',') {
+            Start::Values(parse_numbers("--start", st, input.robot.arm.dof())?)
+        } else {
+            Start::Named(st.clone())
+        };
+        input.start = resolve_start(&input.robot, Some(&start), "--start")?;
+    }
+    Ok(input)
+}
+
+fn run_pick(a: PickArgs) -> Result<()> {
+    let input = pick_input(&a.source)?;
+    primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::WARN);
+    // OMPL refuses seed 0; seeds are taken modulo 2³² − 1, plus one.
+    let ompl_seed = (input.seed % u64::from(u32::MAX)) as u32 + 1;
+    if !primgrasp_ompl_sys::set_seed(ompl_seed) {
+        eprintln!(
+            "warning: OMPL's random generator already existed; --seed {} cannot take effect",
+            input.seed
+        );
+    }
+    let t = Instant::now();
+    let out = primgrasp::pickcmd::run_pick(&input, a.quiet)?;
+    let Some(plan) = &out.plan else {
+        primgrasp::pickcmd::print_attempts(&out);
+        anyhow::bail!(
+            "{}: nothing can be picked ({} grasps of {} objects tried; reasons above)",
+            input.name,
+            out.attempts.len(),
+            out.objects.len()
+        );
+    };
+    let json = primgrasp::pickcmd::plan_json(&input.robot, plan, a.timings);
+    if !a.quiet {
+        primgrasp::pickcmd::print_attempts(&out);
+        let g = &plan.grasp;
+        println!(
+            "picked object {} ({}) with grasp {} ({}): {} points, {:.2} s; pick {:.1} ms (detect {:.1} ms)",
+            plan.object_id,
+            out.objects.iter().find(|o| o.0 == plan.object_id).map_or("?", |o| o.1.as_str()),
+            plan.grasp_index_in_object,
+            g.label,
+            plan.points.len(),
+            plan.lift_index as f64 * plan.dt,
+            t.elapsed().as_secs_f64() * 1e3,
+            out.detect_ms
+        );
+    }
+    if let Some(p) = &a.out {
+        primgrasp_cloud::io::write_atomic(p, serde_json::to_string(&json)?.as_bytes())?;
+        if !a.quiet {
+            println!("wrote {}", p.display());
+        }
+    }
+    Ok(())
+}
+
+fn run_validate(mut a: ValidateArgs) -> Result<()> {
+    let plan = match (a.plan.take(), &a.source.cloud) {
+        (Some(p), _) => p,
+        (None, Some(_)) => a.source.scene.take().context("give the plan file")?,
+        (None, None) => anyhow::bail!("usage: primgrasp validate SCENE.toml plan.json"),
+    };
+    let input = pick_input(&a.source)?;
+    let problems = primgrasp::pickcmd::run_validate(&input, &plan)?;
+    if problems.is_empty() {
+        println!(
+            "{}: valid (limits, velocities, accelerations, collisions at 0.005 rad / 2.5 mm)",
+            plan.display()
+        );
+        return Ok(());
+    }
+    for p in &problems {
+        eprintln!("  {p}");
+    }
+    anyhow::bail!("{}: {} problems", plan.display(), problems.len())
 }
 
 fn run_feasible(a: FeasibleArgs) -> Result<()> {

@@ -13,6 +13,7 @@ pub mod convert;
 
 use convert::{point_to_parry, pose_to_parry};
 use nalgebra::{Isometry3, Point3, UnitQuaternion, Vector3};
+use parry3d_f64::bounding_volume::{Aabb, BoundingVolume};
 use parry3d_f64::math::Pose;
 use parry3d_f64::query;
 use parry3d_f64::shape::{Ball, Capsule, ConvexPolyhedron, Cuboid, Cylinder, SharedShape};
@@ -36,6 +37,8 @@ pub struct Obstacle {
     pub shape: SharedShape,
     /// Its pose in the base frame.
     pub pose: Pose,
+    /// Its bounding box in the base frame (the broad phase of every check).
+    pub aabb: Aabb,
 }
 
 impl std::fmt::Debug for Obstacle {
@@ -47,6 +50,17 @@ impl std::fmt::Debug for Obstacle {
 }
 
 impl Obstacle {
+    /// An obstacle, with its bounding box.
+    pub fn new(kind: ObstacleKind, shape: SharedShape, pose: Pose) -> Self {
+        let aabb = shape.compute_aabb(&pose);
+        Obstacle {
+            kind,
+            shape,
+            pose,
+            aabb,
+        }
+    }
+
     /// "table" or "object N".
     pub fn name(&self) -> String {
         match self.kind {
@@ -104,11 +118,11 @@ impl World {
         }
         let hull = ConvexPolyhedron::from_convex_hull(&pts)
             .ok_or_else(|| WorldError::Degenerate("table inliers".into()))?;
-        self.obstacles.push(Obstacle {
-            kind: ObstacleKind::Table,
-            shape: SharedShape::new(hull),
-            pose: Pose::IDENTITY,
-        });
+        self.obstacles.push(Obstacle::new(
+            ObstacleKind::Table,
+            SharedShape::new(hull),
+            Pose::IDENTITY,
+        ));
         Ok(())
     }
 
@@ -128,21 +142,51 @@ impl World {
         }
         let hull = ConvexPolyhedron::from_convex_hull(&pts)
             .ok_or_else(|| WorldError::Degenerate(format!("object {id}")))?;
-        self.obstacles.push(Obstacle {
-            kind: ObstacleKind::Object(id),
-            shape: SharedShape::new(hull),
-            pose: Pose::IDENTITY,
-        });
+        self.obstacles.push(Obstacle::new(
+            ObstacleKind::Object(id),
+            SharedShape::new(hull),
+            Pose::IDENTITY,
+        ));
         Ok(())
     }
 
     /// Adds a box obstacle (for scene files and tests).
     pub fn add_box(&mut self, kind: ObstacleKind, pose: &Isometry3<f64>, half: &Vector3<f64>) {
-        self.obstacles.push(Obstacle {
+        self.obstacles.push(Obstacle::new(
             kind,
-            shape: SharedShape::new(Cuboid::new(convert::vec_to_parry(half))),
-            pose: pose_to_parry(pose),
-        });
+            SharedShape::new(Cuboid::new(convert::vec_to_parry(half))),
+            pose_to_parry(pose),
+        ));
+    }
+}
+
+impl World {
+    /// The first obstacle that `shape` at `pose` touches, skipping those `skip` says.
+    pub fn first_hit(
+        &self,
+        shape: &SharedShape,
+        pose: &Pose,
+        skip: &dyn Fn(ObstacleKind) -> bool,
+    ) -> Option<ObstacleKind> {
+        let bb = shape.compute_aabb(pose);
+        self.obstacles
+            .iter()
+            .filter(|o| !skip(o.kind) && o.aabb.intersects(&bb))
+            .find(|o| {
+                query::intersection_test(pose, shape.as_ref(), &o.pose, o.shape.as_ref())
+                    .map(|r| r.intersecting)
+                    .unwrap_or(true)
+            })
+            .map(|o| o.kind)
+    }
+
+    /// Takes object `id` out of the world (to attach it to the gripper).
+    pub fn remove_object(&mut self, id: usize) -> Option<Obstacle> {
+        let i = self
+            .obstacles
+            .iter()
+            .position(|o| o.kind == ObstacleKind::Object(id))?;
+        Some(self.obstacles.remove(i))
     }
 }
 
@@ -306,6 +350,19 @@ impl RobotCollider {
             .map(move |p| (p.link, pose_to_parry(&(poses[p.link] * p.local)), &p.shape))
     }
 
+    /// The posed parts with their bounding boxes.
+    fn posed_boxed<'a>(
+        &'a self,
+        poses: &'a [Isometry3<f64>],
+    ) -> Vec<(usize, Pose, &'a SharedShape, Aabb)> {
+        self.posed(poses)
+            .map(|(l, p, s)| {
+                let bb = s.compute_aabb(&p);
+                (l, p, s, bb)
+            })
+            .collect()
+    }
+
     /// Whether links `a` and `b` touch at link poses `poses`.
     pub fn links_touch(&self, poses: &[Isometry3<f64>], a: usize, b: usize) -> bool {
         let pa: Vec<_> = self.posed(poses).filter(|(l, ..)| *l == a).collect();
@@ -327,9 +384,12 @@ impl RobotCollider {
         world: &World,
         allowed: &dyn Fn(usize, ObstacleKind) -> bool,
     ) -> Option<Contact> {
-        let posed: Vec<(usize, Pose, &SharedShape)> = self.posed(poses).collect();
+        let posed = self.posed_boxed(poses);
         for o in &world.obstacles {
-            for (link, pose, shape) in &posed {
+            for (link, pose, shape, bb) in &posed {
+                if !bb.intersects(&o.aabb) {
+                    continue;
+                }
                 if o.kind == ObstacleKind::Table && self.table_exempt.contains(link) {
                     continue;
                 }
@@ -348,8 +408,11 @@ impl RobotCollider {
             }
         }
         for &(a, b) in &self.self_pairs {
-            for (la, pa, sa) in posed.iter().filter(|p| p.0 == a) {
-                for (_, pb, sb) in posed.iter().filter(|p| p.0 == b) {
+            for (la, pa, sa, ba) in posed.iter().filter(|p| p.0 == a) {
+                for (_, pb, sb, bb) in posed.iter().filter(|p| p.0 == b) {
+                    if !ba.intersects(bb) {
+                        continue;
+                    }
                     let hit = query::intersection_test(pa, sa.as_ref(), pb, sb.as_ref())
                         .map(|r| r.intersecting)
                         .unwrap_or(true);
@@ -368,5 +431,25 @@ impl RobotCollider {
     /// Link name by index.
     pub fn link_name(&self, i: usize) -> &str {
         &self.link_names[i]
+    }
+
+    /// The first robot link that `shape` at `pose` touches, skipping `touch_links` (MoveIt's
+    /// attached-object touch links).
+    pub fn link_hit(
+        &self,
+        poses: &[Isometry3<f64>],
+        shape: &SharedShape,
+        pose: &Pose,
+        touch_links: &[usize],
+    ) -> Option<String> {
+        let bb = shape.compute_aabb(pose);
+        self.posed(poses)
+            .filter(|(l, p, s)| !touch_links.contains(l) && s.compute_aabb(p).intersects(&bb))
+            .find(|(_, p, s)| {
+                query::intersection_test(p, s.as_ref(), pose, shape.as_ref())
+                    .map(|r| r.intersecting)
+                    .unwrap_or(true)
+            })
+            .map(|(l, ..)| self.link_names[l].clone())
     }
 }

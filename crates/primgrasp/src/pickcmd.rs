@@ -1,0 +1,705 @@
+//! `primgrasp pick` and `primgrasp validate`, and the pick scene files they read.
+//!
+//! A pick scene (TOML, `deny_unknown_fields`; paths relative to the file):
+//!
+//! ```toml
+//! [robot]
+//! config = "../../robots/mico"   # folder with robot.toml (default: robots/mico, else built in)
+//! start = "Home"                 # a [named] configuration, or [q1, …, q6] in rad
+//!
+//! [cloud]                        # one of: synth, path, depth
+//! synth = "../tabletop_three.toml"   # a synth scene spec, rendered with `seed`
+//! seed = 0
+//! # path = "scan.pcd"            # a PCD or PLY file
+//! # depth = "depth.png"          # a 16-bit depth PNG, with intrinsics = [fx, fy, cx, cy], depth_scale
+//! # camera_pose = [x, y, z, qx, qy, qz, qw]   # base_from_camera (synth scenes carry their own)
+//!
+//! [target]                       # optional: pick only the object nearest this table point
+//! near = [0.45, 0.0]
+//!
+//! [planner]                      # optional
+//! time_limit = 1.0               # RRT-Connect, s per grasp
+//! seed = 0                       # OMPL's process seed and the IK seeds
+//! range = 0.0                    # RRT-Connect range, rad (0: OMPL's default)
+//! lift = 0.10                    # m
+//!
+//! [gripper]                      # optional overrides of robot.toml's [gripper]
+//! opening = 0.12
+//!
+//! [expect]                       # the scene's known answer (the integration tests check it)
+//! outcome = "picked"             # or "no_pick"
+//! label = "top"                  # optional: the grasp label picked
+//! primitive = "cylinder"         # optional: the picked object's primitive
+//! reasons = ["out_of_reach"]     # no_pick: every grasp's reason is one of these
+//! ```
+
+use crate::input::load_cloud;
+use crate::report::GraspJson;
+use crate::robotcmd::load_robot;
+use anyhow::{bail, Context, Result};
+use nalgebra::Point3;
+use primgrasp_cloud::frames::pose_from_xyz_xyzw;
+use primgrasp_cloud::frames::Pose;
+use primgrasp_cloud::Cloud;
+use primgrasp_grasp::{Grasp, Gripper};
+use primgrasp_plan::{
+    pick, scene_world, validate, Attempt, Checker, FeasibilityParams, PickParams, Plan,
+};
+use primgrasp_robot::Robot;
+use primgrasp_shape::classify::Shape;
+use serde::{Deserialize, Serialize};
+use std::path::{Path, PathBuf};
+use std::time::Instant;
+
+/// `[robot]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct RobotSpec {
+    /// Robot folder.
+    pub config: Option<PathBuf>,
+    /// Start: a name or joint values.
+    pub start: Option<Start>,
+}
+
+/// A start configuration.
+#[derive(Debug, Clone, Deserialize)]
+#[serde(untagged)]
+pub enum Start {
+    /// A `[named]` configuration.
+    Named(String),
+    /// Joint values, rad.
+    Values(Vec<f64>),
+}
+
+/// `[cloud]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct CloudSpec {
+    /// A synth scene spec.
+    pub synth: Option<PathBuf>,
+    /// Its noise seed.
+    #[serde(default)]
+    pub seed: u64,
+    /// A PCD / PLY file.
+    pub path: Option<PathBuf>,
+    /// A depth PNG.
+    pub depth: Option<PathBuf>,
+    /// Pinhole intrinsics of the depth PNG.
+    pub intrinsics: Option<[f64; 4]>,
+    /// Metres per depth unit.
+    pub depth_scale: Option<f64>,
+    /// base_from_camera, x y z qx qy qz qw.
+    pub camera_pose: Option<[f64; 7]>,
+}
+
+/// `[target]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct TargetSpec {
+    /// A table point (x, y) in the base frame.
+    pub near: Option<[f64; 2]>,
+}
+
+/// `[planner]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PlannerSpec {
+    /// s.
+    pub time_limit: Option<f64>,
+    /// Seed.
+    pub seed: Option<u64>,
+    /// rad.
+    pub range: Option<f64>,
+    /// m.
+    pub lift: Option<f64>,
+}
+
+/// `[gripper]` overrides.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct GripperSpec {
+    /// Ω, m.
+    pub opening: Option<f64>,
+    /// m.
+    pub finger_length: Option<f64>,
+    /// m.
+    pub palm_depth: Option<f64>,
+    /// m.
+    pub pad_depth: Option<f64>,
+    /// m.
+    pub max_depth: Option<f64>,
+}
+
+/// `[expect]`.
+#[derive(Debug, Clone, Default, Deserialize, PartialEq)]
+#[serde(deny_unknown_fields)]
+pub struct Expect {
+    /// `picked` or `no_pick`.
+    pub outcome: String,
+    /// Grasp label picked.
+    pub label: Option<String>,
+    /// Picked object's primitive.
+    pub primitive: Option<String>,
+    /// Allowed rejection codes when nothing is picked.
+    #[serde(default)]
+    pub reasons: Vec<String>,
+}
+
+/// A pick scene file.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct PickScene {
+    /// `[robot]`.
+    #[serde(default)]
+    pub robot: RobotSpec,
+    /// `[cloud]`.
+    #[serde(default)]
+    pub cloud: CloudSpec,
+    /// `[target]`.
+    #[serde(default)]
+    pub target: TargetSpec,
+    /// `[planner]`.
+    #[serde(default)]
+    pub planner: PlannerSpec,
+    /// `[gripper]`.
+    #[serde(default)]
+    pub gripper: GripperSpec,
+    /// `[expect]`.
+    pub expect: Option<Expect>,
+    /// The file's folder.
+    #[serde(skip)]
+    pub dir: PathBuf,
+    /// The file.
+    #[serde(skip)]
+    pub path: PathBuf,
+}
+
+impl PickScene {
+    /// Reads a scene file.
+    pub fn read(path: &Path) -> Result<Self> {
+        let text = std::fs::read_to_string(path)
+            .with_context(|| format!("{}: cannot read the pick scene", path.display()))?;
+        Self::parse(&text, path)
+    }
+
+    /// Parses the text of a scene file at `path` (paths in it are relative to its folder).
+    pub fn parse(text: &str, path: &Path) -> Result<Self> {
+        let mut s: PickScene = toml::from_str(text)
+            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.to_string().trim_end()))?;
+        s.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
+        s.path = path.to_path_buf();
+        let n = [
+            s.cloud.synth.is_some(),
+            s.cloud.path.is_some(),
+            s.cloud.depth.is_some(),
+        ]
+        .iter()
+        .filter(|x| **x)
+        .count();
+        if n != 1 {
+            bail!(
+                "{}: [cloud] needs exactly one of synth, path or depth (has {n})",
+                path.display()
+            );
+        }
+        if let Some(e) = &s.expect {
+            if e.outcome != "picked" && e.outcome != "no_pick" {
+                bail!(
+                    "{}: expect.outcome = {:?}: use \"picked\" or \"no_pick\"",
+                    path.display(),
+                    e.outcome
+                );
+            }
+        }
+        Ok(s)
+    }
+
+    fn rel(&self, p: &Path) -> PathBuf {
+        if p.is_relative() {
+            self.dir.join(p)
+        } else {
+            p.to_path_buf()
+        }
+    }
+
+    /// The cloud and the camera pose.
+    pub fn cloud(&self) -> Result<(Cloud, Pose)> {
+        let c = &self.cloud;
+        let given = match c.camera_pose {
+            Some(v) => {
+                let (p, warn) = pose_from_xyz_xyzw(
+                    &format!("{}: cloud.camera_pose", self.path.display()),
+                    [v[0], v[1], v[2]],
+                    [v[3], v[4], v[5], v[6]],
+                )?;
+                if let Some(w) = warn {
+                    eprintln!("warning: {w}");
+                }
+                Some(p)
+            }
+            None => None,
+        };
+        if let Some(s) = &c.synth {
+            let spec = primgrasp_synth::SceneSpec::read(&self.rel(s))?;
+            let scan = primgrasp_synth::render(&spec, c.seed)?;
+            return Ok((scan.cloud, given.unwrap_or(scan.base_from_camera)));
+        }
+        let (file, intr) = match (&c.path, &c.depth) {
+            (Some(p), _) => (self.rel(p), None),
+            (_, Some(d)) => {
+                let i = c.intrinsics.with_context(|| {
+                    format!(
+                        "{}: cloud.depth needs cloud.intrinsics = [fx, fy, cx, cy]",
+                        self.path.display()
+                    )
+                })?;
+                (
+                    self.rel(d),
+                    Some(format!("{},{},{},{}", i[0], i[1], i[2], i[3])),
+                )
+            }
+            _ => bail!("{}: [cloud] has no source", self.path.display()),
+        };
+        let cloud = load_cloud(&file, intr.as_deref(), c.depth_scale.unwrap_or(0.001))?;
+        let pose = given.with_context(|| format!("{}: cloud.camera_pose is needed for a recorded cloud (base_from_camera, x y z qx qy qz qw)", self.path.display()))?;
+        Ok((cloud, pose))
+    }
+
+    /// The robot.
+    pub fn robot(&self) -> Result<Robot> {
+        let dir = self.robot.config.as_ref().map(|p| self.rel(p));
+        load_robot(dir.as_deref())
+    }
+
+    /// The gripper: the robot folder's, with this file's overrides.
+    pub fn gripper(&self) -> Result<Gripper> {
+        let dir = self.robot.config.as_ref().map(|p| self.rel(p));
+        let mut g = crate::pipeline::load_gripper(dir.as_deref())?;
+        let o = &self.gripper;
+        for (field, v, slot) in [
+            ("opening", o.opening, &mut g.opening),
+            ("finger_length", o.finger_length, &mut g.finger_length),
+            ("palm_depth", o.palm_depth, &mut g.palm_depth),
+            ("pad_depth", o.pad_depth, &mut g.pad_depth),
+            ("max_depth", o.max_depth, &mut g.max_depth),
+        ] {
+            if let Some(v) = v {
+                if !(v.is_finite() && (0.0..1.0).contains(&v)) {
+                    bail!(
+                        "{}: gripper.{field} = {v} is not a length in metres in [0, 1)",
+                        self.path.display()
+                    );
+                }
+                *slot = v;
+            }
+        }
+        Ok(g)
+    }
+}
+
+/// Where a pick's inputs come from.
+pub struct PickInput {
+    /// The cloud.
+    pub cloud: Cloud,
+    /// base_from_camera.
+    pub camera: Pose,
+    /// The robot.
+    pub robot: Robot,
+    /// The gripper.
+    pub gripper: Gripper,
+    /// The start configuration.
+    pub start: Vec<f64>,
+    /// Restrict to the object nearest this table point.
+    pub target: Option<[f64; 2]>,
+    /// Planner settings.
+    pub params: PickParams,
+    /// The seed.
+    pub seed: u64,
+    /// For messages.
+    pub name: String,
+}
+
+/// `plan.json`, shaped like trajectory_msgs/JointTrajectory.
+#[derive(Debug, Serialize)]
+pub struct PlanJson {
+    /// Planning joints.
+    pub joint_names: Vec<String>,
+    /// Samples.
+    pub points: Vec<PointJson>,
+    /// The grasp picked, as `detect` prints it.
+    pub grasp: GraspJson,
+    /// Sample at the pre-grasp.
+    pub pregrasp_index: usize,
+    /// Sample at the grasp.
+    pub grasp_index: usize,
+    /// Last sample, lifted.
+    pub lift_index: usize,
+    /// Gripper commands.
+    pub gripper: Vec<GripperJson>,
+    /// Figures.
+    pub stats: serde_json::Value,
+}
+
+/// One trajectory point.
+#[derive(Debug, Serialize, Deserialize)]
+pub struct PointJson {
+    /// rad.
+    pub positions: Vec<f64>,
+    /// rad/s.
+    pub velocities: Vec<f64>,
+    /// rad/s².
+    pub accelerations: Vec<f64>,
+    /// s.
+    pub time_from_start: f64,
+}
+
+/// A gripper command.
+#[derive(Debug, Serialize)]
+pub struct GripperJson {
+    /// s.
+    pub time_from_start: f64,
+    /// `open` or `close`.
+    pub command: &'static str,
+}
+
+fn r6(v: f64) -> f64 {
+    (v * 1e9).round() / 1e9
+}
+
+/// The JSON of a plan (deterministic: no timings in it unless `with_times`).
+pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
+    let (v, a) = primgrasp_plan::traj::derivatives(&plan.points, plan.dt);
+    let points = plan
+        .points
+        .iter()
+        .enumerate()
+        .map(|(i, q)| PointJson {
+            positions: q.iter().map(|x| r6(*x)).collect(),
+            velocities: v[i].iter().map(|x| r6(*x)).collect(),
+            accelerations: a[i].iter().map(|x| r6(*x)).collect(),
+            time_from_start: r6(i as f64 * plan.dt),
+        })
+        .collect();
+    let mut stats = serde_json::json!({
+        "duration_s": r6(plan.lift_index as f64 * plan.dt),
+        "sample_period_s": plan.dt,
+        "rrt_waypoints": plan.rrt_waypoints,
+        "rrt_validity_checks": plan.rrt_checks,
+        "smoothed": plan.smoothed,
+        "trust_region_rad": plan.trust_region,
+        "object_id": plan.object_id,
+        "grasp_index_in_object": plan.grasp_index_in_object,
+    });
+    if with_times {
+        stats["timings_ms"] = serde_json::to_value(plan.times).unwrap_or_default();
+    }
+    PlanJson {
+        joint_names: robot.joint_names.clone(),
+        points,
+        grasp: GraspJson::new(&plan.grasp, plan.object_id),
+        pregrasp_index: plan.pregrasp_index,
+        grasp_index: plan.grasp_index,
+        lift_index: plan.lift_index,
+        gripper: vec![
+            GripperJson {
+                time_from_start: 0.0,
+                command: "open",
+            },
+            GripperJson {
+                time_from_start: r6(plan.grasp_index as f64 * plan.dt),
+                command: "close",
+            },
+        ],
+        stats,
+    }
+}
+
+/// What `run_pick` found.
+pub struct PickOutcome {
+    /// The plan.
+    pub plan: Option<Plan>,
+    /// Every grasp tried, with its outcome.
+    pub attempts: Vec<Attempt>,
+    /// Detected objects (id, primitive name).
+    pub objects: Vec<(usize, String)>,
+    /// Stage times, ms: detect, and the pick's own.
+    pub detect_ms: f64,
+    /// Whole pick (detection included), ms.
+    pub total_ms: f64,
+}
+
+/// Detect, check feasibility, plan.
+pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
+    let t = Instant::now();
+    let seg = primgrasp_segment::SegmentParams::default();
+    let shape_params = primgrasp_shape::classify::ShapeParams::default();
+    let (scene, det, _) = crate::pipeline::detect(
+        &input.cloud,
+        Some(&input.camera),
+        &seg,
+        &shape_params,
+        &input.gripper,
+    )
+    .with_context(|| input.name.clone())?;
+    let detect_ms = t.elapsed().as_secs_f64() * 1e3;
+    if !quiet {
+        eprintln!(
+            "detect: {} objects ({detect_ms:.1} ms)",
+            scene.objects.len()
+        );
+    }
+    let fparams = FeasibilityParams {
+        seed: input.seed,
+        ..FeasibilityParams::default()
+    };
+    let world = scene_world(&input.cloud, &scene, fparams.table_thickness)
+        .map_err(|e| anyhow::anyhow!("{}: collision world: {e}", input.name))?;
+    let checker = Checker::new(&input.robot, world, input.gripper, fparams);
+    let target = input.target.map(|[x, y]| {
+        scene
+            .objects
+            .iter()
+            .min_by(|a, b| {
+                let d = |c: &Point3<f64>| (c.x - x).hypot(c.y - y);
+                d(&a.centroid).total_cmp(&d(&b.centroid))
+            })
+            .map(|o| o.id)
+    });
+    let mut objects = Vec::new();
+    let mut cands: Vec<(usize, &Shape, &[Grasp])> = Vec::new();
+    for (o, d) in scene.objects.iter().zip(&det) {
+        if let Ok((s, g)) = d {
+            objects.push((o.id, s.kind.name().to_string()));
+            if target.is_none() || target == Some(Some(o.id)) {
+                cands.push((o.id, s, g.as_slice()));
+            }
+        }
+    }
+    let (plan, attempts) = pick(&checker, &cands, &input.start, &input.params);
+    if !quiet {
+        if let Some(p) = &plan {
+            let tm = p.times;
+            eprintln!("feasibility: {:.1} ms", tm.feasibility_ms);
+            eprintln!(
+                "rrt-connect: {:.1} ms ({} waypoints, {} checks)",
+                tm.rrt_ms, p.rrt_waypoints, p.rrt_checks
+            );
+            eprintln!("approach + lift: {:.1} ms", tm.cartesian_ms);
+            eprintln!(
+                "smoothing + timing + validation: {:.1} ms ({})",
+                tm.smoothing_ms,
+                if p.smoothed {
+                    "QP kept"
+                } else {
+                    "QP collided: reference kept"
+                }
+            );
+        }
+    }
+    Ok(PickOutcome {
+        plan,
+        attempts,
+        objects,
+        detect_ms,
+        total_ms: t.elapsed().as_secs_f64() * 1e3,
+    })
+}
+
+/// The start configuration: a name, joint values, or Home.
+pub fn resolve_start(robot: &Robot, start: Option<&Start>, what: &str) -> Result<Vec<f64>> {
+    let mut q = match start {
+        None => robot.named("Home")?,
+        Some(Start::Named(n)) => robot.named(n)?,
+        Some(Start::Values(v)) => {
+            if v.len() != robot.arm.dof() || v.iter().any(|x| !x.is_finite()) {
+                bail!(
+                    "{what}: need {} finite joint values (rad, {}), got {v:?}",
+                    robot.arm.dof(),
+                    robot.joint_names.join(", ")
+                );
+            }
+            v.clone()
+        }
+    };
+    robot.arm.enforce_limits(&mut q);
+    if !robot.arm.within_limits(&q, 1e-9) {
+        bail!("{what}: {q:?} is outside the joint limits");
+    }
+    Ok(q)
+}
+
+/// The inputs of a pick scene file.
+pub fn scene_input(path: &Path, seed_override: Option<u64>) -> Result<(PickInput, PickScene)> {
+    let s = PickScene::read(path)?;
+    let (cloud, camera) = s.cloud()?;
+    let robot = s.robot()?;
+    let gripper = s.gripper()?;
+    let start = resolve_start(
+        &robot,
+        s.robot.start.as_ref(),
+        &format!("{}: robot.start", path.display()),
+    )?;
+    let mut params = PickParams::default();
+    if let Some(t) = s.planner.time_limit {
+        if !(t.is_finite() && t > 0.0) {
+            bail!(
+                "{}: planner.time_limit = {t}: need seconds > 0",
+                path.display()
+            );
+        }
+        params.plan_time = t;
+    }
+    if let Some(r) = s.planner.range {
+        params.range = r;
+    }
+    if let Some(l) = s.planner.lift {
+        if !(l.is_finite() && (0.0..0.5).contains(&l)) {
+            bail!(
+                "{}: planner.lift = {l}: need metres in [0, 0.5)",
+                path.display()
+            );
+        }
+        params.lift = l;
+    }
+    let seed = seed_override.or(s.planner.seed).unwrap_or(0);
+    Ok((
+        PickInput {
+            cloud,
+            camera,
+            robot,
+            gripper,
+            start,
+            target: s.target.near,
+            params,
+            seed,
+            name: path.display().to_string(),
+        },
+        s,
+    ))
+}
+
+/// Prints every grasp's outcome.
+pub fn print_attempts(out: &PickOutcome) {
+    for a in &out.attempts {
+        eprintln!(
+            "  object {} grasp {} ({}): {}",
+            a.object_id, a.grasp_index, a.label, a.outcome
+        );
+    }
+}
+
+/// A plan file read back.
+pub struct PlanFile {
+    /// Positions, rad.
+    pub points: Vec<Vec<f64>>,
+    /// Sample period, s.
+    pub dt: f64,
+    /// Sample at the pre-grasp.
+    pub pregrasp_index: usize,
+    /// Sample at the grasp.
+    pub grasp_index: usize,
+    /// The object picked.
+    pub object_id: usize,
+}
+
+/// Reads `plan.json` back, checking its shape.
+pub fn read_plan(path: &Path, robot: &Robot) -> Result<PlanFile> {
+    let text = std::fs::read_to_string(path)
+        .with_context(|| format!("{}: cannot read the plan", path.display()))?;
+    parse_plan(&text, path, robot)
+}
+
+/// Parses the text of a plan file (`path` names it in messages).
+pub fn parse_plan(text: &str, path: &Path, robot: &Robot) -> Result<PlanFile> {
+    let v: serde_json::Value = serde_json::from_str(text)
+        .map_err(|e| anyhow::anyhow!("{}: not JSON: {e}", path.display()))?;
+    let names: Vec<String> = serde_json::from_value(v["joint_names"].clone()).map_err(|_| {
+        anyhow::anyhow!("{}: joint_names: expected a list of names", path.display())
+    })?;
+    if names != robot.joint_names {
+        bail!(
+            "{}: joint_names {names:?} are not the robot's {:?}",
+            path.display(),
+            robot.joint_names
+        );
+    }
+    let pts: Vec<PointJson> = serde_json::from_value(v["points"].clone())
+        .map_err(|e| anyhow::anyhow!("{}: points: {e}", path.display()))?;
+    if pts.len() < 2 {
+        bail!(
+            "{}: points: a trajectory needs at least 2 points",
+            path.display()
+        );
+    }
+    let dt = pts[1].time_from_start - pts[0].time_from_start;
+    if dt.is_nan() || dt <= 0.0 {
+        bail!(
+            "{}: points[1].time_from_start must be after points[0]'s",
+            path.display()
+        );
+    }
+    for (i, p) in pts.iter().enumerate() {
+        if (p.time_from_start - i as f64 * dt).abs() > 1e-6 {
+            bail!(
+                "{}: points[{i}].time_from_start = {}: validate expects a fixed rate ({dt} s)",
+                path.display(),
+                p.time_from_start
+            );
+        }
+        if p.positions.len() != names.len() || p.positions.iter().any(|x| !x.is_finite()) {
+            bail!(
+                "{}: points[{i}].positions: need {} finite values",
+                path.display(),
+                names.len()
+            );
+        }
+    }
+    let idx = |k: &str| -> Result<usize> {
+        v[k].as_u64()
+            .map(|x| x as usize)
+            .with_context(|| format!("{}: {k}: expected an index", path.display()))
+    };
+    let object = v["grasp"]["object_id"]
+        .as_u64()
+        .with_context(|| format!("{}: grasp.object_id: expected an object id", path.display()))?
+        as usize;
+    Ok(PlanFile {
+        points: pts.into_iter().map(|p| p.positions).collect(),
+        dt,
+        pregrasp_index: idx("pregrasp_index")?,
+        grasp_index: idx("grasp_index")?,
+        object_id: object,
+    })
+}
+
+/// Validates a plan file against a scene's world.
+pub fn run_validate(input: &PickInput, plan_path: &Path) -> Result<Vec<String>> {
+    let f = read_plan(plan_path, &input.robot)?;
+    let seg = primgrasp_segment::SegmentParams::default();
+    let shape_params = primgrasp_shape::classify::ShapeParams::default();
+    let (scene, _, _) = crate::pipeline::detect(
+        &input.cloud,
+        Some(&input.camera),
+        &seg,
+        &shape_params,
+        &input.gripper,
+    )?;
+    let fparams = FeasibilityParams {
+        seed: input.seed,
+        ..FeasibilityParams::default()
+    };
+    let world = scene_world(&input.cloud, &scene, fparams.table_thickness)
+        .map_err(|e| anyhow::anyhow!("collision world: {e}"))?;
+    let checker = Checker::new(&input.robot, world, input.gripper, fparams);
+    // Validation is finer than planning: 1° (0.0175 rad) is the requirement; check at 0.005 rad.
+    Ok(validate(
+        &checker,
+        f.object_id,
+        &f.points,
+        f.dt,
+        f.pregrasp_index,
+        f.grasp_index,
+        0.005,
+        0.0025,
+    ))
+}

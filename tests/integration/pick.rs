@@ -1,0 +1,235 @@
+//! Pick planning on every scene of scenes/pick: the expected outcome, valid trajectories that
+//! start at the start, reach the grasp's TSR and end lifted; determinism across processes; and
+//! success statistics over many runs.
+use crate::common::{bin, temp_dir};
+use primgrasp::pickcmd::{run_pick, scene_input, PickScene};
+use std::path::{Path, PathBuf};
+
+fn pick_scenes() -> Vec<PathBuf> {
+    let dir = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick");
+    let mut v: Vec<PathBuf> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    v.sort();
+    v
+}
+
+fn check_plan(input: &primgrasp::pickcmd::PickInput, plan: &primgrasp_plan::Plan, what: &str) {
+    let arm = &input.robot.arm;
+    assert_eq!(
+        plan.points[0], input.start,
+        "{what}: starts at the start configuration"
+    );
+    let at_grasp = arm.fk(&plan.points[plan.grasp_index]);
+    assert!(
+        plan.tsr.contains(&at_grasp, 1e-4),
+        "{what}: the tool is in the grasp's TSR at grasp_index"
+    );
+    let end = arm.fk(&plan.points[plan.lift_index]);
+    let d = end.translation.vector - at_grasp.translation.vector;
+    assert!(
+        (d.z - input.params.lift).abs() < 1e-3 && d.x.hypot(d.y) < 1e-3,
+        "{what}: lifted straight up by {:?}",
+        d
+    );
+    assert!(plan.pregrasp_index < plan.grasp_index && plan.grasp_index < plan.lift_index);
+}
+
+#[test]
+fn every_pick_scene_gives_its_expected_outcome_and_valid_plans() {
+    let scenes = pick_scenes();
+    assert!(scenes.len() >= 8, "scenes/pick holds at least 8 scenes");
+    for p in &scenes {
+        let what = p.display().to_string();
+        let (input, spec): (_, PickScene) = scene_input(p, None).unwrap();
+        let expect = spec
+            .expect
+            .clone()
+            .unwrap_or_else(|| panic!("{what}: no [expect]"));
+        let out = run_pick(&input, true).unwrap();
+        match (expect.outcome.as_str(), &out.plan) {
+            ("picked", Some(plan)) => {
+                check_plan(&input, plan, &what);
+                if let Some(l) = &expect.label {
+                    assert_eq!(plan.grasp.label, l, "{what}");
+                }
+                if let Some(k) = &expect.primitive {
+                    let got = out
+                        .objects
+                        .iter()
+                        .find(|o| o.0 == plan.object_id)
+                        .map(|o| o.1.clone());
+                    assert_eq!(got.as_deref(), Some(k.as_str()), "{what}");
+                }
+                // The independent check passes on the written file.
+                let dir = temp_dir("pick-validate");
+                let file = dir.join("plan.json");
+                let json = primgrasp::pickcmd::plan_json(&input.robot, plan, false);
+                std::fs::write(&file, serde_json::to_string(&json).unwrap()).unwrap();
+                let problems = primgrasp::pickcmd::run_validate(&input, &file).unwrap();
+                assert!(problems.is_empty(), "{what}: {problems:?}");
+            }
+            ("no_pick", None) => {
+                assert!(
+                    !out.attempts.is_empty(),
+                    "{what}: every grasp's reason is reported"
+                );
+                for a in &out.attempts {
+                    assert!(
+                        expect
+                            .reasons
+                            .iter()
+                            .any(|r| a.outcome.starts_with(r.as_str())),
+                        "{what}: {} not among {:?}",
+                        a.outcome,
+                        expect.reasons
+                    );
+                }
+            }
+            (e, got) => panic!(
+                "{what}: expected {e}, got {}",
+                if got.is_some() { "a plan" } else { "no plan" }
+            ),
+        }
+    }
+}
+
+#[test]
+fn same_scene_and_seed_give_a_byte_identical_plan_in_separate_processes() {
+    let dir = temp_dir("pick-determinism");
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/tall_obstacle.toml");
+    let mut outs = Vec::new();
+    for name in ["a.json", "b.json"] {
+        let f = dir.join(name);
+        let o = bin()
+            .arg("pick")
+            .arg(&scene)
+            .args(["--quiet", "--seed", "3", "--out"])
+            .arg(&f)
+            .output()
+            .unwrap();
+        assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+        outs.push(std::fs::read(&f).unwrap());
+    }
+    assert!(!outs[0].is_empty());
+    assert!(
+        outs[0] == outs[1],
+        "plan.json differs between two runs of the same seed"
+    );
+    // And the CLI's validate accepts it.
+    let o = bin()
+        .arg("validate")
+        .arg(&scene)
+        .arg(dir.join("a.json"))
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&outs[0]).unwrap();
+    for k in [
+        "joint_names",
+        "points",
+        "grasp",
+        "pregrasp_index",
+        "grasp_index",
+        "lift_index",
+        "gripper",
+        "stats",
+    ] {
+        assert!(!j[k].is_null(), "plan.json has {k}");
+    }
+    let p0 = &j["points"][0];
+    for k in [
+        "positions",
+        "velocities",
+        "accelerations",
+        "time_from_start",
+    ] {
+        assert!(!p0[k].is_null(), "points have {k}");
+    }
+    assert_eq!(j["gripper"][1]["command"], "close");
+}
+
+#[test]
+fn nothing_to_pick_exits_non_zero_with_every_reason() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/out_of_reach.toml");
+    let dir = temp_dir("pick-fail");
+    let f = dir.join("plan.json");
+    let o = bin()
+        .arg("pick")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(!o.status.success());
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains("out_of_reach") && err.contains("nothing can be picked"),
+        "{err}"
+    );
+    assert!(!f.exists(), "no plan file on failure");
+}
+
+#[test]
+fn a_tampered_plan_fails_validation() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/tall_obstacle.toml");
+    let (input, _) = scene_input(&p, None).unwrap();
+    let out = run_pick(&input, true).unwrap();
+    let plan = out.plan.expect("picked");
+    let mut json =
+        serde_json::to_value(primgrasp::pickcmd::plan_json(&input.robot, &plan, false)).unwrap();
+    // Teleport one mid-transit point: a velocity jump, and a collision with the table.
+    let k = plan.pregrasp_index / 2;
+    json["points"][k]["positions"] = serde_json::json!([0.0, 1.2, 1.0, 0.0, 0.0, 0.0]);
+    let dir = temp_dir("pick-tamper");
+    let f = dir.join("plan.json");
+    std::fs::write(&f, serde_json::to_string(&json).unwrap()).unwrap();
+    let problems = primgrasp::pickcmd::run_validate(&input, &f).unwrap();
+    assert!(problems.iter().any(|p| p.contains("rad/s")), "{problems:?}");
+}
+
+#[test]
+fn success_statistics_over_many_runs() {
+    // OMPL's own test style: repeated runs in one process (OMPL's generator, seeded once per
+    // process, gives every run its own samples). Every returned plan must validate.
+    let runs: usize = if std::env::var_os("PRIMGRASP_LONG").is_some() {
+        50
+    } else {
+        10
+    };
+    for name in [
+        "tall_obstacle.toml",
+        "three_primitives.toml",
+        "one_grasp_free.toml",
+    ] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenes/pick")
+            .join(name);
+        let mut ok = 0;
+        for seed in 0..runs as u64 {
+            let (input, _) = scene_input(&p, Some(seed)).unwrap();
+            let out = run_pick(&input, true).unwrap();
+            if let Some(plan) = &out.plan {
+                check_plan(&input, plan, name);
+                let dir = temp_dir("pick-stats");
+                let f = dir.join("plan.json");
+                let json = primgrasp::pickcmd::plan_json(&input.robot, plan, false);
+                std::fs::write(&f, serde_json::to_string(&json).unwrap()).unwrap();
+                assert!(
+                    primgrasp::pickcmd::run_validate(&input, &f)
+                        .unwrap()
+                        .is_empty(),
+                    "{name} seed {seed}"
+                );
+                ok += 1;
+            }
+        }
+        assert!(
+            ok as f64 >= 0.98 * runs as f64,
+            "{name}: {ok} of {runs} planned"
+        );
+    }
+}
