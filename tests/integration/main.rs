@@ -7,6 +7,7 @@ mod cli;
 mod common;
 mod detection;
 mod feasibility;
+mod intent;
 mod pick;
 mod real_clouds;
 mod synthetic;

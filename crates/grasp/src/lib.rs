@@ -21,6 +21,8 @@
 //!   and both close along v0, across the box's thin side.
 #![deny(missing_docs)]
 
+pub mod intent;
+
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use primgrasp_shape::classify::{Primitive, Shape};
 use serde::Deserialize;

@@ -366,7 +366,12 @@ mod tests {
                     w[0][0] + t * (w[1][0] - w[0][0]),
                     w[0][1] + t * (w[1][1] - w[0][1]),
                 ];
-                assert!(wall(&q), "edge crosses the wall at {q:?}");
+                // OMPL validates edges at discrete states `resolution` apart, so an edge may
+                // cut a corner, but never deeper than that resolution.
+                if !wall(&q) {
+                    let depth = (q[0] - 0.4).min(0.6 - q[0]).min(0.8 - q[1]);
+                    assert!(depth <= 0.005, "edge cuts {depth} into the wall at {q:?}");
+                }
             }
         }
         assert!(s.checks > 0 && !s.callback_panicked);

@@ -21,6 +21,8 @@ pub enum Target {
     Ik,
     /// Pick planning on scenes/pick, one collision check, and the openrr-planner anchor's query.
     Pick,
+    /// Intent-tracker updates per second with 20 candidate grasps.
+    Intent,
 }
 
 /// `primgrasp bench` arguments.
@@ -140,7 +142,7 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
             s.elapsed().as_secs_f64() * 1e3
         };
         let (scene, d) = match target {
-            Target::Segment | Target::Ik | Target::Pick => (
+            Target::Segment | Target::Ik | Target::Pick | Target::Intent => (
                 segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?,
                 0.0,
             ),
@@ -182,6 +184,9 @@ pub fn run(a: BenchArgs) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }
+    if a.target == Target::Intent {
+        return crate::intentcmd::bench_intent();
+    }
     if a.target == Target::Pick {
         return crate::benchpick::run(a.runs);
     }
@@ -214,6 +219,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Target::Detect => "detect",
         Target::Ik => "ik",
         Target::Pick => "pick",
+        Target::Intent => "intent",
     };
     if !a.json {
         println!(

@@ -11,6 +11,7 @@ pub mod benchik;
 pub mod benchpick;
 pub mod eval;
 pub mod input;
+pub mod intentcmd;
 pub mod pickcmd;
 pub mod pipeline;
 pub mod report;

@@ -55,6 +55,21 @@ enum Cmd {
     Pick(PickArgs),
     /// Re-check a plan file independently: limits, velocities, accelerations and collisions.
     Validate(ValidateArgs),
+    /// Which grasp is the operator heading for? Track a teleoperation log (paper §V).
+    Intent {
+        /// `detect --json` output with the candidate grasps.
+        #[arg(long)]
+        grasps: PathBuf,
+        /// CSV with a header and columns t,x,y,z,qx,qy,qz,qw (base frame; s, m, quaternion x y z w).
+        #[arg(long)]
+        poses: PathBuf,
+        /// Print JSON.
+        #[arg(long)]
+        json: bool,
+        /// Tracker.
+        #[arg(long, value_enum, default_value_t = IntentMode::Bayes)]
+        mode: IntentMode,
+    },
     /// Time the pipeline's stages and print a table of medians.
     Bench(primgrasp::bench::BenchArgs),
 }
@@ -328,6 +343,23 @@ enum EvalCmd {
         #[arg(long)]
         quiet: bool,
     },
+    /// Shared-control intent against a simulated joystick operator (paper §V, Table VI).
+    Intent {
+        /// Seeds per built-in scene.
+        #[arg(long, default_value_t = 3)]
+        trials: usize,
+        /// Seed of the scans and the operator.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+    },
+}
+
+#[derive(Clone, Copy, ValueEnum)]
+enum IntentMode {
+    /// Recursive Bayesian filter, Boltzmann likelihood (default).
+    Bayes,
+    /// The paper's memoryless weighted score.
+    Paper,
 }
 
 #[derive(Args)]
@@ -377,6 +409,20 @@ fn main() {
         ),
         Cmd::Feasible(a) => run_feasible(a),
         Cmd::Pick(a) => run_pick(a),
+        Cmd::Intent {
+            grasps,
+            poses,
+            json,
+            mode,
+        } => primgrasp::intentcmd::run_intent(
+            &grasps,
+            &poses,
+            json,
+            match mode {
+                IntentMode::Bayes => primgrasp_grasp::intent::Mode::Bayes,
+                IntentMode::Paper => primgrasp_grasp::intent::Mode::Paper,
+            },
+        ),
         Cmd::Validate(a) => run_validate(a),
         Cmd::Bench(a) => primgrasp::bench::run(a),
     };
@@ -609,6 +655,10 @@ fn run_feasible(a: FeasibleArgs) -> Result<()> {
 
 fn run_eval(what: EvalCmd) -> Result<()> {
     match what {
+        EvalCmd::Intent { trials, seed } => {
+            anyhow::ensure!(trials >= 1, "--trials must be at least 1");
+            primgrasp::intentcmd::eval_intent(trials, seed)
+        }
         EvalCmd::Primitives {
             runs,
             seed,
