@@ -195,16 +195,31 @@ fn a_tampered_plan_fails_validation() {
 fn success_statistics_over_many_runs() {
     // OMPL's own test style: repeated runs in one process (OMPL's generator, seeded once per
     // process, gives every run its own samples). Every returned plan must validate.
-    let runs: usize = if std::env::var_os("PRIMGRASP_LONG").is_some() {
-        50
+    // PRIMGRASP_LONG=1: 50 runs on every feasible scene; otherwise 10 runs on three of them.
+    let long = std::env::var_os("PRIMGRASP_LONG").is_some();
+    let runs: usize = if long { 50 } else { 10 };
+    let names: Vec<String> = if long {
+        pick_scenes()
+            .into_iter()
+            .filter(|p| {
+                PickScene::read(p)
+                    .unwrap()
+                    .expect
+                    .is_some_and(|e| e.outcome == "picked")
+            })
+            .map(|p| p.file_name().unwrap().to_string_lossy().into_owned())
+            .collect()
     } else {
-        10
+        [
+            "tall_obstacle.toml",
+            "three_primitives.toml",
+            "one_grasp_free.toml",
+        ]
+        .map(String::from)
+        .to_vec()
     };
-    for name in [
-        "tall_obstacle.toml",
-        "three_primitives.toml",
-        "one_grasp_free.toml",
-    ] {
+    for name in &names {
+        let name = name.as_str();
         let p = Path::new(env!("CARGO_MANIFEST_DIR"))
             .join("../../scenes/pick")
             .join(name);
@@ -227,9 +242,39 @@ fn success_statistics_over_many_runs() {
                 ok += 1;
             }
         }
+        eprintln!("{name}: {ok} of {runs} planned, every plan valid");
         assert!(
             ok as f64 >= 0.98 * runs as f64,
             "{name}: {ok} of {runs} planned"
         );
     }
+}
+
+#[test]
+fn base_pose_moves_the_world_into_the_robot_frame() {
+    // The same synthetic table with the robot base 5 cm to the left in the world: objects
+    // appear 5 cm to the right (−y) in the base frame, and the pick still plans and validates.
+    let dir = temp_dir("pick-base-pose");
+    let scenes = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes");
+    let text = format!(
+        "[robot]\nconfig = {:?}\nstart = \"Home\"\nbase_pose = [0.0, 0.05, 0.0, 0.0, 0.0, 0.0, 1.0]\n[cloud]\nsynth = {:?}\n",
+        scenes.join("../robots/mico").display().to_string(),
+        scenes.join("tall_obstacle.toml").display().to_string()
+    );
+    let f = dir.join("moved.toml");
+    std::fs::write(&f, text).unwrap();
+    let (moved, _) = scene_input(&f, None).unwrap();
+    let (plain, _) = scene_input(
+        &Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/tall_obstacle.toml"),
+        None,
+    )
+    .unwrap();
+    let d = moved.camera.translation.vector - plain.camera.translation.vector;
+    assert!(
+        (d - nalgebra::Vector3::new(0.0, -0.05, 0.0)).norm() < 1e-12,
+        "{d:?}"
+    );
+    let out = run_pick(&moved, true).unwrap();
+    let plan = out.plan.expect("picked");
+    check_plan(&moved, &plan, "moved base");
 }

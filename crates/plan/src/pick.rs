@@ -258,6 +258,15 @@ fn straight_line(
                 d * t
             ));
         }
+        // A continuous joint crossing its ±π bound would jump by 2π in the plan: the planning
+        // space bounds continuous joints to one turn (robot.continuous_bounds).
+        if let Some(j) = (0..q.len()).find(|&j| (q[j] - prev[j]).abs() > 0.25) {
+            return Err(format!(
+                "{} would wrap past its bound {:.3} m along the straight line",
+                robot.joint_names[j],
+                d * t
+            ));
+        }
         out.push(q);
     }
     Ok(out)
@@ -355,6 +364,26 @@ impl<'a> PlanChecker<'a> {
         }
     }
 
+    /// The first contact along consecutive samples, at `params`' resolutions.
+    pub fn path_contact(
+        &self,
+        samples: &[Vec<f64>],
+        phase: Phase,
+        grasp_tool: &Isometry3<f64>,
+        params: &PickParams,
+    ) -> Option<String> {
+        samples.windows(2).find_map(|w| {
+            self.motion_contact(
+                &w[0],
+                &w[1],
+                phase,
+                grasp_tool,
+                params.resolution,
+                params.tool_step,
+            )
+        })
+    }
+
     /// Checks the motion from `a` to `b` every `resolution` rad of joint motion and every
     /// `tool_step` m of tool motion.
     pub fn motion_contact(
@@ -379,6 +408,50 @@ impl<'a> PlanChecker<'a> {
             self.contact(&q, phase, grasp_tool)
         })
     }
+}
+
+/// The straight approach and lift of one goal pair.
+struct Segments {
+    /// Pre-grasp → grasp (first: the pre-grasp configuration).
+    approach: Vec<Vec<f64>>,
+    /// Grasp → lifted.
+    lift: Vec<Vec<f64>>,
+    /// The tool at the grasp.
+    grasp_tool: Isometry3<f64>,
+}
+
+/// IK along the approach and the lift of a goal pair, checked for collision.
+fn straight_segments(
+    robot: &Robot,
+    pc: &PlanChecker<'_>,
+    grasp_q: &[f64],
+    pre_q: &[f64],
+    params: &PickParams,
+) -> Result<Segments, String> {
+    let arm = &robot.arm;
+    let approach = straight_line(robot, pre_q, &arm.fk(grasp_q), params.tool_step, 11)
+        .map_err(|e| format!("approach: {e}"))?;
+    let grasp_reached = approach.last().cloned().unwrap_or_default();
+    let grasp_tool = arm.fk(&grasp_reached);
+    let lifted = Isometry3::from_parts(
+        Translation3::from(grasp_tool.translation.vector + Vector3::z() * params.lift),
+        grasp_tool.rotation,
+    );
+    let lift = straight_line(robot, &grasp_reached, &lifted, params.tool_step, 13)
+        .map_err(|e| format!("lift: {e}"))?;
+    for (seg, phase, name) in [
+        (&approach, Phase::Approach, "approach"),
+        (&lift, Phase::Lift, "lift"),
+    ] {
+        if let Some(c) = pc.path_contact(seg, phase, &grasp_tool, params) {
+            return Err(format!("{name} in collision: {c}"));
+        }
+    }
+    Ok(Segments {
+        approach,
+        lift,
+        grasp_tool,
+    })
 }
 
 #[allow(clippy::too_many_arguments)]
@@ -414,6 +487,24 @@ fn plan_one(
         }
     }
     times.feasibility_ms += t.elapsed().as_secs_f64() * 1e3;
+
+    // Approach and lift, straight in Cartesian space, for every goal pair first: only pairs
+    // whose straight segments are clear are offered to RRT-Connect.
+    let t = Instant::now();
+    let pc = PlanChecker::new(checker, id);
+    let mut ready: Vec<Segments> = Vec::new();
+    let mut why = String::from("no pre-grasp configuration");
+    for (grasp_q, pre_q) in &pairs {
+        match straight_segments(robot, &pc, grasp_q, pre_q, params) {
+            Ok(s) => ready.push(s),
+            Err(e) => why = e,
+        }
+    }
+    times.cartesian_ms += t.elapsed().as_secs_f64() * 1e3;
+    if ready.is_empty() {
+        return Err(why);
+    }
+
     let t = Instant::now();
     let mut rrt = RrtConnect::new(
         &arm.lower,
@@ -423,8 +514,9 @@ fn plan_one(
     )
     .map_err(|e| format!("planner set-up: {e}"))?;
     rrt.set_start(start).map_err(|e| e.to_string())?;
-    for (_, pre) in &pairs {
-        rrt.add_goal_state(pre).map_err(|e| e.to_string())?;
+    for s in &ready {
+        rrt.add_goal_state(&s.approach[0])
+            .map_err(|e| e.to_string())?;
     }
     if params.range > 0.0 {
         rrt.set_range(params.range);
@@ -440,52 +532,25 @@ fn plan_one(
     }
     let path = sol.path;
     let end = path.last().cloned().unwrap_or_default();
-    let (grasp_q, pre_q) = pairs
-        .iter()
-        .min_by(|a, b| crate::traj::dist(&a.1, &end).total_cmp(&crate::traj::dist(&b.1, &end)))
-        .cloned()
+    let Segments {
+        approach,
+        lift,
+        grasp_tool,
+    } = ready
+        .into_iter()
+        .min_by(|a, b| {
+            crate::traj::dist(&a.approach[0], &end)
+                .total_cmp(&crate::traj::dist(&b.approach[0], &end))
+        })
         .ok_or("no goal state")?;
-
-    // Approach and lift, straight in Cartesian space.
-    let t = Instant::now();
-    let grasp_tool = arm.fk(&grasp_q);
-    let approach = straight_line(robot, &pre_q, &grasp_tool, params.tool_step, 11)
-        .map_err(|e| format!("approach: {e}"))?;
-    let grasp_reached = approach.last().cloned().unwrap_or_default();
-    let grasp_tool = arm.fk(&grasp_reached);
-    let lifted = Isometry3::from_parts(
-        Translation3::from(grasp_tool.translation.vector + Vector3::z() * params.lift),
-        grasp_tool.rotation,
-    );
-    let lift = straight_line(robot, &grasp_reached, &lifted, params.tool_step, 13)
-        .map_err(|e| format!("lift: {e}"))?;
-    let pc = PlanChecker::new(checker, id);
-    for (seg, phase, name) in [
-        (&approach, Phase::Approach, "approach"),
-        (&lift, Phase::Lift, "lift"),
-    ] {
-        for w in seg.windows(2) {
-            if let Some(c) = pc.motion_contact(
-                &w[0],
-                &w[1],
-                phase,
-                &grasp_tool,
-                params.resolution,
-                params.tool_step,
-            ) {
-                times.cartesian_ms += t.elapsed().as_secs_f64() * 1e3;
-                return Err(format!("{name} in collision: {c}"));
-            }
-        }
-    }
-    times.cartesian_ms += t.elapsed().as_secs_f64() * 1e3;
 
     // Timing and smoothing of the transit; re-validation.
     let t = Instant::now();
     let dt = 1.0 / params.rate_hz;
     let v = &robot.velocity_limits;
     let a = &robot.acceleration_limits;
-    let reference = time_segments(&path, dt, v, a);
+    let reference = time_segments(&path, dt, v, a)
+        .ok_or("the planned path: no timing within the joint limits")?;
     let mut delta = params.trust_region;
     let mut transit = None;
     for _ in 0..4 {
@@ -503,17 +568,9 @@ fn plan_one(
         times.qp_ms += tq.elapsed().as_secs_f64() * 1e3;
         if let Some(x) = smoothed_try {
             let tv = Instant::now();
-            let clear = x.windows(2).all(|w| {
-                pc.motion_contact(
-                    &w[0],
-                    &w[1],
-                    Phase::Transit,
-                    &grasp_tool,
-                    params.resolution,
-                    params.tool_step,
-                )
-                .is_none()
-            });
+            let clear = pc
+                .path_contact(&x, Phase::Transit, &grasp_tool, params)
+                .is_none();
             times.revalidation_ms += tv.elapsed().as_secs_f64() * 1e3;
             if clear && within_limits(&x, dt, v, a, 1e-6) {
                 transit = Some(x);
@@ -526,23 +583,17 @@ fn plan_one(
     let transit = match transit {
         Some(x) => x,
         None => {
-            if let Some(c) = reference.windows(2).find_map(|w| {
-                pc.motion_contact(
-                    &w[0],
-                    &w[1],
-                    Phase::Transit,
-                    &grasp_tool,
-                    params.resolution,
-                    params.tool_step,
-                )
-            }) {
+            if let Some(c) = pc.path_contact(&reference, Phase::Transit, &grasp_tool, params) {
                 return Err(format!("the planned path fails dense re-validation: {c}"));
             }
             reference
         }
     };
-    let approach_t = time_path(&approach, dt, v, a);
-    let lift_t = time_path(&lift, dt, v, a);
+    let timed = |p: &[Vec<f64>], what: &str| {
+        time_path(p, dt, v, a).ok_or_else(|| format!("{what}: no timing within the joint limits"))
+    };
+    let approach_t = timed(&approach, "approach")?;
+    let lift_t = timed(&lift, "lift")?;
     let mut points = transit;
     let pregrasp_index = points.len() - 1;
     points.extend(approach_t.into_iter().skip(1));

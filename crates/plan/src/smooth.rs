@@ -226,7 +226,7 @@ mod tests {
         let path = vec![vec![0.0, 0.0], vec![1.0, 0.0], vec![1.0, 1.0]];
         let (v, a) = ([0.6, 0.6], [1.0, 1.0]);
         let dt = 0.01;
-        let p = time_path(&path, dt, &v, &a);
+        let p = time_path(&path, dt, &v, &a).expect("timed");
         let x = smooth(&p, dt, 10, &[-3.0, -3.0], &[3.0, 3.0], &v, &a, 0.05).expect("solved");
         assert!(within_limits(&x, dt, &v, &a, 1e-6));
         assert!(roughness(&x, dt) < roughness(&p, dt));

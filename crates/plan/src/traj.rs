@@ -89,10 +89,11 @@ pub fn within_limits(
 
 /// Times a joint path rest to rest: a quintic time scaling of its arclength, sampled every `dt`,
 /// with the duration grown until every joint's finite-difference velocity and acceleration are
-/// within `vmax` and `amax`. Returns the samples (first = path start, last = path end).
-pub fn time_path(path: &[Vec<f64>], dt: f64, vmax: &[f64], amax: &[f64]) -> Vec<Vec<f64>> {
+/// within `vmax` and `amax`. Returns the samples (first = path start, last = path end), or
+/// `None` when no duration up to 10 minutes meets the limits (a jump in the path).
+pub fn time_path(path: &[Vec<f64>], dt: f64, vmax: &[f64], amax: &[f64]) -> Option<Vec<Vec<f64>>> {
     if path.len() < 2 {
-        return path.to_vec();
+        return Some(path.to_vec());
     }
     let mut cum = vec![0.0];
     for w in path.windows(2) {
@@ -100,7 +101,7 @@ pub fn time_path(path: &[Vec<f64>], dt: f64, vmax: &[f64], amax: &[f64]) -> Vec<
     }
     let total = *cum.last().unwrap_or(&0.0);
     if total <= 1e-12 {
-        return vec![path[0].clone(), path[path.len() - 1].clone()];
+        return Some(vec![path[0].clone(), path[path.len() - 1].clone()]);
     }
     // A first guess from the straight-line figures of the quintic (peak speed 1.875·L/T, peak
     // acceleration 5.77·L/T²) on the joint that moves most relative to its limits.
@@ -119,8 +120,11 @@ pub fn time_path(path: &[Vec<f64>], dt: f64, vmax: &[f64], amax: &[f64]) -> Vec<
         let samples: Vec<Vec<f64>> = (0..=steps)
             .map(|k| at(path, &cum, smoothstep(k as f64 / steps as f64)))
             .collect();
-        if within_limits(&samples, dt, vmax, amax, 0.0) || t > 600.0 {
-            return samples;
+        if within_limits(&samples, dt, vmax, amax, 0.0) {
+            return Some(samples);
+        }
+        if t > 600.0 {
+            return None;
         }
         t *= 1.15;
     }
@@ -129,17 +133,22 @@ pub fn time_path(path: &[Vec<f64>], dt: f64, vmax: &[f64], amax: &[f64]) -> Vec<
 /// Times a path of straight segments (a planner's waypoints) rest to rest at every waypoint:
 /// each segment gets its own quintic time scaling, so no corner is taken at speed. The QP
 /// smoother then removes the stops within its trust region.
-pub fn time_segments(waypoints: &[Vec<f64>], dt: f64, vmax: &[f64], amax: &[f64]) -> Vec<Vec<f64>> {
+pub fn time_segments(
+    waypoints: &[Vec<f64>],
+    dt: f64,
+    vmax: &[f64],
+    amax: &[f64],
+) -> Option<Vec<Vec<f64>>> {
     let mut out: Vec<Vec<f64>> = Vec::new();
     for w in waypoints.windows(2) {
-        let seg = time_path(&[w[0].clone(), w[1].clone()], dt, vmax, amax);
+        let seg = time_path(&[w[0].clone(), w[1].clone()], dt, vmax, amax)?;
         let skip = usize::from(!out.is_empty());
         out.extend(seg.into_iter().skip(skip));
     }
     if out.is_empty() {
         out.extend(waypoints.first().cloned());
     }
-    out
+    Some(out)
 }
 
 /// Finite-difference velocities and accelerations of samples `dt` apart (zero at the ends).
@@ -165,7 +174,7 @@ mod tests {
     fn timed_segments_respect_limits_and_ends() {
         let path = vec![vec![0.0, 0.0], vec![1.0, 0.2], vec![1.2, -0.8]];
         let (v, a) = ([0.6, 0.8], [1.0, 1.5]);
-        let s = time_segments(&path, 0.01, &v, &a);
+        let s = time_segments(&path, 0.01, &v, &a).expect("timed");
         assert_eq!(s[0], path[0]);
         assert!(dist(s.last().unwrap(), &path[2]) < 1e-12);
         assert!(within_limits(&s, 0.01, &v, &a, 0.0));
@@ -184,11 +193,22 @@ mod tests {
     fn timed_straight_path_is_near_the_quintic_bound() {
         let path = densify(&[vec![0.0, 0.0], vec![0.5, -1.0]], 0.01);
         let (v, a) = ([0.6, 0.8], [1.0, 1.5]);
-        let s = time_path(&path, 0.01, &v, &a);
+        let s = time_path(&path, 0.01, &v, &a).expect("timed");
         assert!(within_limits(&s, 0.01, &v, &a, 0.0));
         let want = (1.875 * 1.0 / 0.8f64).max((5.7735 * 1.0 / 1.5f64).sqrt());
         let t = (s.len() - 1) as f64 * 0.01;
         assert!(t <= 1.2 * want + 0.05, "{t} s against {want} s");
+    }
+
+    #[test]
+    fn a_jump_in_a_dense_path_is_refused_or_timed_within_limits() {
+        // A continuous joint wrapping by 2π between two samples of a dense path.
+        let mut path: Vec<Vec<f64>> = (0..50).map(|k| vec![3.0 + 0.002 * k as f64, 0.0]).collect();
+        path.extend((0..50).map(|k| vec![-3.1 + 0.002 * k as f64, 0.0]));
+        let (v, a) = ([0.6, 0.8], [1.0, 1.5]);
+        if let Some(s) = time_path(&path, 0.01, &v, &a) {
+            assert!(within_limits(&s, 0.01, &v, &a, 0.0));
+        }
     }
 
     #[test]

@@ -6,13 +6,15 @@
 //! [robot]
 //! config = "../../robots/mico"   # folder with robot.toml (default: robots/mico, else built in)
 //! start = "Home"                 # a [named] configuration, or [q1, …, q6] in rad
+//! # urdf = "my_mico.urdf"        # optional: a URDF instead of the one robot.toml names
+//! # base_pose = [0, 0, 0, 0, 0, 0, 1]   # optional: world_from_base (x y z qx qy qz qw)
 //!
 //! [cloud]                        # one of: synth, path, depth
 //! synth = "../tabletop_three.toml"   # a synth scene spec, rendered with `seed`
 //! seed = 0
 //! # path = "scan.pcd"            # a PCD or PLY file
 //! # depth = "depth.png"          # a 16-bit depth PNG, with intrinsics = [fx, fy, cx, cy], depth_scale
-//! # camera_pose = [x, y, z, qx, qy, qz, qw]   # base_from_camera (synth scenes carry their own)
+//! # camera_pose = [x, y, z, qx, qy, qz, qw]   # world_from_camera (synth scenes carry their own)
 //!
 //! [target]                       # optional: pick only the object nearest this table point
 //! near = [0.45, 0.0]
@@ -57,6 +59,11 @@ use std::time::Instant;
 pub struct RobotSpec {
     /// Robot folder.
     pub config: Option<PathBuf>,
+    /// A URDF to use instead of the one robot.toml names.
+    pub urdf: Option<PathBuf>,
+    /// The robot base in the scene's world frame (world_from_base, x y z qx qy qz qw); the
+    /// camera pose and the synthetic scene are in the world frame. Default: identity.
+    pub base_pose: Option<[f64; 7]>,
     /// Start: a name or joint values.
     pub start: Option<Start>,
 }
@@ -239,10 +246,25 @@ impl PickScene {
             }
             None => None,
         };
+        let base_from_world = match self.robot.base_pose {
+            Some(v) => {
+                let (p, warn) = pose_from_xyz_xyzw(
+                    &format!("{}: robot.base_pose", self.path.display()),
+                    [v[0], v[1], v[2]],
+                    [v[3], v[4], v[5], v[6]],
+                )?;
+                if let Some(w) = warn {
+                    eprintln!("warning: {w}");
+                }
+                p.inverse()
+            }
+            None => Pose::identity(),
+        };
         if let Some(s) = &c.synth {
             let spec = primgrasp_synth::SceneSpec::read(&self.rel(s))?;
             let scan = primgrasp_synth::render(&spec, c.seed)?;
-            return Ok((scan.cloud, given.unwrap_or(scan.base_from_camera)));
+            let world_from_camera = given.unwrap_or(scan.base_from_camera);
+            return Ok((scan.cloud, base_from_world * world_from_camera));
         }
         let (file, intr) = match (&c.path, &c.depth) {
             (Some(p), _) => (self.rel(p), None),
@@ -261,14 +283,22 @@ impl PickScene {
             _ => bail!("{}: [cloud] has no source", self.path.display()),
         };
         let cloud = load_cloud(&file, intr.as_deref(), c.depth_scale.unwrap_or(0.001))?;
-        let pose = given.with_context(|| format!("{}: cloud.camera_pose is needed for a recorded cloud (base_from_camera, x y z qx qy qz qw)", self.path.display()))?;
-        Ok((cloud, pose))
+        let pose = given.with_context(|| format!("{}: cloud.camera_pose is needed for a recorded cloud (world_from_camera, x y z qx qy qz qw)", self.path.display()))?;
+        Ok((cloud, base_from_world * pose))
     }
 
     /// The robot.
     pub fn robot(&self) -> Result<Robot> {
         let dir = self.robot.config.as_ref().map(|p| self.rel(p));
-        load_robot(dir.as_deref())
+        let Some(urdf) = &self.robot.urdf else {
+            return load_robot(dir.as_deref());
+        };
+        let dir = dir.unwrap_or_else(|| PathBuf::from("robots/mico"));
+        let mut config = primgrasp_robot::RobotConfig::read(&dir)?;
+        let path = self.rel(urdf);
+        let parsed = primgrasp_robot::model::read_urdf(&path)?;
+        config.robot.urdf = path.clone();
+        Ok(Robot::from_parts(config, parsed, &path)?)
     }
 
     /// The gripper: the robot folder's, with this file's overrides.
