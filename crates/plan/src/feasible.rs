@@ -208,15 +208,17 @@ impl<'a> Checker<'a> {
         };
         let shoulder_link = joint_link(1.min(arm.dof() - 1)).unwrap_or(0);
         let mut reach: f64 = 0.0;
+        // The first joint turns shoulder and tool together about the base axis, so the
+        // shoulder–tool distance does not depend on it: sample with it held at its mid value,
+        // where the shoulder is `poses[shoulder_link]` (q0 = mid), and only the tool moves.
         let mut shoulder = Point3::from(poses[shoulder_link].translation.vector);
+        let mut q = q0.clone();
         for _ in 0..20_000 {
-            let q: Vec<f64> = (0..arm.dof())
-                .map(|i| rng.random_range(arm.lower[i]..=arm.upper[i]))
-                .collect();
-            robot.tree.link_poses(&q, &mut poses);
-            let s = Point3::from(poses[shoulder_link].translation.vector);
-            let t = Point3::from(poses[robot.tip].translation.vector);
-            reach = reach.max((t - s).norm());
+            for (i, v) in q.iter_mut().enumerate().skip(1) {
+                *v = rng.random_range(arm.lower[i]..=arm.upper[i]);
+            }
+            let t = Point3::from(arm.fk(&q).translation.vector);
+            reach = reach.max((t - shoulder).norm());
         }
         // Joint 1 turns the shoulder about the base axis; its centre line is what matters.
         shoulder.x = 0.0;

@@ -102,7 +102,7 @@ pub fn run(seeds: usize) -> Result<()> {
     let mut all_smooth = Vec::new();
     let mut all_total = Vec::new();
     for f in &files {
-        let (input, spec) = scene_input(f, None)?;
+        let spec = crate::pickcmd::PickScene::read(f)?;
         if spec.expect.as_ref().is_some_and(|e| e.outcome == "no_pick") {
             continue;
         }
@@ -139,7 +139,6 @@ pub fn run(seeds: usize) -> Result<()> {
             median(&mut sm),
             median(&mut tot)
         );
-        let _ = input;
     }
     println!(
         "all scenes: RRT-Connect {:.2} ms, smoothing {:.1} ms, pick {:.1} ms (medians); peak RSS {:.0} MB",
@@ -176,7 +175,6 @@ pub fn run(seeds: usize) -> Result<()> {
     // The anchor's query.
     let (start, goal) = anchor_query(&robot);
     let mut times = Vec::new();
-    let mut rrt_only = Vec::new();
     let mut clip = 0;
     let mut clip_coarse = 0;
     let mut solved = 0;
@@ -194,14 +192,11 @@ pub fn run(seeds: usize) -> Result<()> {
             primgrasp_ompl_sys::RrtConnect::new(&robot.arm.lower, &robot.arm.upper, 0.01, valid)?;
         p.set_start(&start)?;
         p.add_goal_state(&goal)?;
-        let s0 = Instant::now();
         let sol = p.solve(1.0, 0.02);
         let ms = t.elapsed().as_secs_f64() * 1e3;
-        let _ = s0;
         if sol.status == primgrasp_ompl_sys::Status::Exact {
             solved += 1;
             times.push(ms);
-            rrt_only.push(ms);
             let dense = densify(&sol.path, 0.01);
             clip_coarse += dense
                 .iter()
