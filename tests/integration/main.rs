@@ -9,5 +9,6 @@ mod detection;
 mod feasibility;
 mod intent;
 mod pick;
+mod pictures;
 mod real_clouds;
 mod synthetic;

@@ -23,6 +23,8 @@ pub enum Target {
     Pick,
     /// Intent-tracker updates per second with 20 candidate grasps.
     Intent,
+    /// Drawing the pictures: render and PNG at 640×480 and 1280×720, and the HTML page.
+    Render,
 }
 
 /// `primgrasp bench` arguments.
@@ -142,7 +144,7 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
             s.elapsed().as_secs_f64() * 1e3
         };
         let (scene, d) = match target {
-            Target::Segment | Target::Ik | Target::Pick | Target::Intent => (
+            Target::Segment | Target::Ik | Target::Pick | Target::Intent | Target::Render => (
                 segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?,
                 0.0,
             ),
@@ -180,15 +182,18 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
 }
 
 /// Runs `primgrasp bench`.
-pub fn run(a: BenchArgs) -> Result<()> {
+pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }
     if a.target == Target::Intent {
         return crate::intentcmd::bench_intent();
     }
+    if a.target == Target::Render {
+        return crate::benchrender::run(a.runs, quiet);
+    }
     if a.target == Target::Pick {
-        return crate::benchpick::run(a.runs);
+        return crate::benchpick::run(a.runs, quiet);
     }
     if a.target == Target::Ik {
         if a.samples == 0 {
@@ -220,6 +225,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
         Target::Ik => "ik",
         Target::Pick => "pick",
         Target::Intent => "intent",
+        Target::Render => "render",
     };
     if !a.json {
         println!(
@@ -230,7 +236,14 @@ pub fn run(a: BenchArgs) -> Result<()> {
         println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     }
     let mut totals = Vec::new();
+    let mut progress = crate::progress::Progress::new(
+        &format!("bench {target}"),
+        "inputs",
+        inputs.len() as u64,
+        quiet || a.json,
+    );
     for input in &inputs {
+        progress.inc();
         let out = std::process::Command::new(&exe)
             .args([
                 "bench",
@@ -269,6 +282,7 @@ pub fn run(a: BenchArgs) -> Result<()> {
             );
         }
     }
+    progress.finish();
     if !a.json && totals.len() > 1 {
         println!(
             "median total over {} inputs: {:.1} ms",

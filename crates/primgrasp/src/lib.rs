@@ -9,10 +9,13 @@
 pub mod bench;
 pub mod benchik;
 pub mod benchpick;
+pub mod benchrender;
 pub mod eval;
 pub mod input;
 pub mod intentcmd;
 pub mod pickcmd;
+pub mod pictures;
 pub mod pipeline;
+pub mod progress;
 pub mod report;
 pub mod robotcmd;

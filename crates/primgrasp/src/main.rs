@@ -2,6 +2,7 @@
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
 use primgrasp::input::{camera_pose, load_cloud, parse_numbers};
+use primgrasp::pictures::VizArgs;
 use primgrasp::report::SegmentJson;
 use primgrasp_cloud::filters::MlsParams;
 use primgrasp_cloud::frames::pose_to_xyz_xyzw;
@@ -21,6 +22,9 @@ use std::time::Instant;
 struct Cli {
     #[command(subcommand)]
     cmd: Cmd,
+    /// No progress bars or progress lines (results and errors are still printed).
+    #[arg(long, global = true)]
+    quiet: bool,
 }
 
 #[derive(Subcommand)]
@@ -72,6 +76,20 @@ enum Cmd {
     },
     /// Time the pipeline's stages and print a table of medians.
     Bench(primgrasp::bench::BenchArgs),
+    /// Draw a scene file: a synthetic scene (scenes/*.toml) detected, or a pick scene
+    /// (scenes/pick/*.toml) detected and planned.
+    Render(RenderArgs),
+}
+
+#[derive(Args)]
+struct RenderArgs {
+    /// The scene file.
+    scene: PathBuf,
+    #[command(flatten)]
+    viz: VizArgs,
+    /// Seed of a synthetic scene's noise (pick scenes carry their own).
+    #[arg(long, default_value_t = 0)]
+    seed: u64,
 }
 
 #[derive(Args)]
@@ -105,9 +123,8 @@ struct PickArgs {
     /// Put stage timings in plan.json's stats (they make the file differ from run to run).
     #[arg(long)]
     timings: bool,
-    /// No progress lines.
-    #[arg(long)]
-    quiet: bool,
+    #[command(flatten)]
+    viz: VizArgs,
 }
 
 #[derive(Args)]
@@ -164,6 +181,8 @@ struct FeasibleArgs {
     /// Seed of every random step of the check.
     #[arg(long, default_value_t = 0)]
     ik_seed: u64,
+    #[command(flatten)]
+    viz: VizArgs,
 }
 
 #[derive(Args)]
@@ -279,6 +298,8 @@ struct SegmentArgs {
     /// Include each object's point indices in the JSON.
     #[arg(long)]
     indices: bool,
+    #[command(flatten)]
+    viz: VizArgs,
 }
 
 #[derive(Args)]
@@ -295,6 +316,8 @@ struct DetectArgs {
     /// Include each object's point indices in the JSON.
     #[arg(long)]
     indices: bool,
+    #[command(flatten)]
+    viz: VizArgs,
 }
 
 #[derive(Args)]
@@ -339,9 +362,6 @@ enum EvalCmd {
         seed: u64,
         #[command(flatten)]
         shape: ShapeArgs,
-        /// Hide the progress line.
-        #[arg(long)]
-        quiet: bool,
     },
     /// Shared-control intent against a simulated joystick operator (paper §V, Table VI).
     Intent {
@@ -392,11 +412,12 @@ enum Encoding {
 
 fn main() {
     let cli = Cli::parse();
+    let quiet = cli.quiet;
     let r = match cli.cmd {
-        Cmd::Segment(a) => run_segment(a),
+        Cmd::Segment(a) => run_segment(a, quiet),
         Cmd::Synth(a) => run_synth(a),
-        Cmd::Detect(a) => run_detect(a),
-        Cmd::Eval { what } => run_eval(what),
+        Cmd::Detect(a) => run_detect(a, quiet),
+        Cmd::Eval { what } => run_eval(what, quiet),
         Cmd::Demo { builtin, seed } => run_demo(&builtin, seed),
         Cmd::Ik(a) => primgrasp::robotcmd::run_ik(
             a.pose.as_deref(),
@@ -407,8 +428,9 @@ fn main() {
             a.budget_ms,
             a.seed,
         ),
-        Cmd::Feasible(a) => run_feasible(a),
-        Cmd::Pick(a) => run_pick(a),
+        Cmd::Feasible(a) => run_feasible(a, quiet),
+        Cmd::Pick(a) => run_pick(a, quiet),
+        Cmd::Render(a) => run_render(a, quiet),
         Cmd::Intent {
             grasps,
             poses,
@@ -424,7 +446,7 @@ fn main() {
             },
         ),
         Cmd::Validate(a) => run_validate(a),
-        Cmd::Bench(a) => primgrasp::bench::run(a),
+        Cmd::Bench(a) => primgrasp::bench::run(a, quiet),
     };
     if let Err(e) = r {
         eprintln!("error: {}", chain(&e));
@@ -444,8 +466,9 @@ fn chain(e: &anyhow::Error) -> String {
     s
 }
 
-fn run_segment(a: SegmentArgs) -> Result<()> {
+fn run_segment(a: SegmentArgs, quiet: bool) -> Result<()> {
     let params = a.params.params()?;
+    a.viz.check()?;
     let t = Instant::now();
     let cloud = load_cloud(
         &a.input.cloud,
@@ -459,6 +482,15 @@ fn run_segment(a: SegmentArgs) -> Result<()> {
     let pose = camera_pose(a.input.camera_pose.as_deref())?;
     let scene = segment(&cloud, pose.as_ref(), &params)
         .with_context(|| a.input.cloud.display().to_string())?;
+    if a.viz.wanted() {
+        let name = a.input.cloud.display().to_string();
+        let d = primgrasp::pictures::scene_drawing(
+            &format!("segment {name}: {} objects", scene.objects.len()),
+            &cloud,
+            &scene,
+        );
+        a.viz.write(&d, quiet || a.json)?;
+    }
     if a.json {
         println!(
             "{}",
@@ -470,8 +502,9 @@ fn run_segment(a: SegmentArgs) -> Result<()> {
     Ok(())
 }
 
-fn run_detect(a: DetectArgs) -> Result<()> {
+fn run_detect(a: DetectArgs, quiet: bool) -> Result<()> {
     let params = a.params.params()?;
+    a.viz.check()?;
     let shape = a.shape.params();
     let gripper = primgrasp::pipeline::load_gripper(a.shape.robot.as_deref())?;
     let t = Instant::now();
@@ -488,6 +521,22 @@ fn run_detect(a: DetectArgs) -> Result<()> {
     let (scene, det, detect_ms) =
         primgrasp::pipeline::detect(&cloud, pose.as_ref(), &params, &shape, &gripper)
             .with_context(|| a.input.cloud.display().to_string())?;
+    if a.viz.wanted() {
+        let name = a.input.cloud.display().to_string();
+        let mut d = primgrasp::pictures::scene_drawing(
+            &format!("detect {name}: {} objects", scene.objects.len()),
+            &cloud,
+            &scene,
+        );
+        primgrasp::pictures::add_detections(
+            &mut d,
+            &scene,
+            &det,
+            &gripper,
+            &primgrasp::pictures::GraspStyle::Kind,
+        );
+        a.viz.write(&d, quiet || a.json)?;
+    }
     if a.json {
         let mut j = SegmentJson::new(&scene, a.indices, load_ms).with_detections(&det);
         j.timings_ms.insert(
@@ -565,7 +614,8 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
     Ok(input)
 }
 
-fn run_pick(a: PickArgs) -> Result<()> {
+fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
+    a.viz.check()?;
     let input = pick_input(&a.source)?;
     primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::WARN);
     // OMPL refuses seed 0; seeds are taken modulo 2³² − 1, plus one.
@@ -577,7 +627,11 @@ fn run_pick(a: PickArgs) -> Result<()> {
         );
     }
     let t = Instant::now();
-    let out = primgrasp::pickcmd::run_pick(&input, a.quiet)?;
+    let out = primgrasp::pickcmd::run_pick(&input, quiet)?;
+    if a.viz.wanted() {
+        let d = primgrasp::pickcmd::pick_drawing(&input, &out);
+        a.viz.write(&d, quiet)?;
+    }
     let Some(plan) = &out.plan else {
         primgrasp::pickcmd::print_attempts(&out);
         anyhow::bail!(
@@ -588,7 +642,7 @@ fn run_pick(a: PickArgs) -> Result<()> {
         );
     };
     let json = primgrasp::pickcmd::plan_json(&input.robot, plan, a.timings);
-    if !a.quiet {
+    if !quiet {
         primgrasp::pickcmd::print_attempts(&out);
         let g = &plan.grasp;
         println!(
@@ -605,7 +659,7 @@ fn run_pick(a: PickArgs) -> Result<()> {
     }
     if let Some(p) = &a.out {
         primgrasp_cloud::io::write_atomic(p, serde_json::to_string(&json)?.as_bytes())?;
-        if !a.quiet {
+        if !quiet {
             println!("wrote {}", p.display());
         }
     }
@@ -633,8 +687,9 @@ fn run_validate(mut a: ValidateArgs) -> Result<()> {
     anyhow::bail!("{}: {} problems", plan.display(), problems.len())
 }
 
-fn run_feasible(a: FeasibleArgs) -> Result<()> {
+fn run_feasible(a: FeasibleArgs, quiet: bool) -> Result<()> {
     let params = a.params.params()?;
+    a.viz.check()?;
     let shape = a.shape.params();
     primgrasp::robotcmd::run_feasible(
         &a.input.cloud,
@@ -650,21 +705,18 @@ fn run_feasible(a: FeasibleArgs) -> Result<()> {
             pregrasp: a.pregrasp,
             seed: a.ik_seed,
         },
+        &a.viz,
+        quiet,
     )
 }
 
-fn run_eval(what: EvalCmd) -> Result<()> {
+fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
     match what {
         EvalCmd::Intent { trials, seed } => {
             anyhow::ensure!(trials >= 1, "--trials must be at least 1");
-            primgrasp::intentcmd::eval_intent(trials, seed)
+            primgrasp::intentcmd::eval_intent(trials, seed, quiet)
         }
-        EvalCmd::Primitives {
-            runs,
-            seed,
-            shape,
-            quiet,
-        } => {
+        EvalCmd::Primitives { runs, seed, shape } => {
             anyhow::ensure!(runs >= 1, "--runs must be at least 1");
             let mut entries = primgrasp::eval::catalogue();
             let mesh_dir = PathBuf::from("../shared/data/meshes");
@@ -674,7 +726,7 @@ fn run_eval(what: EvalCmd) -> Result<()> {
             }
             entries.extend(meshes);
             let params = shape.params();
-            let tty = std::io::IsTerminal::is_terminal(&std::io::stderr());
+            let mut bar: Option<primgrasp::progress::Progress> = None;
             let trials = primgrasp::eval::run_primitives(
                 &entries,
                 runs,
@@ -682,14 +734,20 @@ fn run_eval(what: EvalCmd) -> Result<()> {
                 &params,
                 &mesh_dir,
                 |done, total| {
-                    if !quiet && (tty || done % 50 == 0 || done == total) {
-                        eprint!("{}{done}/{total} views", if tty { "\r" } else { "" });
-                        if !tty || done == total {
-                            eprintln!();
-                        }
-                    }
+                    bar.get_or_insert_with(|| {
+                        primgrasp::progress::Progress::new(
+                            "eval primitives",
+                            "views",
+                            total as u64,
+                            quiet,
+                        )
+                    })
+                    .set(done as u64);
                 },
             );
+            if let Some(b) = bar {
+                b.finish();
+            }
             let (table, acc) = primgrasp::eval::table_v(&entries, &trials);
             println!("{table}");
             println!("grasp positions against the analytic grasps of the ground-truth primitive (correctly classified views, grasps matched by label):");
@@ -800,4 +858,60 @@ fn run_demo(builtin: &str, seed: u64) -> Result<()> {
         );
     }
     Ok(())
+}
+
+fn run_render(a: RenderArgs, quiet: bool) -> Result<()> {
+    let mut viz = a.viz.clone();
+    if !viz.wanted() {
+        let stem = a
+            .scene
+            .file_stem()
+            .map_or("scene".into(), |s| s.to_string_lossy().into_owned());
+        viz.viz = Some(PathBuf::from(format!("{stem}.png")));
+    }
+    viz.check()?;
+    let text = std::fs::read_to_string(&a.scene)
+        .with_context(|| format!("{}: cannot read the scene file", a.scene.display()))?;
+    let table: toml::Table = toml::from_str(&text)
+        .map_err(|e| anyhow::anyhow!("{}: not TOML: {e}", a.scene.display()))?;
+    let d = if table.contains_key("cloud") {
+        // A pick scene.
+        let (input, _) = primgrasp::pickcmd::scene_input(&a.scene, None)?;
+        primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::WARN);
+        let ompl_seed = (input.seed % u64::from(u32::MAX)) as u32 + 1;
+        primgrasp_ompl_sys::set_seed(ompl_seed);
+        let out = primgrasp::pickcmd::run_pick(&input, true)?;
+        primgrasp::pickcmd::pick_drawing(&input, &out)
+    } else {
+        let spec = SceneSpec::read(&a.scene)?;
+        let scan = render(&spec, a.seed)?;
+        let gripper = primgrasp::pipeline::load_gripper(None)?;
+        let (scene, det, _) = primgrasp::pipeline::detect(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &SegmentParams::default(),
+            &Default::default(),
+            &gripper,
+        )
+        .with_context(|| a.scene.display().to_string())?;
+        let mut d = primgrasp::pictures::scene_drawing(
+            &format!(
+                "{} (synthetic, seed {}): {} objects",
+                a.scene.display(),
+                a.seed,
+                scene.objects.len()
+            ),
+            &scan.cloud,
+            &scene,
+        );
+        primgrasp::pictures::add_detections(
+            &mut d,
+            &scene,
+            &det,
+            &gripper,
+            &primgrasp::pictures::GraspStyle::Kind,
+        );
+        d
+    };
+    viz.write(&d, quiet)
 }

@@ -456,6 +456,51 @@ pub struct PickOutcome {
     pub detect_ms: f64,
     /// Whole pick (detection included), ms.
     pub total_ms: f64,
+    /// The segmentation, for pictures.
+    pub scene: primgrasp_segment::TableScene,
+    /// The detections, one per object, for pictures.
+    pub detections: Vec<crate::report::Detection>,
+}
+
+/// The picture of a pick: the cloud by role, the primitives, every grasp coloured by its
+/// outcome (the picked one black), and the robot at the start, pre-grasp and grasp with the
+/// tool path.
+pub fn pick_drawing(input: &PickInput, out: &PickOutcome) -> primgrasp_viz::Drawing {
+    let title = match &out.plan {
+        Some(p) => format!(
+            "pick {}: object {} with grasp {} ({}), {:.2} s",
+            input.name,
+            p.object_id,
+            p.grasp_index_in_object,
+            p.grasp.label,
+            p.lift_index as f64 * p.dt
+        ),
+        None => format!("pick {}: nothing can be picked", input.name),
+    };
+    let mut d = crate::pictures::scene_drawing(&title, &input.cloud, &out.scene);
+    let picked = out
+        .plan
+        .as_ref()
+        .map(|p| (p.object_id, p.grasp_index_in_object));
+    crate::pictures::add_detections(
+        &mut d,
+        &out.scene,
+        &out.detections,
+        &input.gripper,
+        &crate::pictures::GraspStyle::Attempts(&out.attempts, picked),
+    );
+    match &out.plan {
+        Some(p) => crate::pictures::add_plan(&mut d, &input.robot, &input.start, p),
+        None => {
+            d.add_robot(
+                &input.robot,
+                &input.start,
+                primgrasp_viz::palette::ROBOT_START,
+            );
+            d.legend_entry(primgrasp_viz::palette::ROBOT_START, "robot: start");
+        }
+    }
+    d
 }
 
 /// Detect, check feasibility, plan.
@@ -505,7 +550,16 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
             }
         }
     }
+    let spinner = crate::progress::Progress::spinner(
+        &format!(
+            "planning: {} grasps, RRT-Connect budget {:.1} s per query",
+            cands.iter().map(|c| c.2.len()).sum::<usize>(),
+            input.params.plan_time
+        ),
+        quiet,
+    );
     let (plan, attempts) = pick(&checker, &cands, &input.start, &input.params);
+    spinner.finish();
     if !quiet {
         if let Some(p) = &plan {
             let tm = p.times;
@@ -532,6 +586,8 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
         objects,
         detect_ms,
         total_ms: t.elapsed().as_secs_f64() * 1e3,
+        scene,
+        detections: det,
     })
 }
 

@@ -185,6 +185,8 @@ pub fn run_feasible(
     robot_dir: Option<&Path>,
     json: bool,
     opts: FeasibleOptions,
+    viz: &crate::pictures::VizArgs,
+    quiet: bool,
 ) -> Result<()> {
     if !(opts.budget_ms.is_finite() && opts.budget_ms > 0.0) {
         bail!(
@@ -231,6 +233,30 @@ pub fn run_feasible(
         verdicts.push(v);
     }
     let feasible_ms = tf.elapsed().as_secs_f64() * 1e3;
+    if viz.wanted() {
+        let n_ok = verdicts
+            .iter()
+            .flatten()
+            .filter(|v| v.is_feasible())
+            .count();
+        let n_all = verdicts.iter().map(Vec::len).sum::<usize>();
+        let mut d = crate::pictures::scene_drawing(
+            &format!(
+                "feasible {}: {n_ok} of {n_all} grasps feasible",
+                cloud_path.display()
+            ),
+            &cloud,
+            &scene,
+        );
+        crate::pictures::add_detections(
+            &mut d,
+            &scene,
+            &det,
+            &gripper,
+            &crate::pictures::GraspStyle::Verdicts(&verdicts),
+        );
+        viz.write(&d, quiet || json)?;
+    }
     if json {
         let mut j = SegmentJson::new(&scene, false, load_ms).with_detections(&det);
         for (o, v) in j.objects.iter_mut().zip(&verdicts) {
