@@ -84,7 +84,7 @@ fn free(
 }
 
 /// Runs the benchmark and prints its tables.
-pub fn run(seeds: usize) -> Result<()> {
+pub fn run(seeds: usize, quiet: bool) -> Result<()> {
     let dir = Path::new("scenes/pick");
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .map_err(|e| anyhow::anyhow!("{}: {e} (run from the repository root)", dir.display()))?
@@ -101,7 +101,10 @@ pub fn run(seeds: usize) -> Result<()> {
     let mut all_rrt = Vec::new();
     let mut all_smooth = Vec::new();
     let mut all_total = Vec::new();
+    let mut progress =
+        crate::progress::Progress::new("bench pick", "scenes", files.len() as u64, quiet);
     for f in &files {
+        progress.inc();
         let spec = crate::pickcmd::PickScene::read(f)?;
         if spec.expect.as_ref().is_some_and(|e| e.outcome == "no_pick") {
             continue;
@@ -140,6 +143,7 @@ pub fn run(seeds: usize) -> Result<()> {
             median(&mut tot)
         );
     }
+    progress.finish();
     println!(
         "all scenes: RRT-Connect {:.2} ms, smoothing {:.1} ms, pick {:.1} ms (medians); peak RSS {:.0} MB",
         median(&mut all_rrt),

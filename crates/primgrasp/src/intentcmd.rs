@@ -463,15 +463,18 @@ fn mean_se(v: &[f64]) -> (f64, f64) {
 }
 
 /// `eval intent`: over the built-in synthetic scenes, each feasible grasp as the target.
-pub fn eval_intent(trials: usize, seed: u64) -> Result<()> {
+pub fn eval_intent(trials: usize, seed: u64, quiet: bool) -> Result<()> {
     let robot = crate::robotcmd::load_robot(None)?;
     let gripper = primgrasp_grasp::Gripper::MICO;
     let start = robot.arm.fk(&robot.named("Home")?);
     let model = OperatorModel::default();
     let mut results: Vec<(Mode, Vec<Trial>)> = vec![(Mode::Bayes, vec![]), (Mode::Paper, vec![])];
     let mut targets = 0;
+    let mut progress =
+        crate::progress::Progress::new("eval intent", "scans", 3 * trials as u64, quiet);
     for name in ["default", "primitives", "mug"] {
         for s in 0..trials as u64 {
+            progress.inc();
             let scan =
                 primgrasp_synth::render(&primgrasp_synth::SceneSpec::builtin(name)?, seed + s)?;
             let (scene, det, _) = crate::pipeline::detect(
@@ -526,6 +529,7 @@ pub fn eval_intent(trials: usize, seed: u64) -> Result<()> {
             }
         }
     }
+    progress.finish();
     println!("eval intent: {targets} simulated trials (built-in scenes default, primitives, mug × {trials} seeds; every feasible grasp as the target; start at Home)");
     println!("| tracker | final g* correct | g* settles on the target at (mean share of path) | wrong at 25 % | wrong at 50 % | wrong at 75 % | δR (°) | δP (°) | δY (°) | δT (cm) |");
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
