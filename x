@@ -3,17 +3,19 @@
 #   ./x demo     build, then run the main job: a pick on the default scene (scenes/pick/three_primitives.toml)
 #   ./x test     build, then run the whole test suite (what CI runs)
 #   ./x bench    the benchmark tables of the README (prints medians; takes a few minutes)
+#   ./x pictures the README's pictures (docs/img; the real-scan ones only with ../shared)
 # Each installs the system packages it needs first (Debian, via apt-get): OMPL 1.5 and the
-# Boost libraries it links.
+# Boost libraries it links; `test` also Chromium, for the HTML view's headless test.
 set -euo pipefail
 cd "$(dirname "$0")"
 
 debian_packages=(libompl-dev libboost-serialization-dev libboost-filesystem-dev libboost-system-dev)
+test_packages=(chromium)
 
 setup() {
   command -v cargo >/dev/null || { echo "x: cargo not found: install the Rust toolchain (rustup) first" >&2; exit 1; }
   local missing=()
-  for p in "${debian_packages[@]}"; do
+  for p in "${debian_packages[@]}" "$@"; do
     dpkg -s "$p" >/dev/null 2>&1 || missing+=("$p")
   done
   if [ ${#missing[@]} -gt 0 ]; then
@@ -26,13 +28,29 @@ setup() {
 
 cmd="${1:-}"; [ $# -gt 0 ] && shift
 case "$cmd" in
-  demo)  setup; cargo run --release -q -p primgrasp -- pick scenes/pick/three_primitives.toml --out plan.json "$@" ;;
-  test)  setup; cargo test --workspace "$@" ;;
+  demo)  setup; cargo run --release -q -p primgrasp -- pick scenes/pick/three_primitives.toml --out plan.json --viz plan.png --html plan.html "$@" ;;
+  test)  setup "${test_packages[@]}"; cargo test --workspace "$@" ;;
   bench) setup
          cargo run --release -q -p primgrasp -- bench segment "$@"
          cargo run --release -q -p primgrasp -- bench detect "$@"
          cargo run --release -q -p primgrasp -- bench ik
-         cargo run --release -q -p primgrasp -- bench pick ;;
-  setup) setup ;;
-  *) sed -n '2,7p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
+         cargo run --release -q -p primgrasp -- bench pick
+         cargo run --release -q -p primgrasp -- bench render ;;
+  pictures) setup
+         cargo build --release -q -p primgrasp
+         pg=target/release/primgrasp
+         mkdir -p docs/img docs/img/real
+         $pg render scenes/pick/three_primitives.toml --viz docs/img/pick_three_primitives.png --viz-size 960x540
+         $pg render scenes/four_objects.toml --viz docs/img/detect_four_objects.png --viz-size 960x540 --seed 1
+         shared="${PRIMGRASP_SHARED:-../shared}/data/clouds"
+         if [ -f "$shared/learn33.pcd" ]; then
+           # Real scans are not ours to commit: docs/img/real is ignored by git.
+           $pg detect "$shared/learn33.pcd" --viz docs/img/real/mosd_learn33_detect.png --viz-size 960x540 --quiet >/dev/null
+           $pg detect "$shared/test55.pcd" --viz docs/img/real/mosd_test55_detect.png --viz-size 960x540 --quiet >/dev/null
+           echo "wrote docs/img/real/mosd_learn33_detect.png, docs/img/real/mosd_test55_detect.png"
+         else
+           echo "x: $shared not found: the real mOSD pictures are not made" >&2
+         fi ;;
+  setup) setup "${test_packages[@]}" ;;
+  *) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
 esac
