@@ -406,3 +406,35 @@ fn bad_picture_options_fail_clearly_and_write_nothing() {
     assert!(!o.status.success());
     assert!(String::from_utf8_lossy(&o.stderr).contains("nope.toml"));
 }
+
+/// Long work prints plain progress lines when stderr is not a terminal; `--quiet` silences
+/// them, and stdout (the table) is the same either way.
+#[test]
+fn progress_lines_without_a_terminal_and_quiet_silences_them() {
+    let run = |quiet: bool| {
+        let mut c = bin();
+        c.current_dir(root())
+            .args(["bench", "render", "--runs", "1"]);
+        if quiet {
+            c.arg("--quiet");
+        }
+        let o = run_ok(&mut c);
+        (
+            String::from_utf8_lossy(&o.stdout).into_owned(),
+            String::from_utf8_lossy(&o.stderr).into_owned(),
+        )
+    };
+    let (out, err) = run(false);
+    assert!(err.contains("bench render: 4/4 drawings"), "{err}");
+    assert!(out.contains("| detect default |"), "{out}");
+    let (out_q, err_q) = run(true);
+    assert!(
+        !err_q.contains("drawings"),
+        "--quiet still printed: {err_q}"
+    );
+    assert_eq!(
+        out.lines().count(),
+        out_q.lines().count(),
+        "the table changed with --quiet"
+    );
+}
