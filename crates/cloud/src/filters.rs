@@ -131,24 +131,23 @@ pub fn ror_then_mls(
     let r = mls.map_or(ror_radius, |m| m.radius.max(ror_radius));
     let grid = crate::grid::CellGrid::new(points, r);
     let r2 = ror_radius * ror_radius;
-    // Neighbour lists, flat: point i's are flat[start[i]..start[i + 1]].
-    let mut flat: Vec<u32> = Vec::with_capacity(points.len() * 32);
-    let mut start: Vec<usize> = Vec::with_capacity(points.len() + 1);
-    let mut nb = Vec::new();
+    // Neighbour lists, flat: point i's are flat[start[i]..start[i + 1]], itself included.
+    let (flat, start) = grid.neighbour_lists();
     let keep: Vec<bool> = points
         .iter()
-        .map(|p| {
-            grid.within(p, &mut nb);
-            start.push(flat.len());
-            flat.extend(nb.iter().map(|&j| j as u32));
-            let close = nb
-                .iter()
-                .filter(|&&j| (points[j] - p).norm_squared() <= r2)
-                .count();
+        .enumerate()
+        .map(|(i, p)| {
+            let close = if ror_radius >= r {
+                start[i + 1] - start[i]
+            } else {
+                flat[start[i]..start[i + 1]]
+                    .iter()
+                    .filter(|&&j| (points[j as usize] - p).norm_squared() <= r2)
+                    .count()
+            };
             close.saturating_sub(1) >= ror_min_neighbors
         })
         .collect();
-    start.push(flat.len());
     let Some(m) = mls else {
         let kept = points
             .iter()
@@ -170,7 +169,9 @@ pub fn ror_then_mls(
                 flat[start[i]..start[i + 1]]
                     .iter()
                     .map(|&j| j as usize)
-                    .filter(|&j| keep[j] && (points[j] - p).norm_squared() <= m2),
+                    .filter(|&j| {
+                        keep[j] && (m.radius >= r || (points[j] - p).norm_squared() <= m2)
+                    }),
             );
             mls_point(points, p, &local, m)
         })
@@ -204,31 +205,85 @@ fn mls_point(
     if order == 0 || nb.len() < ncoef {
         return Some(mean + u * u0 + v * v0);
     }
-    let mut a = [[0.0f64; 10]; 10];
-    let mut rhs = [0.0f64; 10];
-    let mut mono = [0.0f64; 10];
+    let height = match order {
+        1 => height_fit::<1, 3>(points, nb, &mean, [&u, &v, &n], params.sqr_gauss, u0, v0),
+        2 => height_fit::<2, 5>(points, nb, &mean, [&u, &v, &n], params.sqr_gauss, u0, v0),
+        _ => height_fit::<3, 7>(points, nb, &mean, [&u, &v, &n], params.sqr_gauss, u0, v0),
+    };
+    Some(mean + u * u0 + v * v0 + n * height)
+}
+
+/// The Gaussian-weighted least-squares polynomial height field of order `O` over the local
+/// plane (axes `u`, `v`, normal `n`), evaluated at (u0, v0). `M` = 2·O + 1.
+///
+/// The normal equations of the monomials u^i v^j (i + j ≤ O) hold only the weighted moments
+/// Σ w u^a v^b with a + b ≤ 2·O (15 for order 2, against 21 matrix entries), and the right-hand
+/// side Σ w h u^i v^j: those are accumulated, one pass over the neighbours, and the matrix is
+/// assembled from them. The same system as PCL's, up to rounding order.
+#[allow(clippy::needless_range_loop)] // exponent-indexed loops over fixed small arrays
+fn height_fit<const O: usize, const M: usize>(
+    points: &[Point3<f64>],
+    nb: &[usize],
+    mean: &Point3<f64>,
+    [u, v, n]: [&nalgebra::Vector3<f64>; 3],
+    sqr_gauss: f64,
+    u0: f64,
+    v0: f64,
+) -> f64 {
+    let mut mo = [[0.0f64; M]; M];
+    let mut rh = [[0.0f64; M]; M];
+    let inv_h2 = 1.0 / sqr_gauss;
     for &j in nb {
         let d = points[j] - mean;
-        let w = exp_neg(d.norm_squared() / params.sqr_gauss);
-        monomials(d.dot(&u), d.dot(&v), order, &mut mono);
-        let h = d.dot(&n) * w;
-        for r in 0..ncoef {
-            let wr = w * mono[r];
-            rhs[r] += mono[r] * h;
-            for c in 0..=r {
-                a[r][c] += wr * mono[c];
+        let w = exp_neg(d.norm_squared() * inv_h2);
+        let (x, y, h) = (d.dot(u), d.dot(v), d.dot(n));
+        let mut xp = [1.0f64; M];
+        let mut yp = [1.0f64; M];
+        for k in 1..M {
+            xp[k] = xp[k - 1] * x;
+            yp[k] = yp[k - 1] * y;
+        }
+        for a in 0..M {
+            let wa = w * xp[a];
+            for b in 0..M - a {
+                mo[a][b] += wa * yp[b];
+            }
+        }
+        let wh = w * h;
+        for a in 0..=O {
+            let wa = wh * xp[a];
+            for b in 0..=O - a {
+                rh[a][b] += wa * yp[b];
             }
         }
     }
-    let height = solve_spd(&mut a, &mut rhs, ncoef).map_or(0.0, |coef| {
-        monomials(u0, v0, order, &mut mono);
+    // Monomials in PCL's order: i (power of u) outer, j (power of v) inner.
+    let mut ex = [(0usize, 0usize); 10];
+    let mut k = 0;
+    for i in 0..=O {
+        for j in 0..=O - i {
+            ex[k] = (i, j);
+            k += 1;
+        }
+    }
+    let ncoef = k;
+    let mut a = [[0.0f64; 10]; 10];
+    let mut rhs = [0.0f64; 10];
+    for r in 0..ncoef {
+        rhs[r] = rh[ex[r].0][ex[r].1];
+        for c in 0..=r {
+            a[r][c] = mo[ex[r].0 + ex[c].0][ex[r].1 + ex[c].1];
+        }
+    }
+    let mut mono = [0.0f64; 10];
+    solve_spd(&mut a, &mut rhs, ncoef).map_or(0.0, |coef| {
+        monomials(u0, v0, O, &mut mono);
         mono[..ncoef]
             .iter()
             .zip(&coef[..ncoef])
             .map(|(m, c)| m * c)
             .sum::<f64>()
-    });
-    Some(mean + u * u0 + v * v0 + n * height)
+    })
 }
 
 /// e^(−x) for x ≥ 0: a degree-8 Taylor polynomial about x = 0.5 on [0, 1] (relative error

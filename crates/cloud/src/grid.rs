@@ -89,6 +89,98 @@ impl<'a> CellGrid<'a> {
     }
 }
 
+impl CellGrid<'_> {
+    /// Every point's neighbours within the radius (itself included), as flat lists: point i's
+    /// are `flat[start[i]..start[i + 1]]`. Each pair's distance is computed once: every cell
+    /// meets itself and the 13 neighbour cells after it, and a close pair goes on both lists.
+    pub fn neighbour_lists(&self) -> (Vec<u32>, Vec<usize>) {
+        let n = self.points.len();
+        let r2 = self.radius * self.radius;
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(n * 16);
+        let unpack = |k: u64| {
+            let m = (1u64 << 21) - 1;
+            (
+                (k >> 42 & m) as i64 - OFF,
+                (k >> 21 & m) as i64 - OFF,
+                (k & m) as i64 - OFF,
+            )
+        };
+        let cell_points =
+            |c: usize| &self.order[self.starts[c] as usize..self.starts[c + 1] as usize];
+        for c in 0..self.keys.len() {
+            let own = cell_points(c);
+            for (a, &(_, i)) in own.iter().enumerate() {
+                let pi = self.points[i as usize];
+                for &(_, j) in &own[a + 1..] {
+                    if (self.points[j as usize] - pi).norm_squared() <= r2 {
+                        pairs.push((i, j));
+                    }
+                }
+            }
+            let (ci, cj, ck) = unpack(self.keys[c]);
+            for (di, dj, dk) in FORWARD {
+                let key = pack(ci + di, cj + dj, ck + dk);
+                let Ok(d) = self.keys.binary_search(&key) else {
+                    continue;
+                };
+                let other = cell_points(d);
+                for &(_, i) in own {
+                    let pi = self.points[i as usize];
+                    for &(_, j) in other {
+                        if (self.points[j as usize] - pi).norm_squared() <= r2 {
+                            pairs.push((i, j));
+                        }
+                    }
+                }
+            }
+        }
+        // Counting sort into the flat lists; each list starts with the point itself.
+        let mut count = vec![1usize; n];
+        for &(i, j) in &pairs {
+            count[i as usize] += 1;
+            count[j as usize] += 1;
+        }
+        let mut start = Vec::with_capacity(n + 1);
+        let mut total = 0;
+        for c in &count {
+            start.push(total);
+            total += c;
+        }
+        start.push(total);
+        let mut flat = vec![0u32; total];
+        let mut fill: Vec<usize> = start[..n].to_vec();
+        for (i, f) in fill.iter_mut().enumerate() {
+            flat[*f] = i as u32;
+            *f += 1;
+        }
+        for &(i, j) in &pairs {
+            flat[fill[i as usize]] = j;
+            fill[i as usize] += 1;
+            flat[fill[j as usize]] = i;
+            fill[j as usize] += 1;
+        }
+        (flat, start)
+    }
+}
+
+/// The 13 neighbour-cell offsets after (0, 0, 0) in lexicographic order: with their mirror
+/// images they are the 26 around a cell.
+const FORWARD: [(i64, i64, i64); 13] = [
+    (0, 0, 1),
+    (0, 1, -1),
+    (0, 1, 0),
+    (0, 1, 1),
+    (1, -1, -1),
+    (1, -1, 0),
+    (1, -1, 1),
+    (1, 0, -1),
+    (1, 0, 0),
+    (1, 0, 1),
+    (1, 1, -1),
+    (1, 1, 0),
+    (1, 1, 1),
+];
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -104,6 +196,21 @@ mod tests {
                 g.within(q, &mut got);
                 got.sort();
                 let want: Vec<usize> = (0..points.len()).filter(|&i| (points[i] - q).norm_squared() <= r * r).collect();
+                prop_assert_eq!(&got, &want);
+            }
+        }
+
+        #[test]
+        fn neighbour_lists_match_brute_force(pts in proptest::collection::vec((-0.2f64..0.2, -0.2f64..0.2, -0.2f64..0.2), 1..300), r in 0.005f64..0.1) {
+            let points: Vec<Point3<f64>> = pts.iter().map(|&(x, y, z)| Point3::new(x, y, z)).collect();
+            let g = CellGrid::new(&points, r);
+            let (flat, start) = g.neighbour_lists();
+            prop_assert_eq!(start.len(), points.len() + 1);
+            for (i, q) in points.iter().enumerate() {
+                let mut got: Vec<usize> = flat[start[i]..start[i + 1]].iter().map(|&j| j as usize).collect();
+                prop_assert_eq!(got[0], i);
+                got.sort();
+                let want: Vec<usize> = (0..points.len()).filter(|&j| (points[j] - q).norm_squared() <= r * r).collect();
                 prop_assert_eq!(&got, &want);
             }
         }

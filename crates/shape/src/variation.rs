@@ -121,20 +121,24 @@ pub fn surface_variation_at(
         if nb.len() < 3 {
             return f64::NAN;
         }
-        let w: Vec<f64> = match params.weighting {
-            Weighting::Uniform => vec![1.0; nb.len()],
+        let mut m = Moments::with_origin(*p);
+        match params.weighting {
+            Weighting::Uniform => {
+                for &j in nb {
+                    m.add(&points[j], 1.0);
+                }
+            }
             Weighting::Gaussian => {
-                let d: Vec<f64> = nb.iter().map(|&j| (points[j] - p).norm()).collect();
-                let mu = d.iter().sum::<f64>() / d.len() as f64;
+                // Two passes over the neighbours, no buffers: the mean distance, then weights.
+                let mu = nb.iter().map(|&j| (points[j] - p).norm()).sum::<f64>() / nb.len() as f64;
                 if mu <= 0.0 {
                     return f64::NAN;
                 }
-                d.iter().map(|x| (-(x * x) / (mu * mu)).exp()).collect()
+                for &j in nb {
+                    let x = (points[j] - p).norm();
+                    m.add(&points[j], (-(x * x) / (mu * mu)).exp());
+                }
             }
-        };
-        let mut m = Moments::with_origin(*p);
-        for (&j, &wj) in nb.iter().zip(&w) {
-            m.add(&points[j], wj);
         }
         let l = sym3_eigen(&m.covariance()).values;
         let s = l[0].max(0.0) + l[1].max(0.0) + l[2].max(0.0);
@@ -181,17 +185,19 @@ pub fn normals(
     viewpoint: &Point3<f64>,
 ) -> Vec<nalgebra::Vector3<f64>> {
     let g = CellGrid::new(points, radius);
-    let mut nb = Vec::new();
+    // Every point is a query: the symmetric neighbour lists compute each distance once.
+    let (flat, start) = g.neighbour_lists();
     points
         .iter()
-        .map(|p| {
-            g.within(p, &mut nb);
+        .enumerate()
+        .map(|(i, p)| {
+            let nb = &flat[start[i]..start[i + 1]];
             if nb.len() < 3 {
                 return nalgebra::Vector3::zeros();
             }
             let mut m = Moments::with_origin(*p);
-            for &j in &nb {
-                m.add(&points[j], 1.0);
+            for &j in nb {
+                m.add(&points[j as usize], 1.0);
             }
             let n = sym3_eigen(&m.covariance()).vectors.column(0).into_owned();
             if n.dot(&(viewpoint - p)) < 0.0 {
