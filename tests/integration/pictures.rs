@@ -286,13 +286,18 @@ fn headless_chromium(html: &Path, dir: &Path) {
         return;
     };
     let url = format!("file://{}", html.canonicalize().unwrap().display());
-    let o = chromium_cmd(&exe, &dir.join("profile-dom"))
+    // One start of the browser: the DOM after the scripts ran, and a screenshot.
+    let shot = dir.join("shot.png");
+    let o = chromium_cmd(&exe, &dir.join("profile"))
+        .arg("--window-size=1000,700")
+        .arg(format!("--screenshot={}", shot.display()))
         .arg("--dump-dom")
         .arg(&url)
         .output()
         .unwrap();
     let dom = String::from_utf8_lossy(&o.stdout);
     let log = String::from_utf8_lossy(&o.stderr);
+    assert!(o.status.success(), "{log}");
     assert!(
         dom.contains("<body data-status=\"ok\">"),
         "the page did not draw: {}",
@@ -302,14 +307,6 @@ fn headless_chromium(html: &Path, dir: &Path) {
     );
     let console: Vec<&str> = log.lines().filter(|l| l.contains(":CONSOLE")).collect();
     assert!(console.is_empty(), "console output: {console:#?}");
-    let shot = dir.join("shot.png");
-    let o = chromium_cmd(&exe, &dir.join("profile-shot"))
-        .arg("--window-size=1000,700")
-        .arg(format!("--screenshot={}", shot.display()))
-        .arg(&url)
-        .output()
-        .unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let img = decode(&shot);
     // Not blank: the background, the table's grey and the robot's blue are all there.
     let mut colours: Vec<[u8; 3]> = img.pixels().map(|p| p.0).collect();

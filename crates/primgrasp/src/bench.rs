@@ -66,6 +66,9 @@ pub struct BenchRow {
     pub runs: usize,
     /// Median load time, ms (0 for the in-memory synthetic frame).
     pub load_ms: f64,
+    /// Median depth cut and f64 copy, ms.
+    #[serde(default)]
+    pub prepare_ms: f64,
     /// Median stage times, ms.
     pub plane_ms: f64,
     /// See `plane_ms`.
@@ -171,6 +174,7 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
         objects,
         runs,
         load_ms: median(&load),
+        prepare_ms: m(|t| t.prepare),
         plane_ms: m(|t| t.plane),
         prism_ms: m(|t| t.prism),
         clustering_ms: m(|t| t.clustering),
@@ -232,8 +236,8 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
             "{target}, median of {} runs, 1 thread (ms; load excluded from total)",
             a.runs
         );
-        println!("| input | points | objects | load | plane | prism | clusters | ROR+MLS | detection | total | peak RSS (MB) |");
-        println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
+        println!("| input | points | objects | load | prepare | plane | prism | clusters | ROR+MLS | detection | total | peak RSS (MB) |");
+        println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
     }
     let mut totals = Vec::new();
     let mut progress = crate::progress::Progress::new(
@@ -268,10 +272,11 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
                 .file_stem()
                 .map_or(row.input.clone(), |s| s.to_string_lossy().into_owned());
             println!(
-                "| {name} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.1}** | {:.0} |",
+                "| {name} | {} | {} | {:.1} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | {:.2} | **{:.1}** | {:.0} |",
                 row.points,
                 row.objects,
                 row.load_ms,
+                row.prepare_ms,
                 row.plane_ms,
                 row.prism_ms,
                 row.clustering_ms,
