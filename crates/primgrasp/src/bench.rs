@@ -4,7 +4,7 @@
 
 use anyhow::{bail, Context, Result};
 use clap::{Args, ValueEnum};
-use primgrasp_segment::{segment, SegmentParams, Timings};
+use primgrasp_segment::{SegmentParams, Timings};
 use primgrasp_synth::{render, SceneSpec};
 use serde::{Deserialize, Serialize};
 use std::path::{Path, PathBuf};
@@ -137,6 +137,8 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
     let mut det_ms = Vec::new();
     let mut t: Vec<Timings> = Vec::new();
     let mut objects = 0;
+    // The frames of a stream: one workspace for all runs.
+    let mut ws = primgrasp_segment::SegmentWorkspace::default();
     for i in 0..=runs {
         let l = if synthetic {
             0.0
@@ -148,13 +150,20 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
         };
         let (scene, d) = match target {
             Target::Segment | Target::Ik | Target::Pick | Target::Intent | Target::Render => (
-                segment(&cloud, pose.as_ref(), &params).with_context(|| input.to_string())?,
+                primgrasp_segment::segment_with(&mut ws, &cloud, pose.as_ref(), &params)
+                    .with_context(|| input.to_string())?,
                 0.0,
             ),
             Target::Detect => {
-                let (s, _, d) =
-                    crate::pipeline::detect(&cloud, pose.as_ref(), &params, &shape, &gripper)
-                        .with_context(|| input.to_string())?;
+                let (s, _, d) = crate::pipeline::detect_with(
+                    &mut ws,
+                    &cloud,
+                    pose.as_ref(),
+                    &params,
+                    &shape,
+                    &gripper,
+                )
+                .with_context(|| input.to_string())?;
                 (s, d)
             }
         };

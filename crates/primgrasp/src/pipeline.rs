@@ -5,7 +5,7 @@ use anyhow::{Context, Result};
 use primgrasp_cloud::frames::Pose;
 use primgrasp_cloud::Cloud;
 use primgrasp_grasp::Gripper;
-use primgrasp_segment::{segment, SegmentParams, TableScene};
+use primgrasp_segment::{segment_with, SegmentParams, SegmentWorkspace, TableScene};
 use primgrasp_shape::classify::{analyse, ShapeParams};
 use std::path::Path;
 use std::time::Instant;
@@ -19,7 +19,26 @@ pub fn detect(
     shape: &ShapeParams,
     gripper: &Gripper,
 ) -> Result<(TableScene, Vec<Detection>, f64), primgrasp_segment::SegmentError> {
-    let scene = segment(cloud, base_from_camera, seg)?;
+    detect_with(
+        &mut SegmentWorkspace::default(),
+        cloud,
+        base_from_camera,
+        seg,
+        shape,
+        gripper,
+    )
+}
+
+/// [`detect`] for a stream of frames: the segmentation reuses `ws`'s buffers.
+pub fn detect_with(
+    ws: &mut SegmentWorkspace,
+    cloud: &Cloud,
+    base_from_camera: Option<&Pose>,
+    seg: &SegmentParams,
+    shape: &ShapeParams,
+    gripper: &Gripper,
+) -> Result<(TableScene, Vec<Detection>, f64), primgrasp_segment::SegmentError> {
+    let scene = segment_with(ws, cloud, base_from_camera, seg)?;
     let t = Instant::now();
     let camera = nalgebra::Point3::from(scene.base_from_camera.translation.vector);
     let det: Vec<Detection> = scene

@@ -129,28 +129,56 @@ fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>
     let close = |a: usize, b: usize| (points[a] - points[b]).norm_squared() <= tol2;
     // 1. Image-space neighbours.
     if let Some(o) = organized {
-        let mut at = vec![u32::MAX; o.width * o.height];
-        for (i, &px) in o.pixel.iter().enumerate() {
-            at[px as usize] = i as u32;
-        }
-        for (i, &px) in o.pixel.iter().enumerate() {
-            let (r, c) = (px as usize / o.width, px as usize % o.width);
-            let mut try_pixel = |rr: usize, cc: usize| {
-                let j = at[rr * o.width + cc];
-                if j != u32::MAX && close(i, j as usize) {
-                    dsu.union(i as u32, j);
+        if o.pixel.windows(2).all(|w| w[0] < w[1]) {
+            // Pixels ascending (as segment() gives them): the right neighbour is the next entry
+            // if adjacent, and the row below is found by a pointer that only moves forward,
+            // so no image-sized lookup table is built (and faulted in) per frame.
+            let mut below = 0usize;
+            for (i, &px) in o.pixel.iter().enumerate() {
+                let (r, c) = (px as usize / o.width, px as usize % o.width);
+                if c + 1 < o.width && o.pixel.get(i + 1) == Some(&(px + 1)) && close(i, i + 1) {
+                    dsu.union(i as u32, i as u32 + 1);
                 }
-            };
-            if c + 1 < o.width {
-                try_pixel(r, c + 1);
+                if r + 1 >= o.height {
+                    continue;
+                }
+                let first = (px as usize + o.width).saturating_sub(usize::from(c > 0)) as u32;
+                while below < o.pixel.len() && o.pixel[below] < first {
+                    below += 1;
+                }
+                let last = (px as usize + o.width + usize::from(c + 1 < o.width)) as u32;
+                let mut j = below;
+                while j < o.pixel.len() && o.pixel[j] <= last {
+                    if close(i, j) {
+                        dsu.union(i as u32, j as u32);
+                    }
+                    j += 1;
+                }
             }
-            if r + 1 < o.height {
-                try_pixel(r + 1, c);
+        } else {
+            let mut at = vec![u32::MAX; o.width * o.height];
+            for (i, &px) in o.pixel.iter().enumerate() {
+                at[px as usize] = i as u32;
+            }
+            for (i, &px) in o.pixel.iter().enumerate() {
+                let (r, c) = (px as usize / o.width, px as usize % o.width);
+                let mut try_pixel = |rr: usize, cc: usize| {
+                    let j = at[rr * o.width + cc];
+                    if j != u32::MAX && close(i, j as usize) {
+                        dsu.union(i as u32, j);
+                    }
+                };
                 if c + 1 < o.width {
-                    try_pixel(r + 1, c + 1);
+                    try_pixel(r, c + 1);
                 }
-                if c > 0 {
-                    try_pixel(r + 1, c - 1);
+                if r + 1 < o.height {
+                    try_pixel(r + 1, c);
+                    if c + 1 < o.width {
+                        try_pixel(r + 1, c + 1);
+                    }
+                    if c > 0 {
+                        try_pixel(r + 1, c - 1);
+                    }
                 }
             }
         }
@@ -274,6 +302,17 @@ mod tests {
             let o = Organized { width: 20, height: points.len().div_ceil(20), pixel: &pixel };
             let c = euclidean_clusters(&points, tol, 1, usize::MAX, ClusterMethod::Fast, Some(o));
             prop_assert_eq!(&a, &c);
+            // Sparse ascending pixels (the forward-pointer path) and descending ones (the lookup
+            // table path) in a 7-wide image: still the same clusters.
+            let sparse: Vec<u32> = (0..points.len() as u32).map(|i| i * 3 + i % 2).collect();
+            let h = (*sparse.last().unwrap_or(&0) as usize / 7) + 1;
+            let o = Organized { width: 7, height: h, pixel: &sparse };
+            let d = euclidean_clusters(&points, tol, 1, usize::MAX, ClusterMethod::Fast, Some(o));
+            prop_assert_eq!(&a, &d);
+            let desc: Vec<u32> = sparse.iter().rev().copied().collect();
+            let o = Organized { width: 7, height: h, pixel: &desc };
+            let e = euclidean_clusters(&points, tol, 1, usize::MAX, ClusterMethod::Fast, Some(o));
+            prop_assert_eq!(&a, &e);
         }
     }
 

@@ -285,11 +285,39 @@ pub fn estimate_base_from_camera(plane_camera: &Plane) -> Pose {
     camera_from_base.inverse()
 }
 
+/// The per-frame buffers of [`segment_with`], kept between frames of a stream so that each
+/// frame reuses their memory instead of having the allocator return ~10 MB to the kernel and
+/// fault it back in (about 3 ms per 640×480 frame on the project's VM). Holding one costs its
+/// size (about 10 MB for a 640×480 frame) while it lives; the results do not depend on it.
+#[derive(Debug, Default)]
+pub struct SegmentWorkspace {
+    cand: Vec<u32>,
+    cam_at: Vec<Point3<f64>>,
+    local: Vec<u32>,
+    pool: Vec<u32>,
+}
+
 /// Segments a cloud (in the camera frame) into a support plane and objects.
 ///
 /// `base_from_camera` is the camera's pose in the robot base frame (REP-103, z up); `None`
-/// estimates a frame from the plane.
+/// estimates a frame from the plane. For a stream of frames, [`segment_with`] and one
+/// [`SegmentWorkspace`] give the same results faster.
 pub fn segment(
+    cloud: &Cloud,
+    base_from_camera: Option<&Pose>,
+    params: &SegmentParams,
+) -> Result<TableScene, SegmentError> {
+    segment_with(
+        &mut SegmentWorkspace::default(),
+        cloud,
+        base_from_camera,
+        params,
+    )
+}
+
+/// [`segment`], reusing `ws`'s buffers (see [`SegmentWorkspace`]).
+pub fn segment_with(
+    ws: &mut SegmentWorkspace,
     cloud: &Cloud,
     base_from_camera: Option<&Pose>,
     params: &SegmentParams,
@@ -298,12 +326,12 @@ pub fn segment(
     let t0 = Instant::now();
     let mut timings = Timings::default();
     // 1. Depth cut, in the camera frame.
-    let cand: Vec<u32> = (0..cloud.points.len() as u32)
-        .filter(|&i| {
-            let p = &cloud.points[i as usize];
-            is_finite(p) && (p[2] as f64) >= params.depth_min && (p[2] as f64) <= params.depth_max
-        })
-        .collect();
+    let mut cand = std::mem::take(&mut ws.cand);
+    cand.clear();
+    cand.extend((0..cloud.points.len() as u32).filter(|&i| {
+        let p = &cloud.points[i as usize];
+        is_finite(p) && (p[2] as f64) >= params.depth_min && (p[2] as f64) <= params.depth_max
+    }));
     if cand.len() < 3 {
         return Err(SegmentError::NoPoints {
             finite: cloud.finite_count(),
@@ -312,11 +340,15 @@ pub fn segment(
         });
     }
     // f64 copies of the candidates only; `cam_at[i]` is input point `cand[i]`.
-    let cam_at: Vec<Point3<f64>> = cand
-        .iter()
-        .map(|&i| primgrasp_cloud::frames::p64(&cloud.points[i as usize]))
-        .collect();
-    let local: Vec<u32> = (0..cand.len() as u32).collect();
+    let mut cam_at = std::mem::take(&mut ws.cam_at);
+    cam_at.clear();
+    cam_at.extend(
+        cand.iter()
+            .map(|&i| primgrasp_cloud::frames::p64(&cloud.points[i as usize])),
+    );
+    let mut local = std::mem::take(&mut ws.local);
+    local.clear();
+    local.extend(0..cand.len() as u32);
     timings.prepare = ms(t0);
     // 2. Support plane, in the camera frame; level and below the objects when the pose is known.
     let t = Instant::now();
@@ -324,7 +356,9 @@ pub fn segment(
         base_from_camera.map(|p| p.rotation.inverse() * Vector3::z());
     let cos_tilt = params.max_tilt_deg.to_radians().cos();
     let level = |n: &Vector3<f64>| up_camera.is_none_or(|u| n.dot(&u) >= cos_tilt);
-    let mut pool = local.clone();
+    let mut pool = std::mem::take(&mut ws.pool);
+    pool.clear();
+    pool.extend_from_slice(&local);
     let mut tried = Vec::new();
     let mut chosen = None;
     // The first (largest) acceptable plane, kept in case no plane has objects on it: then the
@@ -524,12 +558,19 @@ pub fn segment(
             ),
         });
     }
+    let plane_inliers = fit.inliers.iter().map(|&i| cand[i as usize]).collect();
+    *ws = SegmentWorkspace {
+        cand,
+        cam_at,
+        local,
+        pool,
+    };
     Ok(TableScene {
         base_from_camera,
         frame_estimated,
         plane,
         plane_camera,
-        plane_inliers: fit.inliers.iter().map(|&i| cand[i as usize]).collect(),
+        plane_inliers,
         objects,
         removed_outliers,
         timings,
