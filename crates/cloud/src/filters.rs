@@ -28,7 +28,8 @@ pub fn voxel_grid(points: &[Point3<f64>], leaf: f64) -> VoxelGrid {
         };
     }
     let key = |p: &Point3<f64>| -> u64 {
-        let f = |v: f64| ((v / leaf).floor() as i64 + (1 << 20)).clamp(0, (1 << 21) - 1) as u64;
+        let f =
+            |v: f64| (crate::geom::floor_i64(v / leaf) + (1 << 20)).clamp(0, (1 << 21) - 1) as u64;
         f(p.x) << 42 | f(p.y) << 21 | f(p.z)
     };
     let mut order: Vec<(u64, u32)> = points

@@ -197,10 +197,47 @@ impl Plane {
     }
 }
 
+/// ⌊v⌋ as an integer, as `v.floor() as i64` gives it (saturating, NaN → 0), without the libm
+/// call that `floor` is on the x86-64 baseline (no SSE4.1): the grids call it per point.
+#[inline]
+pub fn floor_i64(v: f64) -> i64 {
+    let t = v as i64;
+    t.saturating_sub(i64::from((t as f64) > v))
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    proptest! {
+        #[test]
+        fn floor_i64_is_floor(v in proptest::num::f64::ANY) {
+            prop_assert_eq!(floor_i64(v), v.floor() as i64);
+        }
+    }
+
+    #[test]
+    fn floor_i64_edges() {
+        for v in [
+            0.0,
+            -0.0,
+            2.0,
+            -2.0,
+            2.5,
+            -2.5,
+            1e300,
+            -1e300,
+            f64::NAN,
+            f64::INFINITY,
+            f64::NEG_INFINITY,
+            -1e-300,
+            9.3e18,
+            -9.3e18,
+        ] {
+            assert_eq!(floor_i64(v), v.floor() as i64, "{v}");
+        }
+    }
 
     proptest! {
         #[test]

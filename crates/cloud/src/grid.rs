@@ -52,9 +52,9 @@ impl<'a> CellGrid<'a> {
 
     fn cell(p: &Point3<f64>, r: f64) -> (i64, i64, i64) {
         (
-            (p.x / r).floor() as i64,
-            (p.y / r).floor() as i64,
-            (p.z / r).floor() as i64,
+            crate::geom::floor_i64(p.x / r),
+            crate::geom::floor_i64(p.y / r),
+            crate::geom::floor_i64(p.z / r),
         )
     }
 
@@ -96,7 +96,7 @@ impl CellGrid<'_> {
     pub fn neighbour_lists(&self) -> (Vec<u32>, Vec<usize>) {
         let n = self.points.len();
         let r2 = self.radius * self.radius;
-        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(n * 16);
+        let mut pairs: Vec<(u32, u32)> = Vec::with_capacity(n * 64);
         let unpack = |k: u64| {
             let m = (1u64 << 21) - 1;
             (

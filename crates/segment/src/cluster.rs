@@ -192,9 +192,9 @@ fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>
     };
     let coords = |p: &Point3<f64>| {
         (
-            (p.x / cell).floor() as i64,
-            (p.y / cell).floor() as i64,
-            (p.z / cell).floor() as i64,
+            primgrasp_cloud::geom::floor_i64(p.x / cell),
+            primgrasp_cloud::geom::floor_i64(p.y / cell),
+            primgrasp_cloud::geom::floor_i64(p.z / cell),
         )
     };
     let mut order: Vec<(u64, u32)> = points
@@ -226,8 +226,13 @@ fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>
     // finds a column's run.
     let gap = |d: i64| (d.abs() - 1).max(0) as f64 * cell;
     for reach in [1i64, 2] {
+        // One forward pointer per column offset: as `ci` walks the sorted cells, each offset's
+        // first key ≥ `lo` only moves forward, so no binary search per cell (checked, and
+        // searched for if ever not: clamped keys far from the origin).
+        let mut ptr = [0usize; 15];
         for ci in 0..cells.len() {
             let (_, (x, y, z), s1, e1) = cells[ci];
+            let mut slot = 0;
             for dx in 0..=reach {
                 for dy in -reach..=reach {
                     if dx == 0 && dy < 0 {
@@ -235,7 +240,15 @@ fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>
                     }
                     let lo = pack(x + dx, y + dy, z - reach);
                     let hi = pack(x + dx, y + dy, z + reach);
-                    let mut cj = cells.partition_point(|c| c.0 < lo);
+                    let p = &mut ptr[slot];
+                    slot += 1;
+                    while *p < cells.len() && cells[*p].0 < lo {
+                        *p += 1;
+                    }
+                    if *p > 0 && cells[*p - 1].0 >= lo {
+                        *p = cells.partition_point(|c| c.0 < lo);
+                    }
+                    let mut cj = *p;
                     while cj < cells.len() && cells[cj].0 <= hi {
                         let (_, (_, _, z2), s2, e2) = cells[cj];
                         cj += 1;

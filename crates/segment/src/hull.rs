@@ -62,8 +62,13 @@ fn cross(o: &[f64; 2], a: &[f64; 2], b: &[f64; 2]) -> f64 {
 
 /// Whether `p` is inside or on the counter-clockwise convex polygon `hull`.
 pub fn contains(hull: &[[f64; 2]], p: &[f64; 2]) -> bool {
+    let (Some(first), Some(last)) = (hull.first(), hull.last()) else {
+        return false;
+    };
+    // Every edge, the closing one first (it rejects as often as any), without an index modulo.
     hull.len() >= 3
-        && (0..hull.len()).all(|i| cross(&hull[i], &hull[(i + 1) % hull.len()], p) >= 0.0)
+        && cross(last, first, p) >= 0.0
+        && hull.windows(2).all(|w| cross(&w[0], &w[1], p) >= 0.0)
 }
 
 #[cfg(test)]
