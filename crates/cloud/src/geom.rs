@@ -103,7 +103,8 @@ pub fn any_perpendicular(v: &Vector3<f64>) -> Vector3<f64> {
 pub struct Moments {
     n: f64,
     s: Vector3<f64>,
-    ss: Matrix3<f64>,
+    /// Σ w dᵢdⱼ, upper triangle: xx, xy, xz, yy, yz, zz.
+    ss: [f64; 6],
     origin: Vector3<f64>,
 }
 
@@ -121,7 +122,15 @@ impl Moments {
         let d = p.coords - self.origin;
         self.n += w;
         self.s += d * w;
-        self.ss += d * d.transpose() * w;
+        // (dᵢ·dⱼ)·w per entry, as the full outer product computes it: the same bits, half
+        // the work.
+        let (x, y, z) = (d.x, d.y, d.z);
+        self.ss[0] += x * x * w;
+        self.ss[1] += x * y * w;
+        self.ss[2] += x * z * w;
+        self.ss[3] += y * y * w;
+        self.ss[4] += y * z * w;
+        self.ss[5] += z * z * w;
     }
     /// Total weight.
     pub fn weight(&self) -> f64 {
@@ -134,7 +143,9 @@ impl Moments {
     /// The weighted covariance (divided by the total weight).
     pub fn covariance(&self) -> Matrix3<f64> {
         let m = self.s / self.n;
-        self.ss / self.n - m * m.transpose()
+        let [xx, xy, xz, yy, yz, zz] = self.ss;
+        let ss = Matrix3::new(xx, xy, xz, xy, yy, yz, xz, yz, zz);
+        ss / self.n - m * m.transpose()
     }
 }
 
