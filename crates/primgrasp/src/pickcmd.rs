@@ -460,6 +460,8 @@ pub struct PickOutcome {
     pub scene: primgrasp_segment::TableScene,
     /// The detections, one per object, for pictures.
     pub detections: Vec<crate::report::Detection>,
+    /// The objects whose grasps were candidates (all, or the `[target]` one).
+    pub candidates: Vec<usize>,
 }
 
 /// The picture of a pick: the cloud by role, the primitives, every grasp coloured by its
@@ -487,7 +489,7 @@ pub fn pick_drawing(input: &PickInput, out: &PickOutcome) -> primgrasp_viz::Draw
         &out.scene,
         &out.detections,
         &input.gripper,
-        &crate::pictures::GraspStyle::Attempts(&out.attempts, picked),
+        &crate::pictures::GraspStyle::Attempts(&out.attempts, picked, &out.candidates),
     );
     match &out.plan {
         Some(p) => crate::pictures::add_plan(&mut d, &input.robot, &input.start, p),
@@ -558,6 +560,7 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
         ),
         quiet,
     );
+    let candidates: Vec<usize> = cands.iter().map(|c| c.0).collect();
     let (plan, attempts) = pick(&checker, &cands, &input.start, &input.params);
     spinner.finish();
     if !quiet {
@@ -588,6 +591,7 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
         total_ms: t.elapsed().as_secs_f64() * 1e3,
         scene,
         detections: det,
+        candidates,
     })
 }
 

@@ -88,8 +88,9 @@ pub enum GraspStyle<'a> {
     Kind,
     /// Feasible green, rejected red with the reason; one verdict list per object.
     Verdicts(&'a [Vec<Verdict>]),
-    /// After a pick: the picked grasp black, the rest by their attempt's outcome.
-    Attempts(&'a [Attempt], Option<(usize, usize)>),
+    /// After a pick: the picked grasp black, the rest by their attempt's outcome; grasps of
+    /// objects that were not candidates (not the scene's target) grey.
+    Attempts(&'a [Attempt], Option<(usize, usize)>, &'a [usize]),
 }
 
 /// The fitted primitives and every grasp.
@@ -135,8 +136,14 @@ pub fn add_detections(
                         format!("{} grasp", g.kind.name()),
                     ),
                 },
-                GraspStyle::Attempts(a, picked) => {
-                    if *picked == Some((o.id, gi)) {
+                GraspStyle::Attempts(a, picked, candidates) => {
+                    if !candidates.contains(&o.id) {
+                        (
+                            palette::NOT_TARGET,
+                            format!("{}: not the target", g.label),
+                            "grasp of an object not targeted".into(),
+                        )
+                    } else if *picked == Some((o.id, gi)) {
                         (
                             palette::PICKED,
                             format!("picked: {}", g.label),

@@ -38,6 +38,8 @@ pub mod palette {
     pub const REJECTED: Rgb = [213, 94, 0];
     /// The picked grasp.
     pub const PICKED: Rgb = [0, 0, 0];
+    /// Grasps of objects a pick did not target.
+    pub const NOT_TARGET: Rgb = [150, 150, 150];
     /// Robot at the start.
     pub const ROBOT_START: Rgb = [205, 208, 222];
     /// Robot at the pre-grasp.
