@@ -435,3 +435,27 @@ fn progress_lines_without_a_terminal_and_quiet_silences_them() {
         "the table changed with --quiet"
     );
 }
+
+/// A pick scene with a `[target]`: the target's grasps are red with their reason, the other
+/// object's grey ("not the target"), none green.
+#[test]
+fn pick_picture_tells_untargeted_grasps_from_rejected_ones() {
+    let dir = temp_dir("viz-target");
+    let out = dir.join("oor.png");
+    run_ok(
+        bin()
+            .current_dir(root())
+            .args(["render", "scenes/pick/out_of_reach.toml", "--viz"])
+            .arg(&out)
+            .args(["--viz-size", "800x450", "--quiet"]),
+    );
+    let img = decode(&out);
+    assert!(count(&img, palette::REJECTED) > 20, "rejected");
+    assert!(count(&img, palette::NOT_TARGET) > 20, "not the target");
+    assert_eq!(
+        count(&img, palette::FEASIBLE),
+        0,
+        "nothing is feasible here"
+    );
+    assert_eq!(count(&img, palette::PICKED), 0, "nothing is picked here");
+}
