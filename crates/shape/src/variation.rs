@@ -116,8 +116,11 @@ pub fn surface_variation_at(
     params: &VariationParams,
 ) -> Vec<f64> {
     let mut nb: Vec<usize> = Vec::new();
+    let mut d2: Vec<f64> = Vec::new();
+    let mut dist: Vec<f64> = Vec::new();
     let mut knn: Vec<(usize, f64)> = Vec::new();
-    let sigma_of = |p: &Point3<f64>, nb: &[usize]| -> f64 {
+    // `d2[k]`: squared distance of neighbour k from `p`, when the search gave it.
+    let mut sigma_of = |p: &Point3<f64>, nb: &[usize], d2: Option<&[f64]>| -> f64 {
         if nb.len() < 3 {
             return f64::NAN;
         }
@@ -129,13 +132,17 @@ pub fn surface_variation_at(
                 }
             }
             Weighting::Gaussian => {
-                // Two passes over the neighbours, no buffers: the mean distance, then weights.
-                let mu = nb.iter().map(|&j| (points[j] - p).norm()).sum::<f64>() / nb.len() as f64;
+                // The mean distance, then the weights; each distance is taken once.
+                dist.clear();
+                match d2 {
+                    Some(d2) => dist.extend(d2.iter().map(|v| v.sqrt())),
+                    None => dist.extend(nb.iter().map(|&j| (points[j] - p).norm())),
+                }
+                let mu = dist.iter().sum::<f64>() / nb.len() as f64;
                 if mu <= 0.0 {
                     return f64::NAN;
                 }
-                for &j in nb {
-                    let x = (points[j] - p).norm();
+                for (&j, &x) in nb.iter().zip(&dist) {
                     m.add(&points[j], (-(x * x) / (mu * mu)).exp());
                 }
             }
@@ -155,8 +162,8 @@ pub fn surface_variation_at(
                 .iter()
                 .map(|&q| {
                     let p = &points[q];
-                    g.within(p, &mut nb);
-                    sigma_of(p, &nb)
+                    g.within_d2(p, &mut nb, &mut d2);
+                    sigma_of(p, &nb, Some(&d2))
                 })
                 .collect()
         }
@@ -169,7 +176,7 @@ pub fn surface_variation_at(
                     t.nearest_n(p, k, &mut knn);
                     nb.clear();
                     nb.extend(knn.iter().map(|x| x.0));
-                    sigma_of(p, &nb)
+                    sigma_of(p, &nb, None)
                 })
                 .collect()
         }
