@@ -32,22 +32,8 @@ fn known_grasps_project_onto_pixels_of_their_colour() {
     for name in ["primitives", "default"] {
         let scan = primgrasp_synth::render(&primgrasp_synth::SceneSpec::builtin(name).unwrap(), 1)
             .unwrap();
-        let (scene, det, _) = primgrasp::pipeline::detect(
-            &scan.cloud,
-            Some(&scan.base_from_camera),
-            &Default::default(),
-            &Default::default(),
-            &gripper,
-        )
-        .unwrap();
-        let mut d = primgrasp::pictures::scene_drawing(name, &scan.cloud, &scene);
-        primgrasp::pictures::add_detections(
-            &mut d,
-            &scene,
-            &det,
-            &gripper,
-            &primgrasp::pictures::GraspStyle::Kind,
-        );
+        let (scene, det, _) = primgrasp::pipeline::detect_scan(&scan, &gripper).unwrap();
+        let d = primgrasp::pictures::detect_drawing(name, &scan.cloud, &scene, &det, &gripper);
         let (canvas, layout) = primgrasp_viz::render(&d, 640, 480).unwrap();
         let png = primgrasp_viz::png_bytes(&canvas, Path::new("t.png")).unwrap();
         let img = image::load_from_memory(&png).unwrap().to_rgb8();

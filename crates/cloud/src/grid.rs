@@ -63,36 +63,9 @@ impl<'a> CellGrid<'a> {
         pack(i, j, k)
     }
 
-    /// [`within`](Self::within), with each neighbour's squared distance to `q` in `d2`.
-    pub fn within_d2(&self, q: &Point3<f64>, out: &mut Vec<usize>, d2: &mut Vec<f64>) {
-        out.clear();
-        d2.clear();
-        let r2 = self.radius * self.radius;
-        let (ci, cj, ck) = Self::cell(q, self.radius);
-        for di in -1..=1 {
-            for dj in -1..=1 {
-                let lo = pack(ci + di, cj + dj, ck - 1);
-                let hi = pack(ci + di, cj + dj, ck + 1);
-                let mut c = self.keys.partition_point(|&k| k < lo);
-                while c < self.keys.len() && self.keys[c] <= hi {
-                    for &(_, idx) in
-                        &self.order[self.starts[c] as usize..self.starts[c + 1] as usize]
-                    {
-                        let d = (self.points[idx as usize] - q).norm_squared();
-                        if d <= r2 {
-                            out.push(idx as usize);
-                            d2.push(d);
-                        }
-                    }
-                    c += 1;
-                }
-            }
-        }
-    }
-
-    /// Indices of all points within the grid's radius of `q` (inclusive), into `out`.
-    pub fn within(&self, q: &Point3<f64>, out: &mut Vec<usize>) {
-        out.clear();
+    /// Calls `f(index, squared distance)` for every point within the radius of `q`.
+    #[inline]
+    fn visit(&self, q: &Point3<f64>, mut f: impl FnMut(usize, f64)) {
         let r2 = self.radius * self.radius;
         let (ci, cj, ck) = Self::cell(q, self.radius);
         for di in -1..=1 {
@@ -105,14 +78,31 @@ impl<'a> CellGrid<'a> {
                     for &(_, idx) in
                         &self.order[self.starts[c] as usize..self.starts[c + 1] as usize]
                     {
-                        if (self.points[idx as usize] - q).norm_squared() <= r2 {
-                            out.push(idx as usize);
+                        let d = (self.points[idx as usize] - q).norm_squared();
+                        if d <= r2 {
+                            f(idx as usize, d);
                         }
                     }
                     c += 1;
                 }
             }
         }
+    }
+
+    /// [`within`](Self::within), with each neighbour's squared distance to `q` in `d2`.
+    pub fn within_d2(&self, q: &Point3<f64>, out: &mut Vec<usize>, d2: &mut Vec<f64>) {
+        out.clear();
+        d2.clear();
+        self.visit(q, |i, d| {
+            out.push(i);
+            d2.push(d);
+        });
+    }
+
+    /// Indices of all points within the grid's radius of `q` (inclusive), into `out`.
+    pub fn within(&self, q: &Point3<f64>, out: &mut Vec<usize>) {
+        out.clear();
+        self.visit(q, |i, _| out.push(i));
     }
 }
 

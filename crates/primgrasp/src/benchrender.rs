@@ -15,21 +15,8 @@ pub fn run(runs: usize, quiet: bool) -> Result<()> {
     let mut drawings = Vec::new();
     for name in ["default", "primitives", "mug"] {
         let scan = primgrasp_synth::render(&primgrasp_synth::SceneSpec::builtin(name)?, 1)?;
-        let (scene, det, _) = crate::pipeline::detect(
-            &scan.cloud,
-            Some(&scan.base_from_camera),
-            &Default::default(),
-            &Default::default(),
-            &gripper,
-        )?;
-        let mut d = crate::pictures::scene_drawing(name, &scan.cloud, &scene);
-        crate::pictures::add_detections(
-            &mut d,
-            &scene,
-            &det,
-            &gripper,
-            &crate::pictures::GraspStyle::Kind,
-        );
+        let (scene, det, _) = crate::pipeline::detect_scan(&scan, &gripper)?;
+        let d = crate::pictures::detect_drawing(name, &scan.cloud, &scene, &det, &gripper);
         drawings.push((format!("detect {name}"), d));
     }
     let pick = std::path::Path::new("scenes/pick/three_primitives.toml");

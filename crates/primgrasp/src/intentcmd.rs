@@ -477,13 +477,7 @@ pub fn eval_intent(trials: usize, seed: u64, quiet: bool) -> Result<()> {
             progress.inc();
             let scan =
                 primgrasp_synth::render(&primgrasp_synth::SceneSpec::builtin(name)?, seed + s)?;
-            let (scene, det, _) = crate::pipeline::detect(
-                &scan.cloud,
-                Some(&scan.base_from_camera),
-                &Default::default(),
-                &Default::default(),
-                &gripper,
-            )?;
+            let (scene, det, _) = crate::pipeline::detect_scan(&scan, &gripper)?;
             let world = primgrasp_plan::scene_world(&scan.cloud, &scene, 0.05)
                 .map_err(|e| anyhow::anyhow!("{e}"))?;
             let checker = primgrasp_plan::Checker::new(&robot, world, gripper, Default::default());

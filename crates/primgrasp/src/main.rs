@@ -523,17 +523,12 @@ fn run_detect(a: DetectArgs, quiet: bool) -> Result<()> {
             .with_context(|| a.input.cloud.display().to_string())?;
     if a.viz.wanted() {
         let name = a.input.cloud.display().to_string();
-        let mut d = primgrasp::pictures::scene_drawing(
+        let d = primgrasp::pictures::detect_drawing(
             &format!("detect {name}: {} objects", scene.objects.len()),
             &cloud,
             &scene,
-        );
-        primgrasp::pictures::add_detections(
-            &mut d,
-            &scene,
             &det,
             &gripper,
-            &primgrasp::pictures::GraspStyle::Kind,
         );
         a.viz.write(&d, quiet || a.json)?;
     }
@@ -886,15 +881,9 @@ fn run_render(a: RenderArgs, quiet: bool) -> Result<()> {
         let spec = SceneSpec::read(&a.scene)?;
         let scan = render(&spec, a.seed)?;
         let gripper = primgrasp::pipeline::load_gripper(None)?;
-        let (scene, det, _) = primgrasp::pipeline::detect(
-            &scan.cloud,
-            Some(&scan.base_from_camera),
-            &SegmentParams::default(),
-            &Default::default(),
-            &gripper,
-        )
-        .with_context(|| a.scene.display().to_string())?;
-        let mut d = primgrasp::pictures::scene_drawing(
+        let (scene, det, _) = primgrasp::pipeline::detect_scan(&scan, &gripper)
+            .with_context(|| a.scene.display().to_string())?;
+        primgrasp::pictures::detect_drawing(
             &format!(
                 "{} (synthetic, seed {}): {} objects",
                 a.scene.display(),
@@ -903,15 +892,9 @@ fn run_render(a: RenderArgs, quiet: bool) -> Result<()> {
             ),
             &scan.cloud,
             &scene,
-        );
-        primgrasp::pictures::add_detections(
-            &mut d,
-            &scene,
             &det,
             &gripper,
-            &primgrasp::pictures::GraspStyle::Kind,
-        );
-        d
+        )
     };
     viz.write(&d, quiet)
 }

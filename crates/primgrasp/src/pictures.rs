@@ -82,6 +82,19 @@ pub fn scene_drawing(title: &str, cloud: &Cloud, scene: &TableScene) -> Drawing 
     d
 }
 
+/// The cloud by role, the fitted primitives and every grasp coloured by kind: `detect`'s picture.
+pub fn detect_drawing(
+    title: &str,
+    cloud: &Cloud,
+    scene: &TableScene,
+    det: &[Detection],
+    gripper: &Gripper,
+) -> Drawing {
+    let mut d = scene_drawing(title, cloud, scene);
+    add_detections(&mut d, scene, det, gripper, &GraspStyle::Kind);
+    d
+}
+
 /// How a grasp is coloured and labelled.
 pub enum GraspStyle<'a> {
     /// By kind, labelled with the grasp's label.

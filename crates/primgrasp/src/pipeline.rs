@@ -53,6 +53,20 @@ pub fn detect_with(
     Ok((scene, det, t.elapsed().as_secs_f64() * 1e3))
 }
 
+/// [`detect`] on a synthetic scan, in its known base frame, with the default parameters.
+pub fn detect_scan(
+    scan: &primgrasp_synth::Scan,
+    gripper: &Gripper,
+) -> Result<(TableScene, Vec<Detection>, f64), primgrasp_segment::SegmentError> {
+    detect(
+        &scan.cloud,
+        Some(&scan.base_from_camera),
+        &SegmentParams::default(),
+        &ShapeParams::default(),
+        gripper,
+    )
+}
+
 /// The gripper of a robot folder's `robot.toml` (`[gripper]`); the built-in MICO figures when
 /// `dir` is `None` and `robots/mico` is not in the working directory.
 pub fn load_gripper(dir: Option<&Path>) -> Result<Gripper> {
