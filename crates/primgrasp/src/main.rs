@@ -623,6 +623,7 @@ fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
     }
     let t = Instant::now();
     let out = primgrasp::pickcmd::run_pick(&input, quiet)?;
+    let pick_ms = t.elapsed().as_secs_f64() * 1e3;
     if a.viz.wanted() {
         let d = primgrasp::pickcmd::pick_drawing(&input, &out);
         a.viz.write(&d, quiet)?;
@@ -648,7 +649,7 @@ fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
             g.label,
             plan.points.len(),
             plan.lift_index as f64 * plan.dt,
-            t.elapsed().as_secs_f64() * 1e3,
+            pick_ms,
             out.detect_ms
         );
     }
