@@ -82,6 +82,7 @@ pub mod palette {
 
 /// Errors of rendering and writing pictures.
 #[derive(Debug, thiserror::Error)]
+#[non_exhaustive]
 pub enum VizError {
     /// A size that cannot be drawn.
     #[error("image size {0}×{1}: need a width of 320 to 8192 px and a height of 240 to 8192 px")]
