@@ -4,7 +4,6 @@
 use crate::palette;
 use crate::raster::Rgb;
 use nalgebra::{Isometry3, Point3, Vector3};
-use primgrasp_cloud::frames::Pose;
 use primgrasp_cloud::Cloud;
 use primgrasp_grasp::{Grasp, Gripper};
 use primgrasp_robot::{LinkGeometry, Robot};
@@ -430,9 +429,4 @@ fn ball(t: &mut Vec<[Point3<f64>; 3]>, r: f64, c: Point3<f64>) {
             t.push([at(i, k), at(i + 1, k + 1), at(i, k + 1)]);
         }
     }
-}
-
-/// The camera's position from `base_from_camera`.
-pub fn camera_position(p: &Pose) -> Point3<f64> {
-    Point3::from(p.translation.vector)
 }

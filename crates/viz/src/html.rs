@@ -18,6 +18,11 @@ fn mm(v: f64) -> f64 {
     (v * 1000.0).round() / 1000.0
 }
 
+/// A point's coordinates to the millimetre.
+fn xyz(p: &nalgebra::Point3<f64>) -> [f64; 3] {
+    [mm(p.x), mm(p.y), mm(p.z)]
+}
+
 struct Colors(Vec<Rgb>);
 
 impl Colors {
@@ -39,23 +44,16 @@ pub fn page_data(d: &Drawing) -> Value {
     let mut pts = Vec::new();
     let mut pc = Vec::new();
     for (p, c) in d.points.iter().step_by(stride) {
-        pts.extend([mm(p.x), mm(p.y), mm(p.z)]);
+        pts.extend(xyz(p));
         pc.push(colors.id(*c));
     }
     let lines: Vec<Value> = d
         .lines
         .iter()
         .map(|l| {
-            json!([
-                mm(l.a.x),
-                mm(l.a.y),
-                mm(l.a.z),
-                mm(l.b.x),
-                mm(l.b.y),
-                mm(l.b.z),
-                colors.id(l.color),
-                l.width
-            ])
+            let [ax, ay, az] = xyz(&l.a);
+            let [bx, by, bz] = xyz(&l.b);
+            json!([ax, ay, az, bx, by, bz, colors.id(l.color), l.width])
         })
         .collect();
     // With an animation the page shows the moving robot in place of the PNG's snapshots.
@@ -67,11 +65,7 @@ pub fn page_data(d: &Drawing) -> Value {
     let tris: Vec<Value> = snapshots
         .iter()
         .map(|t| {
-            let mut v: Vec<Value> =
-                t.p.iter()
-                    .flat_map(|p| [mm(p.x), mm(p.y), mm(p.z)])
-                    .map(Value::from)
-                    .collect();
+            let mut v: Vec<Value> = t.p.iter().flat_map(xyz).map(Value::from).collect();
             v.push(colors.id(t.color).into());
             Value::Array(v)
         })
@@ -80,14 +74,8 @@ pub fn page_data(d: &Drawing) -> Value {
         .labels
         .iter()
         .map(|l| {
-            json!([
-                mm(l.at.x),
-                mm(l.at.y),
-                mm(l.at.z),
-                l.text,
-                colors.id(l.color),
-                l.both_views
-            ])
+            let [x, y, z] = xyz(&l.at);
+            json!([x, y, z, l.text, colors.id(l.color), l.both_views])
         })
         .collect();
     let legend: Vec<Value> = d
@@ -100,10 +88,7 @@ pub fn page_data(d: &Drawing) -> Value {
             .parts
             .iter()
             .map(|(link, tris)| {
-                let flat: Vec<f64> = tris
-                    .iter()
-                    .flat_map(|t| t.iter().flat_map(|p| [mm(p.x), mm(p.y), mm(p.z)]))
-                    .collect();
+                let flat: Vec<f64> = tris.iter().flat_map(|t| t.iter().flat_map(xyz)).collect();
                 json!({"link": link, "tris": flat})
             })
             .collect();
@@ -118,13 +103,13 @@ pub fn page_data(d: &Drawing) -> Value {
                         let Some(p) = poses.get(*link) else {
                             return Value::Null;
                         };
-                        let t = p.translation.vector;
+                        let [x, y, z] = xyz(&p.translation.vector.into());
                         let q = p.rotation.coords;
                         // x y z, then the quaternion x y z w.
                         json!([
-                            mm(t.x),
-                            mm(t.y),
-                            mm(t.z),
+                            x,
+                            y,
+                            z,
                             (q.x * 1e5).round() / 1e5,
                             (q.y * 1e5).round() / 1e5,
                             (q.z * 1e5).round() / 1e5,
@@ -135,16 +120,10 @@ pub fn page_data(d: &Drawing) -> Value {
                 Value::Array(v)
             })
             .collect();
-        let tool: Vec<f64> = a
-            .tool
-            .iter()
-            .flat_map(|p| [mm(p.x), mm(p.y), mm(p.z)])
-            .collect();
+        let tool: Vec<f64> = a.tool.iter().flat_map(xyz).collect();
         json!({"parts": parts, "frames": frames, "dt": a.dt, "tool": tool})
     });
-    let focus = d
-        .focus
-        .map(|(lo, hi)| json!([mm(lo.x), mm(lo.y), mm(lo.z), mm(hi.x), mm(hi.y), mm(hi.z)]));
+    let focus = d.focus.map(|(lo, hi)| [xyz(&lo), xyz(&hi)].concat());
     json!({
         "title": d.title,
         "colors": colors.0,
@@ -156,7 +135,7 @@ pub fn page_data(d: &Drawing) -> Value {
         "labels": labels,
         "legend": legend,
         "focus": focus,
-        "camera": d.camera.map(|c| [mm(c.x), mm(c.y), mm(c.z)]),
+        "camera": d.camera.as_ref().map(xyz),
         "anim": anim,
     })
 }
@@ -271,7 +250,7 @@ window.addEventListener("error", e => { document.body.dataset.status = "error: "
         const pose = fr[j]; if (!pose) return;
         const q = pose.slice(3), tp = pose.slice(0, 3), T = part.tris;
         const tf = i => { const r = rot(q, [T[i], T[i + 1], T[i + 2]]); return [r[0] + tp[0], r[1] + tp[1], r[2] + tp[2]]; };
-        for (let i = 0; i < T.length; i += 9) tri(tf(i), tf(i + 3), tf(i + 6), A.robot_color === undefined ? 0 : A.robot_color);
+        for (let i = 0; i < T.length; i += 9) tri(tf(i), tf(i + 3), tf(i + 6), A.robot_color);
       });
     }
     for (const l of D.lines) { const a = P(l[0], l[1], l[2]), b = P(l[3], l[4], l[5]); items.push([(a[2] + b[2]) / 2 - 0.004, 2, [a, b], l[6], l[7]]); }

@@ -257,15 +257,15 @@ pub fn render(d: &Drawing, width: usize, height: usize) -> Result<(Canvas, Layou
         c.begin_panel(x0, y0, x1, y1);
         // Point size from how densely the points cover the panel.
         let area = ((x1 - x0) * (y1 - y0)) as f64;
-        let projected: Vec<(Screen, Rgb)> = d
+        let inside = |s: &Screen| {
+            s[0] >= x0 as f64 && s[0] < x1 as f64 && s[1] >= y0 as f64 && s[1] < y1 as f64
+        };
+        // Projecting twice (count, then draw) is cheaper than keeping 300k projections.
+        let n = d
             .points
             .iter()
-            .map(|(p, col)| (v.project(p), *col))
-            .filter(|(s, _)| {
-                s[0] >= x0 as f64 && s[0] < x1 as f64 && s[1] >= y0 as f64 && s[1] < y1 as f64
-            })
-            .collect();
-        let n = projected.len() as f64;
+            .filter(|(p, _)| inside(&v.project(p)))
+            .count() as f64;
         let size = if n > area * 0.8 {
             1
         } else if n > area * 0.08 {
@@ -273,8 +273,11 @@ pub fn render(d: &Drawing, width: usize, height: usize) -> Result<(Canvas, Layou
         } else {
             3
         };
-        for (s, col) in &projected {
-            c.point(*s, size, *col);
+        for (p, col) in &d.points {
+            let s = v.project(p);
+            if inside(&s) {
+                c.point(s, size, *col);
+            }
         }
         for t in &d.triangles {
             let nrm = (t.p[1] - t.p[0]).cross(&(t.p[2] - t.p[0]));
@@ -302,7 +305,8 @@ pub fn render(d: &Drawing, width: usize, height: usize) -> Result<(Canvas, Layou
         // Labels, nudged down until they overlap nothing placed before.
         let mut placed: Vec<[i64; 4]> = Vec::new();
         for l in d.labels.iter().filter(|l| l.both_views || vi == 1) {
-            let [x, y, _] = v.project(&l.at);
+            // Clamped, so an anchor far outside the panel cannot overflow the pixel arithmetic.
+            let [x, y, _] = v.project(&l.at).map(|c| c.clamp(-1e6, 1e6));
             let w = text_width(&l.text, 1) + 4;
             let mut r = [x as i64 + 4, y as i64 - 10, w, 12];
             for _ in 0..8 {
