@@ -1,52 +1,16 @@
 //! The `primgrasp` binary: JSON contract, exit codes and error messages.
-use crate::common::{bin, temp_dir};
-
-fn synth(dir: &std::path::Path, extra: &[&str]) -> (std::path::PathBuf, serde_json::Value) {
-    let pcd = dir.join("scan.pcd");
-    let truth = dir.join("truth.json");
-    let out = bin()
-        .args(["synth", "--out"])
-        .arg(&pcd)
-        .arg("--truth")
-        .arg(&truth)
-        .args(extra)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
-    (pcd, t)
-}
-
-fn pose_arg(t: &serde_json::Value) -> String {
-    t["base_from_camera"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.to_string())
-        .collect::<Vec<_>>()
-        .join(",")
-}
+use crate::common::{bin, pose_arg, run_json, synth, temp_dir};
 
 #[test]
 fn segment_json_has_the_contract_fields_in_the_base_frame() {
     let dir = temp_dir("cli-json");
     let (pcd, truth) = synth(&dir, &["--builtin", "primitives", "--seed", "2"]);
-    let out = bin()
-        .arg("segment")
-        .arg(&pcd)
-        .args(["--camera-pose", &pose_arg(&truth), "--json", "--indices"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let j = run_json(bin().arg("segment").arg(&pcd).args([
+        "--camera-pose",
+        &pose_arg(&truth),
+        "--json",
+        "--indices",
+    ]));
     let plane = &j["support_plane"];
     assert!(plane["normal"][2].as_f64().unwrap() > 0.999);
     assert!(plane["offset"].as_f64().unwrap().abs() < 0.003);

@@ -33,3 +33,47 @@ pub fn temp_dir(name: &str) -> PathBuf {
 pub fn bin() -> std::process::Command {
     std::process::Command::new(env!("CARGO_BIN_EXE_primgrasp"))
 }
+
+/// Runs `cmd`, failing the test with its stderr unless it succeeds.
+pub fn run_ok(cmd: &mut std::process::Command) -> std::process::Output {
+    let out = cmd.output().expect("run primgrasp");
+    assert!(
+        out.status.success(),
+        "{}",
+        String::from_utf8_lossy(&out.stderr)
+    );
+    out
+}
+
+/// [`run_ok`], then its stdout as JSON.
+pub fn run_json(cmd: &mut std::process::Command) -> serde_json::Value {
+    serde_json::from_slice(&run_ok(cmd).stdout).expect("stdout is JSON")
+}
+
+/// `primgrasp synth` into `dir` (scan.pcd, truth.json) with `extra` arguments (a scene file, or
+/// `--builtin NAME`, a seed); returns the cloud's path and the ground truth.
+pub fn synth(dir: &std::path::Path, extra: &[&str]) -> (PathBuf, serde_json::Value) {
+    let pcd = dir.join("scan.pcd");
+    let truth = dir.join("truth.json");
+    run_ok(
+        bin()
+            .args(["synth", "--out"])
+            .arg(&pcd)
+            .arg("--truth")
+            .arg(&truth)
+            .args(extra),
+    );
+    let t = serde_json::from_slice(&std::fs::read(&truth).expect("truth.json")).expect("JSON");
+    (pcd, t)
+}
+
+/// The ground truth's `base_from_camera` as a `--camera-pose` argument.
+pub fn pose_arg(t: &serde_json::Value) -> String {
+    t["base_from_camera"]
+        .as_array()
+        .expect("base_from_camera")
+        .iter()
+        .map(|v| v.to_string())
+        .collect::<Vec<_>>()
+        .join(",")
+}

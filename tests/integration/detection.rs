@@ -1,5 +1,5 @@
 //! Shape primitives and grasps (paper §IV) against ground truth.
-use crate::common::{bin, shared_cloud};
+use crate::common::{bin, run_json, shared_cloud};
 use nalgebra::{Point3, Quaternion, UnitQuaternion, Vector3};
 use primgrasp::pipeline::detect;
 use primgrasp_grasp::{GraspKind, Gripper};
@@ -324,18 +324,12 @@ fn detect_json_extends_segment_json() {
         .unwrap()
         .trim_start_matches("camera pose: --camera-pose ")
         .to_string();
-    let out = bin()
-        .arg("detect")
-        .arg(&pcd)
-        .args(["--camera-pose", &pose, "--json"])
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let j = run_json(
+        bin()
+            .arg("detect")
+            .arg(&pcd)
+            .args(["--camera-pose", &pose, "--json"]),
     );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert!(j["support_plane"]["normal"].is_array());
     let objects = j["objects"].as_array().unwrap();
     assert_eq!(objects.len(), 4);

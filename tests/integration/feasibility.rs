@@ -1,6 +1,6 @@
 //! Feasibility on synthetic scenes with known answers (scenes/feasibility_*.toml), and the
 //! `ik` / `feasible` command-line contract.
-use crate::common::{bin, temp_dir};
+use crate::common::{bin, run_json, run_ok, temp_dir};
 use nalgebra::Point3;
 use primgrasp::pipeline::detect;
 use primgrasp_grasp::{GraspKind, Gripper};
@@ -182,35 +182,24 @@ fn box_wider_than_the_gripper_is_too_wide() {
 fn feasible_cli_reports_every_grasp_with_a_verdict() {
     let dir = temp_dir("feasible-cli");
     let pcd = dir.join("reach.pcd");
-    let out = bin()
-        .args(["synth", "scenes/feasibility_reach.toml", "--out"])
-        .arg(&pcd)
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let out = run_ok(
+        bin()
+            .args(["synth", "scenes/feasibility_reach.toml", "--out"])
+            .arg(&pcd)
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")),
     );
     let text = String::from_utf8_lossy(&out.stdout);
     let pose = text
         .lines()
         .find_map(|l| l.strip_prefix("camera pose: --camera-pose "))
         .unwrap();
-    let out = bin()
-        .arg("feasible")
-        .arg(&pcd)
-        .args(["--camera-pose", pose, "--json"])
-        .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let j = run_json(
+        bin()
+            .arg("feasible")
+            .arg(&pcd)
+            .args(["--camera-pose", pose, "--json"])
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../..")),
     );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["robot"]["tip_link"], "m1n6s200_end_effector");
     let mut n = 0;
     for o in j["objects"].as_array().unwrap() {
@@ -241,17 +230,7 @@ fn ik_cli_solves_a_poses_file_and_names_bad_entries() {
         serde_json::to_string(&vec![t.to_vec(), vec![2.0, 0.0, 0.3, 0.0, 0.0, 0.0, 1.0]]).unwrap(),
     )
     .unwrap();
-    let out = bin()
-        .args(["ik", "--json", "--poses"])
-        .arg(&file)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
-    );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    let j = run_json(bin().args(["ik", "--json", "--poses"]).arg(&file));
     assert_eq!(j["tip_link"], "m1n6s200_end_effector");
     assert_eq!(j["joint_names"].as_array().unwrap().len(), 6);
     assert_eq!(j["timings_ms"].as_array().unwrap().len(), 2);

@@ -1,5 +1,5 @@
 //! Shared-control intent: straight paths to each grasp of a scene, and the CLI's contract.
-use crate::common::{bin, temp_dir};
+use crate::common::{bin, run_json, temp_dir};
 use nalgebra::{Isometry3, Translation3};
 use primgrasp_grasp::intent::{nearest_equivalent, IntentParams, IntentTracker, Mode};
 use primgrasp_synth::{render, SceneSpec};
@@ -104,19 +104,13 @@ fn intent_cli_prints_confidence_and_table_six_and_names_bad_input() {
         );
     }
     std::fs::write(&csv, &text).unwrap();
-    let out = bin()
-        .args(["intent", "--json", "--grasps"])
-        .arg(&grasps)
-        .arg("--poses")
-        .arg(&csv)
-        .output()
-        .unwrap();
-    assert!(
-        out.status.success(),
-        "{}",
-        String::from_utf8_lossy(&out.stderr)
+    let j = run_json(
+        bin()
+            .args(["intent", "--json", "--grasps"])
+            .arg(&grasps)
+            .arg("--poses")
+            .arg(&csv),
     );
-    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
     assert_eq!(j["final_index"], 0);
     assert_eq!(j["confidence"].as_array().unwrap().len(), 41);
     assert_eq!(

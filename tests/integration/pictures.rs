@@ -1,6 +1,6 @@
 //! Pictures: `--viz` PNGs (size, known-grasp pixels, determinism), `--html` in headless
 //! Chromium, `render` over every scene file, and bad picture options.
-use crate::common::{bin, temp_dir};
+use crate::common::{bin, pose_arg, run_ok, synth, temp_dir};
 use primgrasp_viz::palette;
 use std::path::{Path, PathBuf};
 
@@ -16,12 +16,6 @@ fn decode(p: &Path) -> image::RgbImage {
 
 fn count(img: &image::RgbImage, c: [u8; 3]) -> usize {
     img.pixels().filter(|p| p.0 == c).count()
-}
-
-fn run_ok(cmd: &mut std::process::Command) -> std::process::Output {
-    let o = cmd.output().unwrap();
-    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
-    o
 }
 
 /// Every detected grasp's glyph lands on pixels of its kind's colour: the palm's quarter
@@ -81,26 +75,9 @@ fn known_grasps_project_onto_pixels_of_their_colour() {
 }
 
 fn synth_scene(dir: &Path, scene: &str) -> (PathBuf, String) {
-    let pcd = dir.join("scan.pcd");
-    let truth = dir.join("truth.json");
-    run_ok(
-        bin()
-            .arg("synth")
-            .arg(root().join(scene))
-            .arg("--out")
-            .arg(&pcd)
-            .arg("--truth")
-            .arg(&truth),
-    );
-    let t: serde_json::Value = serde_json::from_slice(&std::fs::read(&truth).unwrap()).unwrap();
-    let pose = t["base_from_camera"]
-        .as_array()
-        .unwrap()
-        .iter()
-        .map(|v| v.to_string())
-        .collect::<Vec<_>>()
-        .join(",");
-    (pcd, pose)
+    let scene = root().join(scene);
+    let (pcd, truth) = synth(dir, &[scene.to_str().expect("UTF-8 path")]);
+    (pcd, pose_arg(&truth))
 }
 
 #[test]
