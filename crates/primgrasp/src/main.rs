@@ -609,18 +609,22 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
     Ok(input)
 }
 
+/// OMPL's log level (warnings) and process seed for a pick with `seed`. OMPL refuses seed 0;
+/// seeds are taken modulo 2³² − 1, plus one.
+fn seed_ompl(seed: u64) {
+    primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::WARN);
+    let ompl_seed = (seed % u64::from(u32::MAX)) as u32 + 1;
+    if !primgrasp_ompl_sys::set_seed(ompl_seed) {
+        eprintln!(
+            "warning: OMPL's random generator already existed; --seed {seed} cannot take effect"
+        );
+    }
+}
+
 fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
     a.viz.check()?;
     let input = pick_input(&a.source)?;
-    primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::WARN);
-    // OMPL refuses seed 0; seeds are taken modulo 2³² − 1, plus one.
-    let ompl_seed = (input.seed % u64::from(u32::MAX)) as u32 + 1;
-    if !primgrasp_ompl_sys::set_seed(ompl_seed) {
-        eprintln!(
-            "warning: OMPL's random generator already existed; --seed {} cannot take effect",
-            input.seed
-        );
-    }
+    seed_ompl(input.seed);
     let t = Instant::now();
     let out = primgrasp::pickcmd::run_pick(&input, quiet)?;
     let pick_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -873,9 +877,7 @@ fn run_render(a: RenderArgs, quiet: bool) -> Result<()> {
     let d = if table.contains_key("cloud") {
         // A pick scene.
         let (input, _) = primgrasp::pickcmd::scene_input(&a.scene, None)?;
-        primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::WARN);
-        let ompl_seed = (input.seed % u64::from(u32::MAX)) as u32 + 1;
-        primgrasp_ompl_sys::set_seed(ompl_seed);
+        seed_ompl(input.seed);
         let out = primgrasp::pickcmd::run_pick(&input, true)?;
         primgrasp::pickcmd::pick_drawing(&input, &out)
     } else {
