@@ -1,9 +1,9 @@
 //! Per-cluster filters: voxel grid, radius outlier removal and moving least squares, each with
 //! PCL's semantics (noted per function) so results can be compared with PCL's classes.
 
-use crate::geom::{sym3_eigen, Moments};
+use crate::geom::sym3_eigen;
 use crate::kdtree::KdTree;
-use nalgebra::Point3;
+use nalgebra::{Matrix3, Point3, Vector3};
 
 /// The result of a voxel grid: one centroid per occupied voxel, and which voxel each input point
 /// fell into.
@@ -111,11 +111,13 @@ pub fn mls_smooth(
     params: &MlsParams,
 ) -> Vec<Option<Point3<f64>>> {
     let mut nb = Vec::new();
+    let mut hood = Neighbourhood::default();
     points
         .iter()
         .map(|p| {
             tree.within(p, params.radius, &mut nb);
-            mls_point(points, p, &nb, params)
+            hood.gather(points, p, nb.iter().copied());
+            hood.mls(p, params)
         })
         .collect()
 }
@@ -159,14 +161,15 @@ pub fn ror_then_mls(
         return (keep, kept);
     };
     let m2 = m.radius * m.radius;
-    let mut local = Vec::new();
+    let mut hood = Neighbourhood::default();
     let smoothed = points
         .iter()
         .enumerate()
         .filter(|(i, _)| keep[*i])
         .filter_map(|(i, p)| {
-            local.clear();
-            local.extend(
+            hood.gather(
+                points,
+                p,
                 flat[start[i]..start[i + 1]]
                     .iter()
                     .map(|&j| j as usize)
@@ -174,137 +177,236 @@ pub fn ror_then_mls(
                         keep[j] && (m.radius >= r || (points[j] - p).norm_squared() <= m2)
                     }),
             );
-            mls_point(points, p, &local, m)
+            hood.mls(p, m)
         })
         .collect();
     (keep, smoothed)
 }
 
-/// MLS of one point from its neighbours (indices into `points`, the point itself included).
-fn mls_point(
-    points: &[Point3<f64>],
-    p: &Point3<f64>,
-    nb: &[usize],
-    params: &MlsParams,
-) -> Option<Point3<f64>> {
-    if nb.len() < 3 {
-        return None;
-    }
-    let order = params.order.min(3);
-    let ncoef = (order + 1) * (order + 2) / 2;
-    let mut m = Moments::with_origin(*p);
-    for &j in nb {
-        m.add(&points[j], 1.0);
-    }
-    let mean = m.mean();
-    let e = sym3_eigen(&m.covariance());
-    let n = e.vectors.column(0).into_owned();
-    let u = e.vectors.column(1).into_owned();
-    let v = e.vectors.column(2).into_owned();
-    let d0 = p - mean;
-    let (u0, v0) = (d0.dot(&u), d0.dot(&v));
-    if order == 0 || nb.len() < ncoef {
-        return Some(mean + u * u0 + v * v0);
-    }
-    let height = match order {
-        1 => height_fit::<1, 3>(points, nb, &mean, [&u, &v, &n], params.sqr_gauss, u0, v0),
-        2 => height_fit::<2, 5>(points, nb, &mean, [&u, &v, &n], params.sqr_gauss, u0, v0),
-        _ => height_fit::<3, 7>(points, nb, &mean, [&u, &v, &n], params.sqr_gauss, u0, v0),
-    };
-    Some(mean + u * u0 + v * v0 + n * height)
+/// Sums are kept in this many lanes, element k in lane k % LANES, and the lanes added at the
+/// end: independent accumulators the compiler turns into vector registers.
+const LANES: usize = 4;
+
+/// One point's MLS neighbourhood, structure of arrays: the neighbours' offsets from the query
+/// point, then (during the fit) their plane coordinates and weights. Reused from point to point.
+#[derive(Debug, Default)]
+struct Neighbourhood {
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    /// Plane coordinates (u, v), height along the normal and Gaussian weight per neighbour.
+    pu: Vec<f64>,
+    pv: Vec<f64>,
+    ph: Vec<f64>,
+    w: Vec<f64>,
 }
 
-/// The Gaussian-weighted least-squares polynomial height field of order `O` over the local
-/// plane (axes `u`, `v`, normal `n`), evaluated at (u0, v0). `M` = 2·O + 1.
-///
-/// The normal equations of the monomials u^i v^j (i + j ≤ O) hold only the weighted moments
-/// Σ w u^a v^b with a + b ≤ 2·O (15 for order 2, against 21 matrix entries), and the right-hand
-/// side Σ w h u^i v^j: those are accumulated, one pass over the neighbours, and the matrix is
-/// assembled from them. The same system as PCL's, up to rounding order.
-#[allow(clippy::needless_range_loop)] // exponent-indexed loops over fixed small arrays
-fn height_fit<const O: usize, const M: usize>(
-    points: &[Point3<f64>],
-    nb: &[usize],
-    mean: &Point3<f64>,
-    [u, v, n]: [&nalgebra::Vector3<f64>; 3],
-    sqr_gauss: f64,
-    u0: f64,
-    v0: f64,
-) -> f64 {
-    let mut mo = [[0.0f64; M]; M];
-    let mut rh = [[0.0f64; M]; M];
-    let inv_h2 = 1.0 / sqr_gauss;
-    for &j in nb {
-        let d = points[j] - mean;
-        let w = exp_neg(d.norm_squared() * inv_h2);
-        let (x, y, h) = (d.dot(u), d.dot(v), d.dot(n));
-        let mut xp = [1.0f64; M];
-        let mut yp = [1.0f64; M];
-        for k in 1..M {
-            xp[k] = xp[k - 1] * x;
-            yp[k] = yp[k - 1] * y;
+impl Neighbourhood {
+    /// Takes the neighbours `nb` (indices into `points`, `p` itself included) as offsets from `p`.
+    fn gather(&mut self, points: &[Point3<f64>], p: &Point3<f64>, nb: impl Iterator<Item = usize>) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        for j in nb {
+            let d = points[j] - p;
+            self.x.push(d.x);
+            self.y.push(d.y);
+            self.z.push(d.z);
         }
-        for a in 0..M {
-            let wa = w * xp[a];
-            for b in 0..M - a {
-                mo[a][b] += wa * yp[b];
+    }
+
+    /// MLS of the query point from the gathered neighbourhood.
+    fn mls(&mut self, p: &Point3<f64>, params: &MlsParams) -> Option<Point3<f64>> {
+        let k = self.x.len();
+        if k < 3 {
+            return None;
+        }
+        let order = params.order.min(3);
+        let ncoef = (order + 1) * (order + 2) / 2;
+        // Unweighted mean and covariance, from the 9 first and second moments about p.
+        let mut acc = [[0.0f64; LANES]; 9];
+        let add = |acc: &mut [[f64; LANES]; 9], l: usize, x: f64, y: f64, z: f64| {
+            acc[0][l] += x;
+            acc[1][l] += y;
+            acc[2][l] += z;
+            acc[3][l] += x * x;
+            acc[4][l] += x * y;
+            acc[5][l] += x * z;
+            acc[6][l] += y * y;
+            acc[7][l] += y * z;
+            acc[8][l] += z * z;
+        };
+        let (xs, xr) = self.x.as_chunks::<LANES>();
+        let (ys, yr) = self.y[..k].as_chunks::<LANES>();
+        let (zs, zr) = self.z[..k].as_chunks::<LANES>();
+        for ((x, y), z) in xs.iter().zip(ys).zip(zs) {
+            for l in 0..LANES {
+                add(&mut acc, l, x[l], y[l], z[l]);
             }
         }
-        let wh = w * h;
-        for a in 0..=O {
-            let wa = wh * xp[a];
-            for b in 0..=O - a {
-                rh[a][b] += wa * yp[b];
+        for (l, ((x, y), z)) in xr.iter().zip(yr).zip(zr).enumerate() {
+            add(&mut acc, l, *x, *y, *z);
+        }
+        let s = acc.map(|a| lane_sum(&a));
+        let kf = k as f64;
+        let m = Vector3::new(s[0], s[1], s[2]) / kf;
+        let cov = Matrix3::new(s[3], s[4], s[5], s[4], s[6], s[7], s[5], s[7], s[8]) / kf
+            - m * m.transpose();
+        let e = sym3_eigen(&cov);
+        let n = e.vectors.column(0).into_owned();
+        let u = e.vectors.column(1).into_owned();
+        let v = e.vectors.column(2).into_owned();
+        let mean = p + m;
+        // The query point's own plane coordinates: its offset from the mean is −m.
+        let (u0, v0) = (-m.dot(&u), -m.dot(&v));
+        if order == 0 || k < ncoef {
+            return Some(mean + u * u0 + v * v0);
+        }
+        self.project(&m, [&u, &v, &n], 1.0 / params.sqr_gauss);
+        let height = match order {
+            1 => self.height_fit::<1, 3>(u0, v0),
+            2 => self.height_fit::<2, 5>(u0, v0),
+            _ => self.height_fit::<3, 7>(u0, v0),
+        };
+        Some(mean + u * u0 + v * v0 + n * height)
+    }
+
+    /// Each neighbour's plane coordinates, height and weight exp(−|d|²/h²), d its offset from
+    /// the mean (PCL weighs by the distance to the mean, not to the query point).
+    fn project(&mut self, m: &Vector3<f64>, [u, v, n]: [&Vector3<f64>; 3], inv_h2: f64) {
+        let k = self.x.len();
+        for b in [&mut self.pu, &mut self.pv, &mut self.ph, &mut self.w] {
+            b.clear();
+            b.resize(k, 0.0);
+        }
+        let (x, y, z) = (&self.x[..k], &self.y[..k], &self.z[..k]);
+        let (pu, pv, ph, w) = (
+            &mut self.pu[..k],
+            &mut self.pv[..k],
+            &mut self.ph[..k],
+            &mut self.w[..k],
+        );
+        for i in 0..k {
+            let (dx, dy, dz) = (x[i] - m.x, y[i] - m.y, z[i] - m.z);
+            w[i] = exp_neg((dx * dx + dy * dy + dz * dz) * inv_h2);
+            pu[i] = dx * u.x + dy * u.y + dz * u.z;
+            pv[i] = dx * v.x + dy * v.y + dz * v.z;
+            ph[i] = dx * n.x + dy * n.y + dz * n.z;
+        }
+    }
+
+    /// The Gaussian-weighted least-squares polynomial height field of order `O` over the local
+    /// plane, evaluated at (u0, v0). `M` = 2·O + 1.
+    ///
+    /// The normal equations of the monomials u^i v^j (i + j ≤ O) hold only the weighted moments
+    /// Σ w u^a v^b with a + b ≤ 2·O (15 for order 2, against 21 matrix entries), and the
+    /// right-hand side Σ w h u^i v^j: those are accumulated, one pass over the neighbours, and
+    /// the matrix is assembled from them. The same system as PCL's, up to rounding order.
+    #[allow(clippy::needless_range_loop)] // exponent-indexed loops over fixed small arrays
+    fn height_fit<const O: usize, const M: usize>(&self, u0: f64, v0: f64) -> f64 {
+        let mut mo = [[[0.0f64; LANES]; M]; M];
+        let mut rh = [[[0.0f64; LANES]; M]; M];
+        let add = |mo: &mut [[[f64; LANES]; M]; M],
+                   rh: &mut [[[f64; LANES]; M]; M],
+                   l: usize,
+                   x: f64,
+                   y: f64,
+                   h: f64,
+                   w: f64| {
+            let mut yp = [1.0f64; M];
+            for k in 1..M {
+                yp[k] = yp[k - 1] * y;
+            }
+            let mut wa = w;
+            let mut wh = w * h;
+            for a in 0..M {
+                for b in 0..M - a {
+                    mo[a][b][l] += wa * yp[b];
+                }
+                if a <= O {
+                    for b in 0..=O - a {
+                        rh[a][b][l] += wh * yp[b];
+                    }
+                }
+                wa *= x;
+                wh *= x;
+            }
+        };
+        let k = self.pu.len();
+        let (us, ur) = self.pu.as_chunks::<LANES>();
+        let (vs, vr) = self.pv[..k].as_chunks::<LANES>();
+        let (hs, hr) = self.ph[..k].as_chunks::<LANES>();
+        let (ws, wr) = self.w[..k].as_chunks::<LANES>();
+        for (((u, v), h), w) in us.iter().zip(vs).zip(hs).zip(ws) {
+            for l in 0..LANES {
+                add(&mut mo, &mut rh, l, u[l], v[l], h[l], w[l]);
             }
         }
-    }
-    // Monomials in PCL's order: i (power of u) outer, j (power of v) inner.
-    let mut ex = [(0usize, 0usize); 10];
-    let mut k = 0;
-    for i in 0..=O {
-        for j in 0..=O - i {
-            ex[k] = (i, j);
-            k += 1;
+        for (l, (((u, v), h), w)) in ur.iter().zip(vr).zip(hr).zip(wr).enumerate() {
+            add(&mut mo, &mut rh, l, *u, *v, *h, *w);
         }
-    }
-    let ncoef = k;
-    let mut a = [[0.0f64; 10]; 10];
-    let mut rhs = [0.0f64; 10];
-    for r in 0..ncoef {
-        rhs[r] = rh[ex[r].0][ex[r].1];
-        for c in 0..=r {
-            a[r][c] = mo[ex[r].0 + ex[c].0][ex[r].1 + ex[c].1];
+        // Monomials in PCL's order: i (power of u) outer, j (power of v) inner.
+        let mut ex = [(0usize, 0usize); 10];
+        let mut k = 0;
+        for i in 0..=O {
+            for j in 0..=O - i {
+                ex[k] = (i, j);
+                k += 1;
+            }
         }
+        let ncoef = k;
+        let mut a = [[0.0f64; 10]; 10];
+        let mut rhs = [0.0f64; 10];
+        for r in 0..ncoef {
+            rhs[r] = lane_sum(&rh[ex[r].0][ex[r].1]);
+            for c in 0..=r {
+                a[r][c] = lane_sum(&mo[ex[r].0 + ex[c].0][ex[r].1 + ex[c].1]);
+            }
+        }
+        let mut mono = [0.0f64; 10];
+        solve_spd(&mut a, &mut rhs, ncoef).map_or(0.0, |coef| {
+            monomials(u0, v0, O, &mut mono);
+            mono[..ncoef]
+                .iter()
+                .zip(&coef[..ncoef])
+                .map(|(m, c)| m * c)
+                .sum::<f64>()
+        })
     }
-    let mut mono = [0.0f64; 10];
-    solve_spd(&mut a, &mut rhs, ncoef).map_or(0.0, |coef| {
-        monomials(u0, v0, O, &mut mono);
-        mono[..ncoef]
-            .iter()
-            .zip(&coef[..ncoef])
-            .map(|(m, c)| m * c)
-            .sum::<f64>()
-    })
 }
 
-/// e^(−x) for x ≥ 0: a degree-8 Taylor polynomial about x = 0.5 on [0, 1] (relative error
-/// below 1e-7 there, where every MLS weight falls since d ≤ radius and h² = radius²), and the
-/// library function beyond.
-#[inline]
+/// The sum of a lane accumulator, in a fixed order.
+#[inline(always)]
+fn lane_sum(a: &[f64; LANES]) -> f64 {
+    (a[0] + a[1]) + (a[2] + a[3])
+}
+
+/// e^(−x) for x ≥ 0 (relative error below 1e-12), without a library call, so that a loop over
+/// it vectorises: x = k·ln 2 + r with |r| ≤ ln 2 / 2, e^(−x) = 2^(−k) · e^(−r), the second factor
+/// a degree-11 Taylor polynomial. Beyond x = 700 the result is e^(−700) (the weights it gives
+/// are negligible either way).
+#[inline(always)]
 fn exp_neg(x: f64) -> f64 {
-    if x > 1.0 {
-        return (-x).exp();
-    }
-    // e^(−x) = e^(−0.5) · e^(−(x − 0.5)), the second factor by Horner.
-    let t = -(x - 0.5);
+    const LN2: f64 = std::f64::consts::LN_2;
+    // Round-to-nearest by the 1.5·2^52 trick: exact for 0 ≤ t < 2^51, no libm call.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let x = x.clamp(0.0, 700.0);
+    let shifted = x * (1.0 / LN2) + MAGIC;
+    let kf = shifted - MAGIC;
+    let k = shifted.to_bits() & 0x7ff;
+    let t = -(x - kf * LN2);
     let p = 1.0
         + t * (1.0
-            + t * (0.5
+            + t * (1.0 / 2.0
                 + t * (1.0 / 6.0
                     + t * (1.0 / 24.0
                         + t * (1.0 / 120.0
-                            + t * (1.0 / 720.0 + t * (1.0 / 5040.0 + t / 40320.0)))))));
-    0.606_530_659_712_633_4 * p
+                            + t * (1.0 / 720.0
+                                + t * (1.0 / 5040.0
+                                    + t * (1.0 / 40_320.0
+                                        + t * (1.0 / 362_880.0
+                                            + t * (1.0 / 3_628_800.0 + t / 39_916_800.0))))))))));
+    p * f64::from_bits((1023 - k) << 52)
 }
 
 /// Solves the symmetric positive-definite system whose lower triangle is in `a` (n ≤ 10) by an
@@ -368,11 +470,13 @@ mod tests {
 
     #[test]
     fn exp_neg_is_accurate() {
-        for i in 0..=2000 {
+        for i in 0..=700_000 {
             let x = i as f64 / 1000.0;
             let (a, b) = (exp_neg(x), (-x).exp());
-            assert!(((a - b) / b).abs() < 1e-7, "{x}: {a} vs {b}");
+            assert!(((a - b) / b).abs() < 1e-12, "{x}: {a} vs {b}");
         }
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!((exp_neg(1e6) - (-700.0f64).exp()).abs() < 1e-310);
     }
 
     #[test]
