@@ -185,12 +185,14 @@ impl Plane {
     }
     /// Least-squares plane of points (total least squares: through the centroid, normal along
     /// the smallest principal axis). `None` for fewer than three points.
-    pub fn fit<'a>(points: impl IntoIterator<Item = &'a Point3<f64>>) -> Option<(Self, SymEigen3)> {
+    pub fn fit<P: std::borrow::Borrow<Point3<f64>>>(
+        points: impl IntoIterator<Item = P>,
+    ) -> Option<(Self, SymEigen3)> {
         let mut it = points.into_iter().peekable();
-        let first = **it.peek()?;
+        let first = *it.peek()?.borrow();
         let mut m = Moments::with_origin(first);
         for p in it {
-            m.add(p, 1.0);
+            m.add(p.borrow(), 1.0);
         }
         if m.weight() < 3.0 {
             return None;

@@ -60,15 +60,37 @@ fn cross(o: &[f64; 2], a: &[f64; 2], b: &[f64; 2]) -> f64 {
     (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
 }
 
-/// Whether `p` is inside or on the counter-clockwise convex polygon `hull`.
+/// Whether `p` is inside or on the counter-clockwise convex polygon `hull`: a binary search for
+/// the fan triangle from `hull[0]` that could hold `p`, then that triangle's outer edge, so
+/// O(log n) instead of testing every edge.
 pub fn contains(hull: &[[f64; 2]], p: &[f64; 2]) -> bool {
-    let (Some(first), Some(last)) = (hull.first(), hull.last()) else {
+    let n = hull.len();
+    if n < 3 {
         return false;
-    };
-    // Every edge, the closing one first (it rejects as often as any), without an index modulo.
+    }
+    let o = &hull[0];
+    // Outside the fan's wedge.
+    if cross(o, &hull[1], p) < 0.0 || cross(o, &hull[n - 1], p) > 0.0 {
+        return false;
+    }
+    // The last fan ray o→hull[i] (1 ≤ i ≤ n − 2) with p on or left of it.
+    let (mut lo, mut hi) = (1, n - 1);
+    while hi - lo > 1 {
+        let mid = (lo + hi) / 2;
+        if cross(o, &hull[mid], p) >= 0.0 {
+            lo = mid;
+        } else {
+            hi = mid;
+        }
+    }
+    cross(&hull[lo], &hull[lo + 1], p) >= 0.0
+}
+
+/// [`contains`] by testing every edge: the reference it is checked against.
+#[cfg(test)]
+fn contains_every_edge(hull: &[[f64; 2]], p: &[f64; 2]) -> bool {
     hull.len() >= 3
-        && cross(last, first, p) >= 0.0
-        && hull.windows(2).all(|w| cross(&w[0], &w[1], p) >= 0.0)
+        && (0..hull.len()).all(|i| cross(&hull[i], &hull[(i + 1) % hull.len()], p) >= 0.0)
 }
 
 #[cfg(test)]
@@ -90,6 +112,24 @@ mod tests {
                 for i in 0..h.len() {
                     prop_assert!(cross(&h[i], &h[(i + 1) % h.len()], &h[(i + 2) % h.len()]) > 0.0);
                 }
+            }
+        }
+    }
+
+    proptest! {
+        #[test]
+        fn fan_search_matches_every_edge(pts in proptest::collection::vec((-1.0f64..1.0, -1.0f64..1.0), 3..200),
+                                         queries in proptest::collection::vec((-1.2f64..1.2, -1.2f64..1.2), 1..200)) {
+            let p: Vec<[f64; 2]> = pts.iter().map(|&(x, y)| [x, y]).collect();
+            let h = convex_hull(&p);
+            for &(x, y) in &queries {
+                prop_assert_eq!(contains(&h, &[x, y]), contains_every_edge(&h, &[x, y]));
+            }
+            // The vertices' mean is strictly inside.
+            if h.len() >= 3 {
+                let c = h.iter().fold([0.0, 0.0], |c, v| [c[0] + v[0], c[1] + v[1]]);
+                let c = [c[0] / h.len() as f64, c[1] / h.len() as f64];
+                prop_assert!(contains(&h, &c));
             }
         }
     }

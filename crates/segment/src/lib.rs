@@ -292,8 +292,6 @@ pub fn estimate_base_from_camera(plane_camera: &Plane) -> Pose {
 #[derive(Debug, Default)]
 pub struct SegmentWorkspace {
     cand: Vec<u32>,
-    cam_at: Vec<Point3<f64>>,
-    local: Vec<u32>,
     pool: Vec<u32>,
 }
 
@@ -339,16 +337,8 @@ pub fn segment_with(
             max: params.depth_max,
         });
     }
-    // f64 copies of the candidates only; `cam_at[i]` is input point `cand[i]`.
-    let mut cam_at = std::mem::take(&mut ws.cam_at);
-    cam_at.clear();
-    cam_at.extend(
-        cand.iter()
-            .map(|&i| primgrasp_cloud::frames::p64(&cloud.points[i as usize])),
-    );
-    let mut local = std::mem::take(&mut ws.local);
-    local.clear();
-    local.extend(0..cand.len() as u32);
+    // The input's f32 points are read in place, widened to f64 where used (exactly).
+    let at = |i: u32| primgrasp_cloud::frames::p64(&cloud.points[i as usize]);
     timings.prepare = ms(t0);
     // 2. Support plane, in the camera frame; level and below the objects when the pose is known.
     let t = Instant::now();
@@ -358,7 +348,16 @@ pub fn segment_with(
     let level = |n: &Vector3<f64>| up_camera.is_none_or(|u| n.dot(&u) >= cos_tilt);
     let mut pool = std::mem::take(&mut ws.pool);
     pool.clear();
-    pool.extend_from_slice(&local);
+    pool.extend_from_slice(&cand);
+    // The candidates in the height band above a plane, kept for the prism.
+    let mut band = Vec::new();
+    let band_of = |pl: &Plane, band: &mut Vec<u32>| {
+        band.clear();
+        band.extend(cand.iter().copied().filter(|&i| {
+            let h = pl.signed_distance(&at(i));
+            h >= params.height_min && h <= params.height_max
+        }));
+    };
     let mut tried = Vec::new();
     let mut chosen = None;
     // The first (largest) acceptable plane, kept in case no plane has objects on it: then the
@@ -367,7 +366,7 @@ pub fn segment_with(
     for attempt in 0..params.max_planes.max(1) {
         let mut rp = params.ransac;
         rp.seed = rp.seed.wrapping_add(attempt as u64);
-        let Some(fit) = ransac_plane(&cam_at, &pool, &rp, level) else {
+        let Some(fit) = ransac_plane(&cloud.points, &pool, &rp, level) else {
             break;
         };
         if fit.inliers.len() < params.min_plane_inliers {
@@ -387,13 +386,8 @@ pub fn segment_with(
         if !toward {
             pl = pl.flipped();
         }
-        let above = cam_at
-            .iter()
-            .filter(|p| {
-                let h = pl.signed_distance(p);
-                h >= params.height_min && h <= params.height_max
-            })
-            .count();
+        band_of(&pl, &mut band);
+        let above = band.len();
         if above >= params.min_cluster_size {
             chosen = Some((pl, fit));
             break;
@@ -408,7 +402,10 @@ pub fn segment_with(
             first = Some((pl, fit));
         }
     }
-    let chosen = chosen.or(first);
+    let chosen = match chosen {
+        Some(c) => Some(c),
+        None => first.inspect(|(pl, _)| band_of(pl, &mut band)),
+    };
     let Some((plane_camera, fit)) = chosen else {
         let mut detail = format!("{} candidate points", cand.len());
         if up_camera.is_some() {
@@ -440,36 +437,27 @@ pub fn segment_with(
     let hull_pts: Vec<[f64; 2]> = if cloud.is_organized() {
         let mut ends: Vec<(u32, u32)> = vec![(u32::MAX, 0); cloud.height];
         for &i in &fit.inliers {
-            let r = cand[i as usize] as usize / cloud.width;
+            let r = i as usize / cloud.width;
             ends[r].0 = ends[r].0.min(i);
             ends[r].1 = ends[r].1.max(i);
         }
         ends.iter()
             .filter(|e| e.0 != u32::MAX)
             .flat_map(|e| [e.0, e.1])
-            .map(|i| proj(&cam_at[i as usize]))
+            .map(|i| proj(&at(i)))
             .collect()
     } else {
-        fit.inliers
-            .iter()
-            .map(|&i| proj(&cam_at[i as usize]))
-            .collect()
+        fit.inliers.iter().map(|&i| proj(&at(i))).collect()
     };
     let hull = hull::convex_hull(&hull_pts);
-    let prism_local: Vec<u32> = local
-        .iter()
-        .copied()
-        .filter(|&i| {
-            let p = &cam_at[i as usize];
-            let h = plane_camera.signed_distance(p);
-            h >= params.height_min && h <= params.height_max && hull::contains(&hull, &proj(p))
-        })
+    let prism: Vec<u32> = band
+        .into_iter()
+        .filter(|&i| hull::contains(&hull, &proj(&at(i))))
         .collect();
-    let prism: Vec<u32> = prism_local.iter().map(|&i| cand[i as usize]).collect();
     timings.prism = ms(t);
     // 4. Clusters (in the camera frame: distances are frame-independent).
     let t = Instant::now();
-    let prism_pts: Vec<Point3<f64>> = prism_local.iter().map(|&i| cam_at[i as usize]).collect();
+    let prism_pts: Vec<Point3<f64>> = prism.iter().map(|&i| at(i)).collect();
     let organized = cloud.is_organized().then_some(Organized {
         width: cloud.width,
         height: cloud.height,
@@ -558,13 +546,8 @@ pub fn segment_with(
             ),
         });
     }
-    let plane_inliers = fit.inliers.iter().map(|&i| cand[i as usize]).collect();
-    *ws = SegmentWorkspace {
-        cand,
-        cam_at,
-        local,
-        pool,
-    };
+    let plane_inliers = fit.inliers;
+    *ws = SegmentWorkspace { cand, pool };
     Ok(TableScene {
         base_from_camera,
         frame_estimated,

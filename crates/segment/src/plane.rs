@@ -51,8 +51,10 @@ pub struct PlaneFit {
 }
 
 /// Finds the plane with the most inliers among `points[candidates]` whose normal passes `accept`.
+/// The points are a cloud's own `f32` coordinates, read in place (each is widened to `f64`
+/// where it is used, exactly) rather than copied.
 pub fn ransac_plane(
-    points: &[Point3<f64>],
+    points: &[[f32; 3]],
     candidates: &[u32],
     params: &RansacParams,
     accept: impl Fn(&Vector3<f64>) -> bool,
@@ -75,10 +77,10 @@ pub fn ransac_plane(
     let mut draws = 0;
     while (it as f64) < needed && it < params.max_iterations && draws < params.max_iterations * 10 {
         draws += 1;
-        let a = &points[candidates[rng.random_range(0..n)] as usize];
-        let b = &points[candidates[rng.random_range(0..n)] as usize];
-        let c = &points[candidates[rng.random_range(0..n)] as usize];
-        let Some(pl) = Plane::from_points(a, b, c) else {
+        let a = at(points, candidates[rng.random_range(0..n)]);
+        let b = at(points, candidates[rng.random_range(0..n)]);
+        let c = at(points, candidates[rng.random_range(0..n)]);
+        let Some(pl) = Plane::from_points(&a, &b, &c) else {
             continue;
         };
         it += 1;
@@ -87,7 +89,7 @@ pub fn ransac_plane(
         }
         let score = sample
             .iter()
-            .filter(|&&i| pl.signed_distance(&points[i as usize]).abs() <= params.distance)
+            .filter(|&&i| pl.signed_distance(&at(points, i)).abs() <= params.distance)
             .count();
         if best.as_ref().is_none_or(|(s, _)| score > *s) {
             best = Some((score, pl));
@@ -101,11 +103,11 @@ pub fn ransac_plane(
         candidates
             .iter()
             .copied()
-            .filter(|&i| pl.signed_distance(&points[i as usize]).abs() <= params.distance)
+            .filter(|&i| pl.signed_distance(&at(points, i)).abs() <= params.distance)
             .collect()
     };
     let mut inliers = inliers_of(&plane);
-    if let Some((refit, _)) = Plane::fit(inliers.iter().map(|&i| &points[i as usize])) {
+    if let Some((refit, _)) = Plane::fit(inliers.iter().map(|&i| at(points, i))) {
         if accept(&refit.normal) || accept(&-refit.normal) {
             let again = inliers_of(&refit);
             if again.len() >= inliers.len() / 2 {
@@ -121,10 +123,20 @@ pub fn ransac_plane(
     })
 }
 
+/// Point `i` of `points`, widened to `f64`.
+#[inline]
+fn at(points: &[[f32; 3]], i: u32) -> Point3<f64> {
+    primgrasp_cloud::frames::p64(&points[i as usize])
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
     use rand_distr::{Distribution, Normal};
+
+    fn f32s(p: &Point3<f64>) -> [f32; 3] {
+        [p.x as f32, p.y as f32, p.z as f32]
+    }
 
     #[test]
     fn finds_a_noisy_plane_among_outliers() {
@@ -138,14 +150,14 @@ mod tests {
         for _ in 0..20_000 {
             let (u, v): (f64, f64) = (rng.random_range(-0.5..0.5), rng.random_range(-0.5..0.5));
             let p = basis_u * u + basis_v * v - n_true * d_true + n_true * noise.sample(&mut rng);
-            pts.push(Point3::from(p));
+            pts.push(f32s(&Point3::from(p)));
         }
         for _ in 0..10_000 {
-            pts.push(Point3::new(
+            pts.push(f32s(&Point3::new(
                 rng.random_range(-0.5..0.5),
                 rng.random_range(-0.5..0.5),
                 rng.random_range(0.0..1.0),
-            ));
+            )));
         }
         let cand: Vec<u32> = (0..pts.len() as u32).collect();
         let fit = ransac_plane(&pts, &cand, &RansacParams::default(), |_| true).unwrap();
