@@ -236,10 +236,10 @@ impl Neighbourhood {
             acc[7][l] += y * z;
             acc[8][l] += z * z;
         };
-        let (xs, xr) = self.x.as_chunks::<LANES>();
-        let (ys, yr) = self.y[..k].as_chunks::<LANES>();
-        let (zs, zr) = self.z[..k].as_chunks::<LANES>();
-        for ((x, y), z) in xs.iter().zip(ys).zip(zs) {
+        let (xs, xr) = lanes(&self.x);
+        let (ys, yr) = lanes(&self.y[..k]);
+        let (zs, zr) = lanes(&self.z[..k]);
+        for ((x, y), z) in xs.zip(ys).zip(zs) {
             for l in 0..LANES {
                 add(&mut acc, l, x[l], y[l], z[l]);
             }
@@ -333,11 +333,11 @@ impl Neighbourhood {
             }
         };
         let k = self.pu.len();
-        let (us, ur) = self.pu.as_chunks::<LANES>();
-        let (vs, vr) = self.pv[..k].as_chunks::<LANES>();
-        let (hs, hr) = self.ph[..k].as_chunks::<LANES>();
-        let (ws, wr) = self.w[..k].as_chunks::<LANES>();
-        for (((u, v), h), w) in us.iter().zip(vs).zip(hs).zip(ws) {
+        let (us, ur) = lanes(&self.pu);
+        let (vs, vr) = lanes(&self.pv[..k]);
+        let (hs, hr) = lanes(&self.ph[..k]);
+        let (ws, wr) = lanes(&self.w[..k]);
+        for (((u, v), h), w) in us.zip(vs).zip(hs).zip(ws) {
             for l in 0..LANES {
                 add(&mut mo, &mut rh, l, u[l], v[l], h[l], w[l]);
             }
@@ -373,6 +373,16 @@ impl Neighbourhood {
                 .sum::<f64>()
         })
     }
+}
+
+/// `s` as whole groups of `LANES` and the remainder (`as_chunks`, which is newer than the
+/// workspace's minimum Rust).
+#[inline(always)]
+fn lanes(s: &[f64]) -> (impl Iterator<Item = &[f64; LANES]>, &[f64]) {
+    let c = s.chunks_exact(LANES);
+    let rest = c.remainder();
+    // Every chunk has LANES elements: the fallback is never taken.
+    (c.map(|c| c.try_into().unwrap_or(&[0.0; LANES])), rest)
 }
 
 /// The sum of a lane accumulator, in a fixed order.
