@@ -185,7 +185,7 @@ pub fn ror_then_mls(
 
 /// Sums are kept in this many lanes, element k in lane k % LANES, and the lanes added at the
 /// end: independent accumulators the compiler turns into vector registers.
-const LANES: usize = 4;
+const LANES: usize = 2;
 
 /// One point's MLS neighbourhood, structure of arrays: the neighbours' offsets from the query
 /// point, then (during the fit) their plane coordinates and weights. Reused from point to point.
@@ -388,7 +388,7 @@ fn lanes(s: &[f64]) -> (impl Iterator<Item = &[f64; LANES]>, &[f64]) {
 /// The sum of a lane accumulator, in a fixed order.
 #[inline(always)]
 fn lane_sum(a: &[f64; LANES]) -> f64 {
-    (a[0] + a[1]) + (a[2] + a[3])
+    a[0] + a[1]
 }
 
 /// e^(−x) for x ≥ 0 (relative error below 1e-12), without a library call, so that a loop over
