@@ -51,13 +51,8 @@ fn stages(c: &mut Criterion) {
         }
         let scene = segment(&cloud, pose.as_ref(), &params).expect("segment");
         let cand: Vec<u32> = cloud.finite_indices();
-        let pts: Vec<Point3<f64>> = cloud
-            .points
-            .iter()
-            .map(primgrasp_cloud::frames::p64)
-            .collect();
         g.bench_with_input(BenchmarkId::new("plane", &name), &(), |b, _| {
-            b.iter(|| ransac_plane(black_box(&pts), &cand, &params.ransac, |_| true))
+            b.iter(|| ransac_plane(black_box(&cloud.points), &cand, &params.ransac, |_| true))
         });
         let above: Vec<Point3<f64>> = scene
             .objects

@@ -1,8 +1,9 @@
 //! Per-cluster filters: voxel grid, radius outlier removal and moving least squares, each with
 //! PCL's semantics (noted per function) so results can be compared with PCL's classes.
 
-use crate::geom::sym3_eigen;
+use crate::geom::{exp_neg, sym3_eigen};
 use crate::kdtree::KdTree;
+use crate::lanes::{lane_sum, lanes, LANES};
 use nalgebra::{Matrix3, Point3, Vector3};
 
 /// The result of a voxel grid: one centroid per occupied voxel, and which voxel each input point
@@ -117,20 +118,34 @@ pub fn mls_smooth(
         .map(|p| {
             tree.within(p, params.radius, &mut nb);
             hood.gather(points, p, nb.iter().copied());
-            hood.mls(p, params)
+            hood.mls(p, params).0
         })
         .collect()
 }
 
+/// The result of [`ror_then_mls`].
+#[derive(Debug, Clone, Default)]
+pub struct RorMls {
+    /// Whether each input point survived outlier removal.
+    pub keep: Vec<bool>,
+    /// The smoothed kept points (those MLS drops omitted); the kept points themselves without MLS.
+    pub smoothed: Vec<Point3<f64>>,
+    /// With MLS: for each kept point, the unit normal of its MLS neighbourhood (the smallest
+    /// principal axis of the unweighted covariance of the kept points within the MLS radius, as
+    /// PCL's `NormalEstimation` would give at that radius), unoriented; zero where there are
+    /// fewer than 3 neighbours. Empty without MLS.
+    pub normals: Vec<Vector3<f64>>,
+}
+
 /// Radius outlier removal then MLS, with one radius query per point (at the larger radius) shared
 /// by both. Same result as [`radius_outlier_keep`] followed by [`mls_smooth`] over the kept
-/// points. Returns the keep flags and the smoothed kept points (dropped ones omitted).
+/// points, plus the normals of the MLS neighbourhoods (see [`RorMls`]).
 pub fn ror_then_mls(
     points: &[Point3<f64>],
     ror_radius: f64,
     ror_min_neighbors: usize,
     mls: Option<&MlsParams>,
-) -> (Vec<bool>, Vec<Point3<f64>>) {
+) -> RorMls {
     let r = mls.map_or(ror_radius, |m| m.radius.max(ror_radius));
     let grid = crate::grid::CellGrid::new(points, r);
     let r2 = ror_radius * ror_radius;
@@ -158,34 +173,38 @@ pub fn ror_then_mls(
             .filter(|(_, k)| **k)
             .map(|(p, _)| *p)
             .collect();
-        return (keep, kept);
+        return RorMls {
+            keep,
+            smoothed: kept,
+            normals: Vec::new(),
+        };
     };
     let m2 = m.radius * m.radius;
     let mut hood = Neighbourhood::default();
-    let smoothed = points
-        .iter()
-        .enumerate()
-        .filter(|(i, _)| keep[*i])
-        .filter_map(|(i, p)| {
-            hood.gather(
-                points,
-                p,
-                flat[start[i]..start[i + 1]]
-                    .iter()
-                    .map(|&j| j as usize)
-                    .filter(|&j| {
-                        keep[j] && (m.radius >= r || (points[j] - p).norm_squared() <= m2)
-                    }),
-            );
-            hood.mls(p, m)
-        })
-        .collect();
-    (keep, smoothed)
+    let mut smoothed = Vec::with_capacity(points.len());
+    let mut normals = Vec::with_capacity(points.len());
+    for (i, p) in points.iter().enumerate() {
+        if !keep[i] {
+            continue;
+        }
+        hood.gather(
+            points,
+            p,
+            flat[start[i]..start[i + 1]]
+                .iter()
+                .map(|&j| j as usize)
+                .filter(|&j| keep[j] && (m.radius >= r || (points[j] - p).norm_squared() <= m2)),
+        );
+        let (q, n) = hood.mls(p, m);
+        smoothed.extend(q);
+        normals.push(n);
+    }
+    RorMls {
+        keep,
+        smoothed,
+        normals,
+    }
 }
-
-/// Sums are kept in this many lanes, element k in lane k % LANES, and the lanes added at the
-/// end: independent accumulators the compiler turns into vector registers.
-const LANES: usize = 2;
 
 /// One point's MLS neighbourhood, structure of arrays: the neighbours' offsets from the query
 /// point, then (during the fit) their plane coordinates and weights. Reused from point to point.
@@ -215,11 +234,12 @@ impl Neighbourhood {
         }
     }
 
-    /// MLS of the query point from the gathered neighbourhood.
-    fn mls(&mut self, p: &Point3<f64>, params: &MlsParams) -> Option<Point3<f64>> {
+    /// MLS of the query point from the gathered neighbourhood, and the neighbourhood's unit
+    /// normal (zero with fewer than 3 neighbours).
+    fn mls(&mut self, p: &Point3<f64>, params: &MlsParams) -> (Option<Point3<f64>>, Vector3<f64>) {
         let k = self.x.len();
         if k < 3 {
-            return None;
+            return (None, Vector3::zeros());
         }
         let order = params.order.min(3);
         let ncoef = (order + 1) * (order + 2) / 2;
@@ -260,7 +280,7 @@ impl Neighbourhood {
         // The query point's own plane coordinates: its offset from the mean is −m.
         let (u0, v0) = (-m.dot(&u), -m.dot(&v));
         if order == 0 || k < ncoef {
-            return Some(mean + u * u0 + v * v0);
+            return (Some(mean + u * u0 + v * v0), n);
         }
         self.project(&m, [&u, &v, &n], 1.0 / params.sqr_gauss);
         let height = match order {
@@ -268,7 +288,7 @@ impl Neighbourhood {
             2 => self.height_fit::<2, 5>(u0, v0),
             _ => self.height_fit::<3, 7>(u0, v0),
         };
-        Some(mean + u * u0 + v * v0 + n * height)
+        (Some(mean + u * u0 + v * v0 + n * height), n)
     }
 
     /// Each neighbour's plane coordinates, height and weight exp(−|d|²/h²), d its offset from
@@ -375,50 +395,6 @@ impl Neighbourhood {
     }
 }
 
-/// `s` as whole groups of `LANES` and the remainder (`as_chunks`, which is newer than the
-/// workspace's minimum Rust).
-#[inline(always)]
-fn lanes(s: &[f64]) -> (impl Iterator<Item = &[f64; LANES]>, &[f64]) {
-    let c = s.chunks_exact(LANES);
-    let rest = c.remainder();
-    // Every chunk has LANES elements: the fallback is never taken.
-    (c.map(|c| c.try_into().unwrap_or(&[0.0; LANES])), rest)
-}
-
-/// The sum of a lane accumulator, in a fixed order.
-#[inline(always)]
-fn lane_sum(a: &[f64; LANES]) -> f64 {
-    a[0] + a[1]
-}
-
-/// e^(−x) for x ≥ 0 (relative error below 1e-12), without a library call, so that a loop over
-/// it vectorises: x = k·ln 2 + r with |r| ≤ ln 2 / 2, e^(−x) = 2^(−k) · e^(−r), the second factor
-/// a degree-11 Taylor polynomial. Beyond x = 700 the result is e^(−700) (the weights it gives
-/// are negligible either way).
-#[inline(always)]
-fn exp_neg(x: f64) -> f64 {
-    const LN2: f64 = std::f64::consts::LN_2;
-    // Round-to-nearest by the 1.5·2^52 trick: exact for 0 ≤ t < 2^51, no libm call.
-    const MAGIC: f64 = 6_755_399_441_055_744.0;
-    let x = x.clamp(0.0, 700.0);
-    let shifted = x * (1.0 / LN2) + MAGIC;
-    let kf = shifted - MAGIC;
-    let k = shifted.to_bits() & 0x7ff;
-    let t = -(x - kf * LN2);
-    let p = 1.0
-        + t * (1.0
-            + t * (1.0 / 2.0
-                + t * (1.0 / 6.0
-                    + t * (1.0 / 24.0
-                        + t * (1.0 / 120.0
-                            + t * (1.0 / 720.0
-                                + t * (1.0 / 5040.0
-                                    + t * (1.0 / 40_320.0
-                                        + t * (1.0 / 362_880.0
-                                            + t * (1.0 / 3_628_800.0 + t / 39_916_800.0))))))))));
-    p * f64::from_bits((1023 - k) << 52)
-}
-
 /// Solves the symmetric positive-definite system whose lower triangle is in `a` (n ≤ 10) by an
 /// in-place Cholesky factorisation on the stack; `None` when it is not positive definite.
 #[allow(clippy::needless_range_loop)] // index loops are the clearest form of Cholesky
@@ -477,17 +453,6 @@ fn monomials(u: f64, v: f64, order: usize, out: &mut [f64]) {
 #[cfg(test)]
 mod tests {
     use super::*;
-
-    #[test]
-    fn exp_neg_is_accurate() {
-        for i in 0..=700_000 {
-            let x = i as f64 / 1000.0;
-            let (a, b) = (exp_neg(x), (-x).exp());
-            assert!(((a - b) / b).abs() < 1e-12, "{x}: {a} vs {b}");
-        }
-        assert_eq!(exp_neg(0.0), 1.0);
-        assert!((exp_neg(1e6) - (-700.0f64).exp()).abs() < 1e-310);
-    }
 
     #[test]
     fn voxel_grid_centroids() {

@@ -210,6 +210,34 @@ impl Plane {
     }
 }
 
+/// e^(−x) for x ≥ 0 (relative error below 1e-12), without a library call, so that a loop over
+/// it vectorises: x = k·ln 2 + r with |r| ≤ ln 2 / 2, e^(−x) = 2^(−k) · e^(−r), the second factor
+/// a degree-11 Taylor polynomial. Beyond x = 700 the result is e^(−700) (the weights it gives
+/// are negligible either way).
+#[inline(always)]
+pub fn exp_neg(x: f64) -> f64 {
+    const LN2: f64 = std::f64::consts::LN_2;
+    // Round-to-nearest by the 1.5·2^52 trick: exact for 0 ≤ t < 2^51, no libm call.
+    const MAGIC: f64 = 6_755_399_441_055_744.0;
+    let x = x.clamp(0.0, 700.0);
+    let shifted = x * (1.0 / LN2) + MAGIC;
+    let kf = shifted - MAGIC;
+    let k = shifted.to_bits() & 0x7ff;
+    let t = -(x - kf * LN2);
+    let p = 1.0
+        + t * (1.0
+            + t * (1.0 / 2.0
+                + t * (1.0 / 6.0
+                    + t * (1.0 / 24.0
+                        + t * (1.0 / 120.0
+                            + t * (1.0 / 720.0
+                                + t * (1.0 / 5040.0
+                                    + t * (1.0 / 40_320.0
+                                        + t * (1.0 / 362_880.0
+                                            + t * (1.0 / 3_628_800.0 + t / 39_916_800.0))))))))));
+    p * f64::from_bits((1023 - k) << 52)
+}
+
 /// ⌊v⌋ as an integer, as `v.floor() as i64` gives it (saturating, NaN → 0), without the libm
 /// call that `floor` is on the x86-64 baseline (no SSE4.1): the grids call it per point.
 #[inline]
@@ -222,6 +250,17 @@ pub fn floor_i64(v: f64) -> i64 {
 mod tests {
     use super::*;
     use proptest::prelude::*;
+
+    #[test]
+    fn exp_neg_is_accurate() {
+        for i in 0..=700_000 {
+            let x = i as f64 / 1000.0;
+            let (a, b) = (exp_neg(x), (-x).exp());
+            assert!(((a - b) / b).abs() < 1e-12, "{x}: {a} vs {b}");
+        }
+        assert_eq!(exp_neg(0.0), 1.0);
+        assert!((exp_neg(1e6) - (-700.0f64).exp()).abs() < 1e-310);
+    }
 
     proptest! {
         #[test]

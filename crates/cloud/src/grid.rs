@@ -3,7 +3,47 @@
 //! small neighbourhoods of outlier removal and MLS this beats a KD-tree by several times; the
 //! [`KdTree`](crate::kdtree::KdTree) remains for k-nearest queries.
 
-use nalgebra::Point3;
+use nalgebra::{Point3, Vector3};
+
+/// A neighbourhood as offsets from its query point, structure of arrays (for sums in
+/// [`lanes`](crate::lanes)): neighbour k is at q + (x[k], y[k], z[k]), at squared distance d2[k].
+#[derive(Debug, Default, Clone)]
+pub struct Offsets {
+    /// Offsets along x, m.
+    pub x: Vec<f64>,
+    /// Offsets along y, m.
+    pub y: Vec<f64>,
+    /// Offsets along z, m.
+    pub z: Vec<f64>,
+    /// Squared distances, m².
+    pub d2: Vec<f64>,
+}
+
+impl Offsets {
+    /// Empties it, keeping the memory.
+    pub fn clear(&mut self) {
+        self.x.clear();
+        self.y.clear();
+        self.z.clear();
+        self.d2.clear();
+    }
+    /// Appends a neighbour at offset `d`, squared distance `d2`.
+    #[inline]
+    pub fn push(&mut self, d: &Vector3<f64>, d2: f64) {
+        self.x.push(d.x);
+        self.y.push(d.y);
+        self.z.push(d.z);
+        self.d2.push(d2);
+    }
+    /// Number of neighbours.
+    pub fn len(&self) -> usize {
+        self.x.len()
+    }
+    /// Whether there are none.
+    pub fn is_empty(&self) -> bool {
+        self.x.is_empty()
+    }
+}
 
 /// Points bucketed by cell, for radius queries at one fixed radius.
 pub struct CellGrid<'a> {
@@ -63,9 +103,9 @@ impl<'a> CellGrid<'a> {
         pack(i, j, k)
     }
 
-    /// Calls `f(index, squared distance)` for every point within the radius of `q`.
+    /// Calls `f(index, offset from q, squared distance)` for every point within the radius of `q`.
     #[inline]
-    fn visit(&self, q: &Point3<f64>, mut f: impl FnMut(usize, f64)) {
+    fn visit(&self, q: &Point3<f64>, mut f: impl FnMut(usize, &Vector3<f64>, f64)) {
         let r2 = self.radius * self.radius;
         let (ci, cj, ck) = Self::cell(q, self.radius);
         for di in -1..=1 {
@@ -78,9 +118,10 @@ impl<'a> CellGrid<'a> {
                     for &(_, idx) in
                         &self.order[self.starts[c] as usize..self.starts[c + 1] as usize]
                     {
-                        let d = (self.points[idx as usize] - q).norm_squared();
+                        let off = self.points[idx as usize] - q;
+                        let d = off.norm_squared();
                         if d <= r2 {
-                            f(idx as usize, d);
+                            f(idx as usize, &off, d);
                         }
                     }
                     c += 1;
@@ -89,20 +130,16 @@ impl<'a> CellGrid<'a> {
         }
     }
 
-    /// [`within`](Self::within), with each neighbour's squared distance to `q` in `d2`.
-    pub fn within_d2(&self, q: &Point3<f64>, out: &mut Vec<usize>, d2: &mut Vec<f64>) {
+    /// The neighbours within the radius of `q` as offsets from it (see [`Offsets`]).
+    pub fn offsets_within(&self, q: &Point3<f64>, out: &mut Offsets) {
         out.clear();
-        d2.clear();
-        self.visit(q, |i, d| {
-            out.push(i);
-            d2.push(d);
-        });
+        self.visit(q, |_, off, d| out.push(off, d));
     }
 
     /// Indices of all points within the grid's radius of `q` (inclusive), into `out`.
     pub fn within(&self, q: &Point3<f64>, out: &mut Vec<usize>) {
         out.clear();
-        self.visit(q, |i, _| out.push(i));
+        self.visit(q, |i, _, _| out.push(i));
     }
 }
 
@@ -214,6 +251,23 @@ mod tests {
                 got.sort();
                 let want: Vec<usize> = (0..points.len()).filter(|&i| (points[i] - q).norm_squared() <= r * r).collect();
                 prop_assert_eq!(&got, &want);
+                // The same neighbours as offsets, with their squared distances.
+                let mut off = Offsets::default();
+                g.offsets_within(q, &mut off);
+                let mut as_points: Vec<(f64, f64, f64, f64)> = (0..off.len())
+                    .map(|k| (q.x + off.x[k], q.y + off.y[k], q.z + off.z[k], off.d2[k]))
+                    .collect();
+                as_points.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+                let mut want_pts: Vec<(f64, f64, f64, f64)> = want
+                    .iter()
+                    .map(|&i| { let p = points[i]; (p.x, p.y, p.z, (p - q).norm_squared()) })
+                    .collect();
+                want_pts.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
+                prop_assert_eq!(as_points.len(), want_pts.len());
+                for (a, b) in as_points.iter().zip(&want_pts) {
+                    prop_assert!((a.0 - b.0).abs() < 1e-12 && (a.1 - b.1).abs() < 1e-12 && (a.2 - b.2).abs() < 1e-12);
+                    prop_assert_eq!(a.3, b.3);
+                }
             }
         }
 

@@ -29,6 +29,7 @@ pub mod geom;
 pub mod grid;
 pub mod io;
 pub mod kdtree;
+pub mod lanes;
 mod lzf;
 pub mod pcd;
 pub mod ply;

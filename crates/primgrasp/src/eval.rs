@@ -306,7 +306,7 @@ fn classify_view(
         return none;
     };
     let cam = nalgebra::Point3::from(scan.base_from_camera.translation.vector);
-    let Ok(s) = primgrasp_shape::classify::analyse(&o.points, &o.voxels, &cam, params) else {
+    let Ok(s) = crate::pipeline::analyse_object(o, &cam, params) else {
         return none;
     };
     let g = primgrasp_grasp::Gripper::MICO;

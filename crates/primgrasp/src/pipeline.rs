@@ -5,10 +5,22 @@ use anyhow::{Context, Result};
 use primgrasp_cloud::frames::Pose;
 use primgrasp_cloud::Cloud;
 use primgrasp_grasp::Gripper;
+use primgrasp_segment::ObjectCloud;
 use primgrasp_segment::{segment_with, SegmentParams, SegmentWorkspace, TableScene};
-use primgrasp_shape::classify::{analyse, ShapeParams};
+use primgrasp_shape::classify::{analyse_with_normals, Shape, ShapeParams, Unclassifiable};
 use std::path::Path;
 use std::time::Instant;
+
+/// Shape analysis of one segmented object: σ on its smoothed points, the fits on its voxels,
+/// with the normals segmentation's MLS already took when they are at the shape's normal radius.
+pub fn analyse_object(
+    o: &ObjectCloud,
+    camera: &nalgebra::Point3<f64>,
+    shape: &ShapeParams,
+) -> Result<Shape, Unclassifiable> {
+    let normals = (o.normal_radius == shape.normal_radius).then_some(&o.normals[..]);
+    analyse_with_normals(&o.points, &o.voxels, normals, camera, shape)
+}
 
 /// Segments `cloud` and analyses every object. Returns the scene, one detection per object and
 /// the time of the detection stage, ms.
@@ -45,7 +57,7 @@ pub fn detect_with(
         .objects
         .iter()
         .map(|o| {
-            let s = analyse(&o.points, &o.voxels, &camera, shape)?;
+            let s = analyse_object(o, &camera, shape)?;
             let g = primgrasp_grasp::grasps(&s, gripper);
             Ok((s, g))
         })

@@ -217,6 +217,13 @@ pub struct ObjectCloud {
     /// The voxel centroids that survived outlier removal, before MLS, base frame: the same
     /// sampling as `points` without the smoothing, whose edges stay sharp.
     pub voxels: Vec<Point3<f64>>,
+    /// With MLS: the unit normal at each of `voxels`, from its MLS neighbourhood (the kept voxels
+    /// within the MLS radius), unoriented, zero where that has fewer than 3 points; shape
+    /// analysis takes them instead of a second neighbour search when its normal radius is the
+    /// MLS radius. Empty without MLS.
+    pub normals: Vec<Vector3<f64>>,
+    /// The radius `normals` were taken at, m (0 without MLS).
+    pub normal_radius: f64,
     /// Centroid of `raw_points`, base frame.
     pub centroid: Point3<f64>,
     /// Upright bounding box of `raw_points`, from the table up.
@@ -482,7 +489,11 @@ pub fn segment_with(
             .map(|&k| base_from_camera * prism_pts[k as usize])
             .collect();
         let grid = voxel_grid(&raw, params.voxel_leaf);
-        let (keep, points) = ror_then_mls(
+        let primgrasp_cloud::filters::RorMls {
+            keep,
+            smoothed: points,
+            normals,
+        } = ror_then_mls(
             &grid.centroids,
             params.ror_radius,
             params.ror_min_neighbors,
@@ -525,6 +536,8 @@ pub fn segment_with(
             raw_points,
             points,
             voxels,
+            normals,
+            normal_radius: params.mls.map_or(0.0, |m| m.radius),
             centroid,
             bounds,
         });

@@ -182,6 +182,20 @@ pub fn analyse(
     camera: &Point3<f64>,
     params: &ShapeParams,
 ) -> Result<Shape, Unclassifiable> {
+    analyse_with_normals(smoothed, points, None, camera, params)
+}
+
+/// [`analyse`], with the unit normals of `points` already known (one per point, unoriented,
+/// taken at `params.normal_radius`: segmentation's MLS gives them, see
+/// `primgrasp_segment::ObjectCloud::normals`), so they are not estimated again. `None`, or a
+/// list of another length, estimates them.
+pub fn analyse_with_normals(
+    smoothed: &[Point3<f64>],
+    points: &[Point3<f64>],
+    normals_of_points: Option<&[Vector3<f64>]>,
+    camera: &Point3<f64>,
+    params: &ShapeParams,
+) -> Result<Shape, Unclassifiable> {
     let bad = points
         .iter()
         .filter(|p| !(p.x.is_finite() && p.y.is_finite() && p.z.is_finite()))
@@ -221,7 +235,14 @@ pub fn analyse(
     let sigma = surface_variation_at(sig_pts, &queries, &params.variation);
     let d = delta(&sigma, &params.variation).unwrap_or(1.0);
     let proposal = params.table.classify(d);
-    let nrm = normals(points, params.normal_radius, camera);
+    let nrm = match normals_of_points {
+        Some(given) if given.len() == points.len() => given
+            .iter()
+            .zip(points)
+            .map(|(n, p)| if n.dot(&(camera - p)) < 0.0 { -n } else { *n })
+            .collect(),
+        _ => normals(points, params.normal_radius, camera),
+    };
     // A sphere seen from outside is convex toward the camera: its outward radii point the way of
     // the surface normals. A bowl's inside fits a sphere too, from within; that is no sphere.
     let sphere = fit_sphere(points, &params.fit).filter(|(s, _)| {

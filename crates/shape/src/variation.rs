@@ -13,10 +13,11 @@
 //! **Δ.** Points in the upper quartile of σ are left out (footnote 4: edges), then
 //! Δ = M*/M is the fraction of the rest with σ ≤ δ = 0.01.
 
-use nalgebra::Point3;
-use primgrasp_cloud::geom::{sym3_eigen, Moments};
-use primgrasp_cloud::grid::CellGrid;
+use nalgebra::{Matrix3, Point3, Vector3};
+use primgrasp_cloud::geom::{exp_neg, sym3_eigen, Moments};
+use primgrasp_cloud::grid::{CellGrid, Offsets};
 use primgrasp_cloud::kdtree::KdTree;
+use primgrasp_cloud::lanes::{lane_sum, lanes, LANES};
 
 /// The neighbourhood of each point.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -115,71 +116,104 @@ pub fn surface_variation_at(
     queries: &[usize],
     params: &VariationParams,
 ) -> Vec<f64> {
-    let mut nb: Vec<usize> = Vec::new();
-    let mut d2: Vec<f64> = Vec::new();
-    let mut dist: Vec<f64> = Vec::new();
-    let mut knn: Vec<(usize, f64)> = Vec::new();
-    // `d2[k]`: squared distance of neighbour k from `p`, when the search gave it.
-    let mut sigma_of = |p: &Point3<f64>, nb: &[usize], d2: Option<&[f64]>| -> f64 {
-        if nb.len() < 3 {
-            return f64::NAN;
-        }
-        let mut m = Moments::with_origin(*p);
-        match params.weighting {
-            Weighting::Uniform => {
-                for &j in nb {
-                    m.add(&points[j], 1.0);
-                }
-            }
-            Weighting::Gaussian => {
-                // The mean distance, then the weights; each distance is taken once.
-                dist.clear();
-                match d2 {
-                    Some(d2) => dist.extend(d2.iter().map(|v| v.sqrt())),
-                    None => dist.extend(nb.iter().map(|&j| (points[j] - p).norm())),
-                }
-                let mu = dist.iter().sum::<f64>() / nb.len() as f64;
-                if mu <= 0.0 {
-                    return f64::NAN;
-                }
-                for (&j, &x) in nb.iter().zip(&dist) {
-                    m.add(&points[j], (-(x * x) / (mu * mu)).exp());
-                }
-            }
-        }
-        let l = sym3_eigen(&m.covariance()).values;
-        let s = l[0].max(0.0) + l[1].max(0.0) + l[2].max(0.0);
-        if s > 0.0 {
-            l[0].max(0.0) / s
-        } else {
-            f64::NAN
-        }
-    };
+    let mut off = Offsets::default();
     match params.neighbourhood {
         Neighbourhood::Radius(r) => {
             let g = CellGrid::new(points, r);
             queries
                 .iter()
                 .map(|&q| {
-                    let p = &points[q];
-                    g.within_d2(p, &mut nb, &mut d2);
-                    sigma_of(p, &nb, Some(&d2))
+                    g.offsets_within(&points[q], &mut off);
+                    sigma_of(&off, params.weighting)
                 })
                 .collect()
         }
         Neighbourhood::Knn(k) => {
             let t = KdTree::new(points);
+            let mut knn: Vec<(usize, f64)> = Vec::new();
             queries
                 .iter()
                 .map(|&q| {
                     let p = &points[q];
                     t.nearest_n(p, k, &mut knn);
-                    nb.clear();
-                    nb.extend(knn.iter().map(|x| x.0));
-                    sigma_of(p, &nb, None)
+                    off.clear();
+                    for &(j, _) in &knn {
+                        let d = points[j] - p;
+                        off.push(&d, d.norm_squared());
+                    }
+                    sigma_of(&off, params.weighting)
                 })
                 .collect()
         }
+    }
+}
+
+/// σ of one neighbourhood (offsets from p*): the weighted covariance of eq. 2 about the
+/// weighted mean, then λ0 / (λ0 + λ1 + λ2). NaN with fewer than 3 points or no spread.
+fn sigma_of(off: &Offsets, weighting: Weighting) -> f64 {
+    let k = off.len();
+    if k < 3 {
+        return f64::NAN;
+    }
+    // Gaussian: ξᵢ = exp(−dᵢ²/μ²), μ the mean distance.
+    let inv_mu2 = match weighting {
+        Weighting::Uniform => None,
+        Weighting::Gaussian => {
+            let mut acc = [0.0f64; LANES];
+            let (groups, rest) = lanes(&off.d2);
+            for g in groups {
+                for l in 0..LANES {
+                    acc[l] += g[l].sqrt();
+                }
+            }
+            for (l, v) in rest.iter().enumerate() {
+                acc[l] += v.sqrt();
+            }
+            let mu = lane_sum(&acc) / k as f64;
+            if mu <= 0.0 {
+                return f64::NAN;
+            }
+            Some(1.0 / (mu * mu))
+        }
+    };
+    // Σξ, Σξd and the upper triangle of Σξddᵀ, in lanes.
+    let mut acc = [[0.0f64; LANES]; 10];
+    let add = |acc: &mut [[f64; LANES]; 10], l: usize, x: f64, y: f64, z: f64, d2: f64| {
+        let w = inv_mu2.map_or(1.0, |s| exp_neg(d2 * s));
+        acc[0][l] += w;
+        acc[1][l] += x * w;
+        acc[2][l] += y * w;
+        acc[3][l] += z * w;
+        acc[4][l] += x * x * w;
+        acc[5][l] += x * y * w;
+        acc[6][l] += x * z * w;
+        acc[7][l] += y * y * w;
+        acc[8][l] += y * z * w;
+        acc[9][l] += z * z * w;
+    };
+    let (xs, xr) = lanes(&off.x);
+    let (ys, yr) = lanes(&off.y[..k]);
+    let (zs, zr) = lanes(&off.z[..k]);
+    let (ds, dr) = lanes(&off.d2[..k]);
+    for (((x, y), z), d) in xs.zip(ys).zip(zs).zip(ds) {
+        for l in 0..LANES {
+            add(&mut acc, l, x[l], y[l], z[l], d[l]);
+        }
+    }
+    for (l, (((x, y), z), d)) in xr.iter().zip(yr).zip(zr).zip(dr).enumerate() {
+        add(&mut acc, l, *x, *y, *z, *d);
+    }
+    let s = acc.map(|a| lane_sum(&a));
+    let n = s[0];
+    let m = Vector3::new(s[1], s[2], s[3]) / n;
+    let cov =
+        Matrix3::new(s[4], s[5], s[6], s[5], s[7], s[8], s[6], s[8], s[9]) / n - m * m.transpose();
+    let l = sym3_eigen(&cov).values;
+    let t = l[0].max(0.0) + l[1].max(0.0) + l[2].max(0.0);
+    if t > 0.0 {
+        l[0].max(0.0) / t
+    } else {
+        f64::NAN
     }
 }
 
