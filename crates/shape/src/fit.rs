@@ -242,6 +242,7 @@ pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere,
     let n = points.len();
     let mut best: Option<(Sphere, f64)> = None;
     let mut rs = Ransac::new(n, params, &mut rng);
+    let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
     for it in 0..params.iterations {
         if rs.done(it) {
             break;
@@ -260,10 +261,7 @@ pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere,
         if s.radius > params.max_radius {
             continue;
         }
-        let sc = score(
-            rs.sample.iter().map(|&k| s.distance(&points[k])),
-            params.distance,
-        );
+        let sc = score(sample.iter().map(|p| s.distance(p)), params.distance);
         if best.is_none_or(|b| sc.msac < b.1) {
             best = Some((s, sc.msac));
             rs.improved(sc.inlier_ratio, 4, params);
@@ -322,6 +320,7 @@ pub fn fit_cylinder(
             .collect(),
         None => Vec::new(),
     };
+    let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
     for it in 0..params.iterations {
         if rs.done(it) {
             break;
@@ -346,7 +345,6 @@ pub fn fit_cylinder(
             continue;
         }
         // Ranked as a finite cylinder, caps included: a wide, short can shows mostly its top.
-        let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
         let (sc, _, _) = finite_cylinder_score(&sample, &c, params.distance);
         if best.is_none_or(|b| sc.msac < b.1) {
             best = Some((c, sc.msac));
@@ -472,6 +470,12 @@ pub fn peel_planes(
         let n = left.len();
         let mut best: Option<(Plane, usize)> = None;
         let mut rs = Ransac::new(n, params, &mut rng);
+        // The scoring sample's points, contiguous: each hypothesis streams through them.
+        let sample: Vec<Point3<f64>> = rs
+            .sample
+            .iter()
+            .map(|&j| points[left[j] as usize])
+            .collect();
         for it in 0..params.iterations {
             if rs.done(it) {
                 break;
@@ -488,12 +492,9 @@ pub fn peel_planes(
             ) else {
                 continue;
             };
-            let k = rs
-                .sample
+            let k = sample
                 .iter()
-                .filter(|&&j| {
-                    pl.signed_distance(&points[left[j] as usize]).abs() <= params.distance
-                })
+                .filter(|p| pl.signed_distance(p).abs() <= params.distance)
                 .count();
             if best.as_ref().is_none_or(|b| k > b.1) {
                 rs.improved(k as f64 / rs.sample.len() as f64, 3, params);
