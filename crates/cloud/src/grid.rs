@@ -9,39 +9,72 @@ use nalgebra::{Point3, Vector3};
 /// [`lanes`](crate::lanes)): neighbour k is at q + (x[k], y[k], z[k]), at squared distance d2[k].
 #[derive(Debug, Default, Clone)]
 pub struct Offsets {
-    /// Offsets along x, m.
-    pub x: Vec<f64>,
-    /// Offsets along y, m.
-    pub y: Vec<f64>,
-    /// Offsets along z, m.
-    pub z: Vec<f64>,
-    /// Squared distances, m².
-    pub d2: Vec<f64>,
+    x: Vec<f64>,
+    y: Vec<f64>,
+    z: Vec<f64>,
+    d2: Vec<f64>,
+    /// Entries in use; the buffers may be longer.
+    n: usize,
 }
 
 impl Offsets {
     /// Empties it, keeping the memory.
     pub fn clear(&mut self) {
-        self.x.clear();
-        self.y.clear();
-        self.z.clear();
-        self.d2.clear();
+        self.n = 0;
+    }
+    /// Makes room for `more` entries after the `n` in use.
+    fn room(&mut self, more: usize) {
+        let need = self.n + more;
+        if self.x.len() < need {
+            let len = need.max(2 * self.x.len());
+            for b in [&mut self.x, &mut self.y, &mut self.z, &mut self.d2] {
+                b.resize(len, 0.0);
+            }
+        }
     }
     /// Appends a neighbour at offset `d`, squared distance `d2`.
     #[inline]
     pub fn push(&mut self, d: &Vector3<f64>, d2: f64) {
-        self.x.push(d.x);
-        self.y.push(d.y);
-        self.z.push(d.z);
-        self.d2.push(d2);
+        self.room(1);
+        self.put(d, d2, true);
+    }
+    /// Writes entry `n` and keeps it if `keep`, without a branch (room must have been made).
+    #[inline(always)]
+    fn put(&mut self, d: &Vector3<f64>, d2: f64, keep: bool) {
+        let k = self.n;
+        if let (Some(x), Some(y), Some(z), Some(e)) = (
+            self.x.get_mut(k),
+            self.y.get_mut(k),
+            self.z.get_mut(k),
+            self.d2.get_mut(k),
+        ) {
+            (*x, *y, *z, *e) = (d.x, d.y, d.z, d2);
+            self.n += usize::from(keep);
+        }
+    }
+    /// Offsets along x, m.
+    pub fn x(&self) -> &[f64] {
+        &self.x[..self.n]
+    }
+    /// Offsets along y, m.
+    pub fn y(&self) -> &[f64] {
+        &self.y[..self.n]
+    }
+    /// Offsets along z, m.
+    pub fn z(&self) -> &[f64] {
+        &self.z[..self.n]
+    }
+    /// Squared distances, m².
+    pub fn d2(&self) -> &[f64] {
+        &self.d2[..self.n]
     }
     /// Number of neighbours.
     pub fn len(&self) -> usize {
-        self.x.len()
+        self.n
     }
     /// Whether there are none.
     pub fn is_empty(&self) -> bool {
-        self.x.is_empty()
+        self.n == 0
     }
 }
 
@@ -103,10 +136,10 @@ impl<'a> CellGrid<'a> {
         pack(i, j, k)
     }
 
-    /// Calls `f(index, offset from q, squared distance)` for every point within the radius of `q`.
+    /// Calls `f(cell's points)` for every cell within one cell of `q`'s (the candidates of a
+    /// radius query).
     #[inline]
-    fn visit(&self, q: &Point3<f64>, mut f: impl FnMut(usize, &Vector3<f64>, f64)) {
-        let r2 = self.radius * self.radius;
+    fn visit_cells(&self, q: &Point3<f64>, mut f: impl FnMut(&[(u64, u32)])) {
         let (ci, cj, ck) = Self::cell(q, self.radius);
         for di in -1..=1 {
             for dj in -1..=1 {
@@ -115,15 +148,7 @@ impl<'a> CellGrid<'a> {
                 let hi = pack(ci + di, cj + dj, ck + 1);
                 let mut c = self.keys.partition_point(|&k| k < lo);
                 while c < self.keys.len() && self.keys[c] <= hi {
-                    for &(_, idx) in
-                        &self.order[self.starts[c] as usize..self.starts[c + 1] as usize]
-                    {
-                        let off = self.points[idx as usize] - q;
-                        let d = off.norm_squared();
-                        if d <= r2 {
-                            f(idx as usize, &off, d);
-                        }
-                    }
+                    f(&self.order[self.starts[c] as usize..self.starts[c + 1] as usize]);
                     c += 1;
                 }
             }
@@ -133,13 +158,28 @@ impl<'a> CellGrid<'a> {
     /// The neighbours within the radius of `q` as offsets from it (see [`Offsets`]).
     pub fn offsets_within(&self, q: &Point3<f64>, out: &mut Offsets) {
         out.clear();
-        self.visit(q, |_, off, d| out.push(off, d));
+        let r2 = self.radius * self.radius;
+        self.visit_cells(q, |cell| {
+            out.room(cell.len());
+            for &(_, idx) in cell {
+                let off = self.points[idx as usize] - q;
+                let d = off.norm_squared();
+                out.put(&off, d, d <= r2);
+            }
+        });
     }
 
     /// Indices of all points within the grid's radius of `q` (inclusive), into `out`.
     pub fn within(&self, q: &Point3<f64>, out: &mut Vec<usize>) {
         out.clear();
-        self.visit(q, |i, _, _| out.push(i));
+        let r2 = self.radius * self.radius;
+        self.visit_cells(q, |cell| {
+            for &(_, idx) in cell {
+                if (self.points[idx as usize] - q).norm_squared() <= r2 {
+                    out.push(idx as usize);
+                }
+            }
+        });
     }
 }
 
@@ -255,7 +295,7 @@ mod tests {
                 let mut off = Offsets::default();
                 g.offsets_within(q, &mut off);
                 let mut as_points: Vec<(f64, f64, f64, f64)> = (0..off.len())
-                    .map(|k| (q.x + off.x[k], q.y + off.y[k], q.z + off.z[k], off.d2[k]))
+                    .map(|k| (q.x + off.x()[k], q.y + off.y()[k], q.z + off.z()[k], off.d2()[k]))
                     .collect();
                 as_points.sort_by(|a, b| a.partial_cmp(b).unwrap_or(std::cmp::Ordering::Equal));
                 let mut want_pts: Vec<(f64, f64, f64, f64)> = want

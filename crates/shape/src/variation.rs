@@ -160,7 +160,7 @@ fn sigma_of(off: &Offsets, weighting: Weighting) -> f64 {
         Weighting::Uniform => None,
         Weighting::Gaussian => {
             let mut acc = [0.0f64; LANES];
-            let (groups, rest) = lanes(&off.d2);
+            let (groups, rest) = lanes(off.d2());
             for g in groups {
                 for l in 0..LANES {
                     acc[l] += g[l].sqrt();
@@ -191,10 +191,10 @@ fn sigma_of(off: &Offsets, weighting: Weighting) -> f64 {
         acc[8][l] += y * z * w;
         acc[9][l] += z * z * w;
     };
-    let (xs, xr) = lanes(&off.x);
-    let (ys, yr) = lanes(&off.y[..k]);
-    let (zs, zr) = lanes(&off.z[..k]);
-    let (ds, dr) = lanes(&off.d2[..k]);
+    let (xs, xr) = lanes(off.x());
+    let (ys, yr) = lanes(&off.y()[..k]);
+    let (zs, zr) = lanes(&off.z()[..k]);
+    let (ds, dr) = lanes(&off.d2()[..k]);
     for (((x, y), z), d) in xs.zip(ys).zip(zs).zip(ds) {
         for l in 0..LANES {
             add(&mut acc, l, x[l], y[l], z[l], d[l]);
