@@ -38,7 +38,7 @@ pub fn voxel_grid(points: &[Point3<f64>], leaf: f64) -> VoxelGrid {
         .enumerate()
         .map(|(i, p)| (key(p), i as u32))
         .collect();
-    order.sort_unstable();
+    crate::grid::sort_cell_keys(&mut order);
     let mut centroids = Vec::new();
     let mut counts = Vec::new();
     let mut voxel_of = vec![0u32; points.len()];

@@ -104,7 +104,7 @@ impl<'a> CellGrid<'a> {
             .enumerate()
             .map(|(i, p)| (Self::key_of(p, radius), i as u32))
             .collect();
-        order.sort_unstable();
+        sort_cell_keys(&mut order);
         let mut keys = Vec::new();
         let mut starts = Vec::new();
         for (n, &(k, _)) in order.iter().enumerate() {
@@ -257,6 +257,70 @@ impl CellGrid<'_> {
     }
 }
 
+/// Sorts (cell key, point index) pairs as `sort_unstable` would (by key, then index), for keys
+/// packed as three 21-bit fields (x, y, z from the high bits down: every grid in the workspace
+/// packs them so). The fields' ranges in the data are small (a tabletop spans ~100 cells per
+/// axis), so the keys are renumbered densely in the same order and sorted by an LSD radix sort of
+/// 11-bit digits: two or three linear passes instead of n log n comparisons. Input whose keys span
+/// more than 2³³ dense values falls back to `sort_unstable`.
+pub fn sort_cell_keys(v: &mut Vec<(u64, u32)>) {
+    const FIELD: u64 = (1 << 21) - 1;
+    const DIGIT: u32 = 11;
+    if v.len() < 512 {
+        v.sort_unstable();
+        return;
+    }
+    let fields = |k: u64| [k >> 42 & FIELD, k >> 21 & FIELD, k & FIELD];
+    let (mut lo, mut hi) = ([FIELD; 3], [0u64; 3]);
+    for &(k, _) in v.iter() {
+        let f = fields(k);
+        for a in 0..3 {
+            lo[a] = lo[a].min(f[a]);
+            hi[a] = hi[a].max(f[a]);
+        }
+    }
+    let span = [hi[0] - lo[0] + 1, hi[1] - lo[1] + 1, hi[2] - lo[2] + 1];
+    let total = span[0] * span[1] * span[2];
+    if total > 1 << 33 {
+        v.sort_unstable();
+        return;
+    }
+    // Dense rank of a key, in key order.
+    let dense = |k: u64| {
+        let f = fields(k);
+        ((f[0] - lo[0]) * span[1] + (f[1] - lo[1])) * span[2] + (f[2] - lo[2])
+    };
+    let bits = 64 - (total - 1).leading_zeros();
+    let passes = bits.div_ceil(DIGIT).max(1);
+    // The input is in index order within equal keys only if it was in index order overall;
+    // a stable sort keeps that, so sort by index first when it is not.
+    if v.windows(2).any(|w| w[0].1 > w[1].1) {
+        v.sort_unstable_by_key(|e| e.1);
+    }
+    let mut buf = vec![(0u64, 0u32); v.len()];
+    let mut count = vec![0usize; 1 << DIGIT];
+    for pass in 0..passes {
+        let shift = pass * DIGIT;
+        let digit = |k: u64| (dense(k) >> shift) as usize & ((1 << DIGIT) - 1);
+        count.iter_mut().for_each(|c| *c = 0);
+        for &(k, _) in v.iter() {
+            count[digit(k)] += 1;
+        }
+        let mut sum = 0;
+        for c in count.iter_mut() {
+            let n = *c;
+            *c = sum;
+            sum += n;
+        }
+        for &e in v.iter() {
+            let d = digit(e.0);
+            buf[count[d]] = e;
+            count[d] += 1;
+        }
+        std::mem::swap(v, &mut buf);
+    }
+}
+
 /// The 13 neighbour-cell offsets after (0, 0, 0) in lexicographic order: with their mirror
 /// images they are the 26 around a cell.
 const FORWARD: [(i64, i64, i64); 13] = [
@@ -309,6 +373,23 @@ mod tests {
                     prop_assert_eq!(a.3, b.3);
                 }
             }
+        }
+
+        #[test]
+        fn cell_key_sort_matches_sort_unstable(cells in proptest::collection::vec((0u64..40, 0u64..300, 0u64..7, 0u32..5000), 0..3000),
+                                              base in 0u64..((1 << 21) - 400), shuffle in any::<bool>()) {
+            let pk = |x: u64, y: u64, z: u64| (x + base) << 42 | (y + base) << 21 | (z + base);
+            let mut v: Vec<(u64, u32)> = cells.iter().enumerate().map(|(i, &(x, y, z, _))| (pk(x, y, z), i as u32)).collect();
+            if shuffle {
+                // Indices out of order too.
+                for (e, &(_, _, _, j)) in v.iter_mut().zip(&cells) {
+                    e.1 = j;
+                }
+            }
+            let mut want = v.clone();
+            want.sort_unstable();
+            sort_cell_keys(&mut v);
+            prop_assert_eq!(v, want);
         }
 
         #[test]

@@ -205,7 +205,7 @@ fn fast_labels(points: &[Point3<f64>], tol: f64, organized: Option<Organized<'_>
             (pack(a, b, c), i as u32)
         })
         .collect();
-    order.sort_unstable();
+    primgrasp_cloud::grid::sort_cell_keys(&mut order);
     // Distinct cells: key, integer coordinates, range in `order`.
     let mut cells: Vec<Cell> = Vec::new();
     let mut s = 0;
