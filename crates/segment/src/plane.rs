@@ -106,16 +106,27 @@ pub fn ransac_plane(
             .filter(|&i| pl.signed_distance(&at(points, i)).abs() <= params.distance)
             .collect()
     };
-    let mut inliers = inliers_of(&plane);
-    if let Some((refit, _)) = Plane::fit(inliers.iter().map(|&i| at(points, i))) {
+    // The refit runs on the hypothesis's inliers straight from one pass over the candidates
+    // (the same points in the same order as collecting them first): their list is only needed
+    // when the refit is rejected.
+    let hypothesis = plane;
+    let first_inliers = candidates
+        .iter()
+        .copied()
+        .filter(|&i| hypothesis.signed_distance(&at(points, i)).abs() <= params.distance);
+    let mut count = 0;
+    let mut inliers = None;
+    let refit = Plane::fit(first_inliers.inspect(|_| count += 1).map(|i| at(points, i)));
+    if let Some((refit, _)) = refit {
         if accept(&refit.normal) || accept(&-refit.normal) {
             let again = inliers_of(&refit);
-            if again.len() >= inliers.len() / 2 {
+            if again.len() >= count / 2 {
                 plane = refit;
-                inliers = again;
+                inliers = Some(again);
             }
         }
     }
+    let inliers = inliers.unwrap_or_else(|| inliers_of(&hypothesis));
     Some(PlaneFit {
         plane,
         inliers,
