@@ -233,7 +233,7 @@ pub struct ObjectCloud {
 /// Wall time of each stage, ms.
 #[derive(Debug, Clone, Copy, Default, PartialEq)]
 pub struct Timings {
-    /// Depth cut and transform to the base frame.
+    /// Depth cut.
     pub prepare: f64,
     /// Support plane RANSAC and refit.
     pub plane: f64,
