@@ -40,7 +40,8 @@ pub struct ShapeParams {
     pub classifier: Classifier,
     /// Fits.
     pub fit: FitParams,
-    /// Radius of the normals for the cylinder hypothesis, m (default 0.015).
+    /// Radius of the normals for the cylinder hypothesis, m (default 0.015, segmentation's MLS
+    /// radius, so `pipeline::analyse_object` reuses the normals MLS computed).
     pub normal_radius: f64,
     /// Relative MSAC margin within which Δ's proposal decides (default 0.25; on `eval primitives
     /// --runs 3`: 0.15 → 96.8 %, 0.25 → 98.1 %, 0.4 → 98.0 %).
