@@ -78,10 +78,17 @@ fn bad_input_gets_one_clear_sentence_and_a_nonzero_exit() {
         "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 0\nHEIGHT 1\nPOINTS 0\nDATA ascii\n",
     )
     .unwrap();
-    fails_with(
-        &["segment", empty.to_str().unwrap()],
-        "empty.pcd: the cloud has no points",
-    );
+    // One check in the shared loader, for every command that reads a cloud.
+    let e = empty.to_str().unwrap();
+    let pose = "0,0,1,0,0,0,1";
+    for args in [
+        vec!["segment", e],
+        vec!["detect", e],
+        vec!["feasible", e, "--camera-pose", pose],
+        vec!["pick", "--cloud", e, "--camera-pose", pose],
+    ] {
+        fails_with(&args, "empty.pcd: the cloud has no points");
+    }
     let (pcd, _) = synth(&dir, &[]);
     fails_with(
         &[

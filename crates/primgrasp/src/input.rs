@@ -7,8 +7,17 @@ use primgrasp_cloud::frames::{parse_pose, Pose};
 use primgrasp_cloud::Cloud;
 use std::path::Path;
 
-/// Reads `path` (.pcd, .ply, or .png with `intrinsics`).
+/// Reads `path` (.pcd, .ply, or .png with `intrinsics`); a cloud without points is an error
+/// naming the file.
 pub fn load_cloud(path: &Path, intrinsics: Option<&str>, depth_scale: f64) -> Result<Cloud> {
+    let cloud = read_any(path, intrinsics, depth_scale)?;
+    if cloud.is_empty() {
+        bail!("{}: the cloud has no points", path.display());
+    }
+    Ok(cloud)
+}
+
+fn read_any(path: &Path, intrinsics: Option<&str>, depth_scale: f64) -> Result<Cloud> {
     let is_png = path
         .extension()
         .and_then(|e| e.to_str())

@@ -476,9 +476,6 @@ fn run_segment(a: SegmentArgs, quiet: bool) -> Result<()> {
         a.input.depth_scale,
     )?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
-    if cloud.is_empty() {
-        anyhow::bail!("{}: the cloud has no points", a.input.cloud.display());
-    }
     let pose = camera_pose(a.input.camera_pose.as_deref())?;
     let scene = segment(&cloud, pose.as_ref(), &params)
         .with_context(|| a.input.cloud.display().to_string())?;
@@ -514,9 +511,6 @@ fn run_detect(a: DetectArgs, quiet: bool) -> Result<()> {
         a.input.depth_scale,
     )?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
-    if cloud.is_empty() {
-        anyhow::bail!("{}: the cloud has no points", a.input.cloud.display());
-    }
     let pose = camera_pose(a.input.camera_pose.as_deref())?;
     let (scene, det, detect_ms) =
         primgrasp::pipeline::detect(&cloud, pose.as_ref(), &params, &shape, &gripper)
@@ -580,9 +574,6 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
             let robot = primgrasp::robotcmd::load_robot(s.robot.as_deref())?;
             let gripper = primgrasp::pipeline::load_gripper(s.robot.as_deref())?;
             let cloud = load_cloud(c, None, 0.001)?;
-            if cloud.is_empty() {
-                anyhow::bail!("{}: the cloud has no points", c.display());
-            }
             let start = resolve_start(&robot, None, "start")?;
             primgrasp::pickcmd::PickInput {
                 cloud,

@@ -205,9 +205,6 @@ pub fn run_feasible(
     let t = Instant::now();
     let cloud = load_cloud(cloud_path, intrinsics, depth_scale)?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
-    if cloud.is_empty() {
-        bail!("{}: the cloud has no points", cloud_path.display());
-    }
     let pose = camera_pose(camera)?;
     let (scene, det, detect_ms) =
         crate::pipeline::detect(&cloud, pose.as_ref(), seg, shape, &gripper)
