@@ -376,9 +376,12 @@ fn mosd_primitives_pinned() {
         // ε = 4 mm of the cap, where a free plane takes it; the Pringles can and the mug are
         // cylinders.
         ("learn44.pcd", &[B, C, C]),
-        // test31 / test38: cluster 0 joins two touching or stacked objects (segmentation's known
-        // misses), and the merged shape is a box; the other is a cylinder.
-        ("test31.pcd", &[B, C]),
+        // test31: the tin (0) is called a box as learn44's; the Pringles can standing on it (1),
+        // split off by the stack split, and the jar (2) are cylinders.
+        ("test31.pcd", &[B, C, C]),
+        // test38: cluster 0 joins the can lying on its side and the tin standing on its rim,
+        // which touch (segmentation's known miss), and the merged shape is a box; the jar is a
+        // cylinder.
         ("test38.pcd", &[B, C]),
     ];
     for (name, kinds) in want {

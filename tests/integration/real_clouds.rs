@@ -79,17 +79,15 @@ fn mug_scene_plane_matches_pcl_tutorial_and_the_mug_is_one_cluster() {
 }
 
 /// Labelled mOSD objects that no cluster matches with IoU ≥ 0.5 at the default settings, and why.
-/// Euclidean clustering joins objects that touch; these are all the cases in the eight scenes.
+/// Euclidean clustering joins objects that touch; the stack split (`primgrasp_segment::stack`)
+/// separates an object standing on another when the lower one's top shows around it (test31's
+/// Pringles can on the tin, test55's objects 6 and 12); these are the cases left in the eight
+/// scenes.
 const KNOWN_MISSES: &[(&str, u32, &str)] = &[
     (
         "test18.pcd",
         2,
         "stacked: the box stacked on it (label 3) joins its cluster",
-    ),
-    (
-        "test31.pcd",
-        4,
-        "stacked: the Pringles can stands on the tin, 68 mm above the table",
     ),
     (
         "test38.pcd",
@@ -114,17 +112,7 @@ const KNOWN_MISSES: &[(&str, u32, &str)] = &[
     (
         "test55.pcd",
         4,
-        "stacked: lies on object 5, 51 mm above the table",
-    ),
-    (
-        "test55.pcd",
-        6,
-        "stacked: lies on object 3, 37 mm above the table",
-    ),
-    (
-        "test55.pcd",
-        12,
-        "stacked: lies on object 11, 54 mm above the table",
+        "stacked: lies on object 5, 51 mm above the table; split off, it takes part of object 5's top with it",
     ),
 ];
 
@@ -169,7 +157,8 @@ fn mosd_objects_are_matched_by_clusters_with_iou_at_least_half() {
         }
     }
     assert_eq!(total, 39, "the eight scenes hold 39 labelled objects");
-    assert!(matched >= 30, "{matched} of 39 matched");
+    // 30 with the paper's clusters alone (`split_stacked: None`).
+    assert!(matched >= 33, "{matched} of 39 matched");
 }
 
 #[test]

@@ -130,6 +130,8 @@ pub struct RorMls {
     pub keep: Vec<bool>,
     /// The smoothed kept points (those MLS drops omitted); the kept points themselves without MLS.
     pub smoothed: Vec<Point3<f64>>,
+    /// The kept point (its rank among the kept points) each of `smoothed` comes from.
+    pub smoothed_from: Vec<u32>,
     /// With MLS: for each kept point, the unit normal of its MLS neighbourhood (the smallest
     /// principal axis of the unweighted covariance of the kept points within the MLS radius, as
     /// PCL's `NormalEstimation` would give at that radius), unoriented; zero where there are
@@ -167,7 +169,7 @@ pub fn ror_then_mls(
         })
         .collect();
     let Some(m) = mls else {
-        let kept = points
+        let kept: Vec<Point3<f64>> = points
             .iter()
             .zip(&keep)
             .filter(|(_, k)| **k)
@@ -175,6 +177,7 @@ pub fn ror_then_mls(
             .collect();
         return RorMls {
             keep,
+            smoothed_from: (0..kept.len() as u32).collect(),
             smoothed: kept,
             normals: Vec::new(),
         };
@@ -183,6 +186,7 @@ pub fn ror_then_mls(
     let mut hood = Neighbourhood::default();
     let mut smoothed = Vec::with_capacity(points.len());
     let mut normals = Vec::with_capacity(points.len());
+    let mut smoothed_from = Vec::with_capacity(points.len());
     for (i, p) in points.iter().enumerate() {
         if !keep[i] {
             continue;
@@ -196,12 +200,16 @@ pub fn ror_then_mls(
                 .filter(|&j| keep[j] && (m.radius >= r || (points[j] - p).norm_squared() <= m2)),
         );
         let (q, n) = hood.mls(p, m);
-        smoothed.extend(q);
+        if let Some(q) = q {
+            smoothed_from.push(normals.len() as u32);
+            smoothed.push(q);
+        }
         normals.push(n);
     }
     RorMls {
         keep,
         smoothed,
+        smoothed_from,
         normals,
     }
 }

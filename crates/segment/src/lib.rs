@@ -9,7 +9,8 @@
 //! 3. the points above the plane, inside the convex hull of its inliers, in a height band
 //!    (PCL's polygonal prism, [`hull`]);
 //! 4. Euclidean clusters ([`cluster`]);
-//! 5. per cluster: a voxel grid, radius outlier removal and MLS smoothing (order 2).
+//! 5. per cluster: a voxel grid, radius outlier removal and MLS smoothing (order 2);
+//! 6. beyond the paper: a cluster that is one object standing on another is split ([`stack`]).
 //!
 //! Without a camera pose, a gravity-aligned base frame is estimated from the plane
 //! ([`estimate_base_from_camera`]). Everything in the result is in that base frame.
@@ -34,6 +35,7 @@
 pub mod cluster;
 pub mod hull;
 pub mod plane;
+pub mod stack;
 
 use cluster::{euclidean_clusters, ClusterMethod, Organized};
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
@@ -121,6 +123,9 @@ pub struct SegmentParams {
     pub ror_min_neighbors: usize,
     /// MLS smoothing; `None` skips it.
     pub mls: Option<MlsParams>,
+    /// Splits a cluster that is one object standing on another ([`stack`], beyond the paper;
+    /// needs the MLS normals, so it is skipped without MLS); `None` keeps the paper's clusters.
+    pub split_stacked: Option<stack::StackSplit>,
 }
 
 impl Default for SegmentParams {
@@ -142,6 +147,7 @@ impl Default for SegmentParams {
             ror_radius: 0.01,
             ror_min_neighbors: 5,
             mls: Some(MlsParams::new(0.015)),
+            split_stacked: Some(stack::StackSplit::default()),
         }
     }
 }
@@ -205,7 +211,7 @@ pub struct UprightBox {
 /// One object on the table.
 #[derive(Debug, Clone)]
 pub struct ObjectCloud {
-    /// 0-based id, largest cluster first.
+    /// 0-based id, most points first.
     pub id: usize,
     /// Row-major indices into the input cloud of the cluster's points that survived outlier
     /// removal, ascending.
@@ -492,6 +498,7 @@ pub fn segment_with(
         let primgrasp_cloud::filters::RorMls {
             keep,
             smoothed: points,
+            smoothed_from,
             normals,
         } = ror_then_mls(
             &grid.centroids,
@@ -506,41 +513,86 @@ pub fn segment_with(
             .filter(|(_, k)| **k)
             .map(|(p, _)| *p)
             .collect();
-        let mut indices = Vec::with_capacity(members.len());
-        let mut raw_points = Vec::with_capacity(members.len());
-        for (m, &k) in members.iter().enumerate() {
-            let input = prism[k as usize];
-            if keep[grid.voxel_of[m] as usize] {
-                indices.push(input);
-                raw_points.push(raw[m]);
-            } else {
-                removed_outliers.push(input);
+        // Each kept voxel's object: one per cluster, or its part when the cluster is a stack.
+        let parts = match &params.split_stacked {
+            Some(sp) => {
+                stack::split_stacked(&voxels, &normals, &plane, params.cluster_tolerance, sp)
+            }
+            None => vec![(0..voxels.len() as u32).collect()],
+        };
+        let mut part_of_kept = vec![0u32; voxels.len()];
+        for (k, part) in parts.iter().enumerate() {
+            for &i in part {
+                part_of_kept[i as usize] = k as u32;
             }
         }
-        if indices.len() < params.min_cluster_size || points.len() < 3 {
-            removed_outliers.extend_from_slice(&indices);
-            continue;
+        // Grid voxel → its part, u32::MAX where outlier removal dropped it.
+        let mut part_of_voxel = vec![u32::MAX; keep.len()];
+        let mut kept = 0;
+        for (v, &k) in keep.iter().enumerate() {
+            if k {
+                part_of_voxel[v] = part_of_kept[kept];
+                kept += 1;
+            }
         }
-        // Keep indices and raw points sorted by input index.
-        let mut order: Vec<usize> = (0..indices.len()).collect();
-        order.sort_by_key(|&k| indices[k]);
-        let indices: Vec<u32> = order.iter().map(|&k| indices[k]).collect();
-        let raw_points: Vec<Point3<f64>> = order.iter().map(|&k| raw_points[k]).collect();
-        let centroid = Point3::from(
-            raw_points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / raw_points.len() as f64,
-        );
-        let bounds = upright_box(&raw_points, &plane);
-        objects.push(ObjectCloud {
-            id: objects.len(),
-            indices,
-            raw_points,
-            points,
-            voxels,
-            normals,
-            normal_radius: params.mls.map_or(0.0, |m| m.radius),
-            centroid,
-            bounds,
-        });
+        let mut indices = vec![Vec::new(); parts.len()];
+        let mut raw_points = vec![Vec::new(); parts.len()];
+        for (m, &k) in members.iter().enumerate() {
+            let input = prism[k as usize];
+            match part_of_voxel[grid.voxel_of[m] as usize] {
+                u32::MAX => removed_outliers.push(input),
+                part => {
+                    indices[part as usize].push(input);
+                    raw_points[part as usize].push(raw[m]);
+                }
+            }
+        }
+        for (k, ((part, indices), raw_points)) in
+            parts.iter().zip(indices).zip(raw_points).enumerate()
+        {
+            if indices.len() < params.min_cluster_size || part.len() < 3 {
+                removed_outliers.extend_from_slice(&indices);
+                continue;
+            }
+            let pick = |v: &[Point3<f64>]| -> Vec<Point3<f64>> {
+                part.iter().map(|&i| v[i as usize]).collect()
+            };
+            let part_normals: Vec<Vector3<f64>> = if normals.len() == voxels.len() {
+                part.iter().map(|&i| normals[i as usize]).collect()
+            } else {
+                Vec::new()
+            };
+            // Keep indices and raw points sorted by input index.
+            let mut order: Vec<usize> = (0..indices.len()).collect();
+            order.sort_by_key(|&k| indices[k]);
+            let indices: Vec<u32> = order.iter().map(|&k| indices[k]).collect();
+            let raw_points: Vec<Point3<f64>> = order.iter().map(|&k| raw_points[k]).collect();
+            let centroid = Point3::from(
+                raw_points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / raw_points.len() as f64,
+            );
+            let bounds = upright_box(&raw_points, &plane);
+            objects.push(ObjectCloud {
+                id: objects.len(),
+                indices,
+                raw_points,
+                points: points
+                    .iter()
+                    .zip(&smoothed_from)
+                    .filter(|(_, &v)| part_of_kept[v as usize] == k as u32)
+                    .map(|(p, _)| *p)
+                    .collect(),
+                voxels: pick(&voxels),
+                normals: part_normals,
+                normal_radius: params.mls.map_or(0.0, |m| m.radius),
+                centroid,
+                bounds,
+            });
+        }
+    }
+    // Largest first (a stack's parts are smaller than their cluster).
+    objects.sort_by_key(|o| std::cmp::Reverse(o.indices.len()));
+    for (id, o) in objects.iter_mut().enumerate() {
+        o.id = id;
     }
     removed_outliers.sort_unstable();
     timings.filtering = ms(t);
