@@ -366,19 +366,17 @@ fn mosd_primitives_pinned() {
     let want: &[(&str, &[PrimitiveKind])] = &[
         // Boxes subset: both boxes are boxes.
         ("learn10.pcd", &[B, B]),
-        // Cylindric subset. learn33: the bowl (0) is called a box, its wide flat rim and inside
-        // outweighing the curved side (a miss); the pot (1) and the tin, seen in two pieces
-        // split by occlusion (3, 5), are wider than Ω/2 and get pinch grasps; the mugs (2, 4),
-        // whose handles face away from the camera, are cylinders.
-        ("learn33.pcd", &[B, C, C, C, C, C]),
-        // learn44: the cookie tin (0) is called a box (a miss): the cylinder fit is right
-        // (r 0.097 m, axis vertical) but its lid, 2° off square and embossed, falls outside
-        // ε = 4 mm of the cap, where a free plane takes it; the Pringles can and the mug are
-        // cylinders.
-        ("learn44.pcd", &[B, C, C]),
-        // test31: the tin (0) is called a box as learn44's; the Pringles can standing on it (1),
-        // split off by the stack split, and the jar (2) are cylinders.
-        ("test31.pcd", &[B, C, C]),
+        // Cylindric subset. learn33: the bowl (0), the pot (1) and the tin, seen in two pieces
+        // split by occlusion (3, 5), are cylinders wider than Ω/2 and get pinch grasps; the mugs
+        // (2, 4), whose handles face away from the camera, are cylinders. The bowl and the tins
+        // are cylinders because the cylinder's caps are lid planes (`fit::lid_plane`): a square
+        // cap at the side's last inlier left their flat rim, recessed or embossed lid outside ε.
+        ("learn33.pcd", &[C, C, C, C, C, C]),
+        // learn44: the cookie tin (0, r 0.097 m), the Pringles can and the mug.
+        ("learn44.pcd", &[C, C, C]),
+        // test31: the tin (0); the Pringles can standing on it (1), split off by the stack split;
+        // the jar (2).
+        ("test31.pcd", &[C, C, C]),
         // test38: cluster 0 joins the can lying on its side and the tin standing on its rim,
         // which touch (segmentation's known miss), and the merged shape is a box; the jar is a
         // cylinder.

@@ -254,9 +254,10 @@ pub fn analyse_with_normals(
             .count();
         outward * 2 > points.len()
     });
-    // The cylinder is scored with its caps: a can shows its top or end as well as its side.
+    // The cylinder is scored with its caps, lid planes where the points show one: a can shows
+    // its top or end as well as its side.
     let cylinder = fit_cylinder(points, &nrm, Some(&Vector3::z()), &params.fit).map(|(c, _)| {
-        let (sc, _, _) = finite_cylinder_score(points, &c, params.fit.distance);
+        let (sc, _, _) = finite_cylinder_score(points, &c, params.fit.distance, true);
         (c, sc)
     });
     let min_plane = (points.len() / 20).max(10);

@@ -345,7 +345,7 @@ pub fn fit_cylinder(
             continue;
         }
         // Ranked as a finite cylinder, caps included: a wide, short can shows mostly its top.
-        let (sc, _, _) = finite_cylinder_score(&sample, &c, params.distance);
+        let (sc, _, _) = finite_cylinder_score(&sample, &c, params.distance, false);
         if best.is_none_or(|b| sc.msac < b.1) {
             best = Some((c, sc.msac));
             rs.improved(sc.inlier_ratio, 2, params);
@@ -550,6 +550,17 @@ pub fn peel_planes(
 /// The distance from `p` to the surface of the finite cylinder `c` whose axial extent is
 /// [`lo`, `hi`] (side and both caps).
 pub fn finite_cylinder_distance(c: &Cylinder, lo: f64, hi: f64, p: &Point3<f64>) -> f64 {
+    lidded_cylinder_distance(c, lo, hi, [None, None], p)
+}
+
+/// [`finite_cylinder_distance`], with either cap replaced by a lid plane where one is given.
+fn lidded_cylinder_distance(
+    c: &Cylinder,
+    lo: f64,
+    hi: f64,
+    lids: [Option<Plane>; 2],
+    p: &Point3<f64>,
+) -> f64 {
     let t = c.along(p);
     let radial = c.distance(p) + c.radius;
     let side = if t >= lo && t <= hi {
@@ -557,19 +568,26 @@ pub fn finite_cylinder_distance(c: &Cylinder, lo: f64, hi: f64, p: &Point3<f64>)
     } else {
         f64::INFINITY
     };
-    let cap = |z: f64| {
+    let cap = |z: f64, lid: Option<Plane>| {
+        let off = lid.map_or(t - z, |l| l.signed_distance(p)).abs();
         if radial <= c.radius {
-            (t - z).abs()
+            off
         } else {
-            ((t - z).powi(2) + (radial - c.radius).powi(2)).sqrt()
+            off.hypot(radial - c.radius)
         }
     };
-    side.min(cap(lo)).min(cap(hi))
+    side.min(cap(lo, lids[0])).min(cap(hi, lids[1]))
 }
 
 /// MSAC score of a cylinder with its caps: the caps sit at the extremes of the side inliers'
-/// projections onto the axis.
-pub fn finite_cylinder_score(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> (Score, f64, f64) {
+/// projections onto the axis. With `lids`, each cap is instead the plane fitted to the points
+/// inside the radius within 2ε of that extreme ([`lid_plane`]) where there is one.
+pub fn finite_cylinder_score(
+    points: &[Point3<f64>],
+    c: &Cylinder,
+    eps: f64,
+    lids: bool,
+) -> (Score, f64, f64) {
     let t: Vec<f64> = points
         .iter()
         .filter(|p| c.distance(p).abs() <= eps)
@@ -581,16 +599,45 @@ pub fn finite_cylinder_score(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> 
     let (lo, hi) = t.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
         (a.0.min(v), a.1.max(v))
     });
+    let planes = if lids {
+        [lid_plane(points, c, lo, eps), lid_plane(points, c, hi, eps)]
+    } else {
+        [None, None]
+    };
     (
         score(
             points
                 .iter()
-                .map(|p| finite_cylinder_distance(c, lo, hi, p)),
+                .map(|p| lidded_cylinder_distance(c, lo, hi, planes, p)),
             eps,
         ),
         lo,
         hi,
     )
+}
+
+/// A lid: the least-squares plane of the points inside the cylinder's radius within 2ε of `end`
+/// along the axis, refitted to those within ε of it, when at least 10 points are there, their
+/// spread across the first plane is at most ε/2 and the normal is within 10° of the axis; `None`
+/// otherwise. A real lid is not a cap at the side's last inlier: a can's lid is recessed
+/// a few millimetres below its rim, an embossed tin's sits a degree or two off square to the
+/// axis fitted to its side, and either puts a wide lid's far half outside ε of a square cap.
+pub fn lid_plane(points: &[Point3<f64>], c: &Cylinder, end: f64, eps: f64) -> Option<Plane> {
+    let near = points
+        .iter()
+        .filter(|p| c.distance(p) <= 0.0 && (c.along(p) - end).abs() <= 2.0 * eps);
+    if near.clone().count() < 10 {
+        return None;
+    }
+    let (plane, e) = Plane::fit(near.clone())?;
+    // Flat: the points' spread across their plane is within ε/2 (a lid, not a rounded top).
+    if e.values[0].max(0.0).sqrt() > 0.5 * eps {
+        return None;
+    }
+    // Refitted to the points within ε of it, leaving out the side's and the rim's.
+    let plane =
+        Plane::fit(near.filter(|p| plane.signed_distance(p).abs() <= eps)).map_or(plane, |f| f.0);
+    (plane.normal.dot(&c.axis).abs() >= 10f64.to_radians().cos()).then_some(plane)
 }
 
 /// MSAC score of a plane decomposition: each point's distance to its nearest plane.
@@ -687,5 +734,85 @@ mod tests {
         assert_eq!(planes.len(), 3);
         let sc = planes_score(&pts, &planes, 0.004);
         assert!(sc.inlier_ratio > 0.99);
+    }
+
+    /// A cookie tin as learn44's: r 0.1 m, its side to a 3 mm rim at 0.07 m, the lid recessed
+    /// 5 mm below the rim and tilted `tilt_deg` about y; the half toward −x, noise 1 mm.
+    fn tin(tilt_deg: f64, rng: &mut Pcg64) -> Vec<Point3<f64>> {
+        let r = 0.1;
+        let mut pts = Vec::new();
+        for k in 0..=80 {
+            let a = std::f64::consts::FRAC_PI_2 + std::f64::consts::PI * k as f64 / 80.0;
+            for i in 0..=14 {
+                let z = 0.07 * i as f64 / 14.0;
+                let rr = r + noisy(rng, 0.001);
+                pts.push(Point3::new(rr * a.cos(), rr * a.sin(), z));
+            }
+        }
+        let slope = tilt_deg.to_radians().tan();
+        for i in -25..=25 {
+            for j in -25..=25 {
+                let (x, y) = (i as f64 * 0.004, j as f64 * 0.004);
+                let rad = x.hypot(y);
+                if rad > r {
+                    continue;
+                }
+                let z = if rad > r - 0.003 {
+                    0.07
+                } else {
+                    0.065 + slope * x
+                };
+                pts.push(Point3::new(x, y, z + noisy(rng, 0.001)));
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn a_recessed_or_tilted_lid_is_the_cylinder_s_cap() {
+        let mut rng = Pcg64::seed_from_u64(5);
+        let c = Cylinder {
+            point: Point3::origin(),
+            axis: Vector3::z(),
+            radius: 0.1,
+        };
+        for tilt in [0.0, 2.0] {
+            let pts = tin(tilt, &mut rng);
+            let (square, _, hi) = finite_cylinder_score(&pts, &c, 0.004, false);
+            let (lidded, _, _) = finite_cylinder_score(&pts, &c, 0.004, true);
+            // The square cap sits on the rim, 5 mm above most of the lid.
+            assert!((hi - 0.07).abs() < 0.004, "rim at {hi}");
+            assert!(square.inlier_ratio < 0.5, "{tilt}°: {square:?}");
+            assert!(lidded.inlier_ratio > 0.95, "{tilt}°: {lidded:?}");
+            let lid = lid_plane(&pts, &c, hi, 0.004).unwrap();
+            let want = Vector3::new(-tilt.to_radians().sin(), 0.0, tilt.to_radians().cos());
+            let off = lid.normal.dot(&want).abs().min(1.0).acos().to_degrees();
+            assert!(
+                off < 1.0,
+                "{tilt}°: lid normal {} is {off:.2}° off",
+                lid.normal.transpose()
+            );
+        }
+    }
+
+    #[test]
+    fn a_rounded_top_gets_no_lid() {
+        // The top of a ball (r 4 cm) above a cylinder through its equator: the points near the
+        // side's upper end are curved, not flat, and keep the square cap.
+        let mut rng = Pcg64::seed_from_u64(6);
+        let c = Cylinder {
+            point: Point3::origin(),
+            axis: Vector3::z(),
+            radius: 0.04,
+        };
+        let mut pts = Vec::new();
+        for k in 0..4000 {
+            let z = rng.random_range(-0.04..0.04f64);
+            let a = k as f64 * 2.399;
+            let rr = (0.04f64 * 0.04 - z * z).sqrt() + noisy(&mut rng, 0.001);
+            pts.push(Point3::new(rr * a.cos(), rr * a.sin(), z));
+        }
+        let (_, _, hi) = finite_cylinder_score(&pts, &c, 0.004, false);
+        assert!(lid_plane(&pts, &c, hi, 0.004).is_none());
     }
 }
