@@ -155,3 +155,29 @@ fn every_scene_file_renders_and_segments_to_its_object_count() {
     }
     assert!(n >= 1, "scenes/ holds scene files");
 }
+
+/// The splits beyond the paper are on by default and each has a switch back to the paper's
+/// clusters: test31's can on the tin (`--no-split-stacked`, segment and detect) and test38's can
+/// against the tin (`--no-split-touching`, detect).
+#[test]
+fn the_split_switches_restore_the_paper_s_clusters() {
+    let (Some(t31), Some(t38)) = (
+        crate::common::shared_cloud("test31.pcd"),
+        crate::common::shared_cloud("test38.pcd"),
+    ) else {
+        return;
+    };
+    let count = |args: &[&str], cloud: &std::path::Path| {
+        let j = run_json(bin().args(args).arg(cloud).arg("--json"));
+        j["objects"].as_array().unwrap().len()
+    };
+    assert_eq!(count(&["segment"], &t31), 3);
+    assert_eq!(count(&["segment", "--no-split-stacked"], &t31), 2);
+    assert_eq!(
+        count(&["detect", "--no-split-stacked", "--no-split-touching"], &t31),
+        2
+    );
+    assert_eq!(count(&["detect"], &t38), 3);
+    assert_eq!(count(&["detect", "--no-split-touching"], &t38), 2);
+    assert_eq!(count(&["segment"], &t38), 2);
+}

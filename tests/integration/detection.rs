@@ -377,10 +377,10 @@ fn mosd_primitives_pinned() {
         // test31: the tin (0); the Pringles can standing on it (1), split off by the stack split;
         // the jar (2).
         ("test31.pcd", &[C, C, C]),
-        // test38: cluster 0 joins the can lying on its side and the tin standing on its rim,
-        // which touch (segmentation's known miss), and the merged shape is a box; the jar is a
-        // cylinder.
-        ("test38.pcd", &[B, C]),
+        // test38: the tin standing on its rim (0) and the can lying in front of it (2) touch and
+        // are one cluster; no one model explains it (best inlier ratio 0.66), a cylinder and
+        // another cylinder do, so detection splits it (`primgrasp_shape::split`); the jar (1).
+        ("test38.pcd", &[C, C, C]),
     ];
     for (name, kinds) in want {
         let Some(p) = shared_cloud(name) else { return };
@@ -400,4 +400,77 @@ fn mosd_primitives_pinned() {
         let want: Vec<Option<PrimitiveKind>> = kinds.iter().map(|k| Some(*k)).collect();
         assert_eq!(got, want, "{name}");
     }
+}
+
+/// test38's can lying against the tin standing on its rim: one cluster, two objects after
+/// detection's split, each matching its mOSD label with IoU ≥ 0.75 and each a lateral cylinder
+/// (axes within 15° of horizontal), the tin's radius above the can's.
+#[test]
+fn touching_objects_in_test38_are_split_into_their_labels() {
+    let Some(p) = shared_cloud("test38.pcd") else {
+        return;
+    };
+    let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
+    let labels = c.label.clone().unwrap();
+    let (scene, det, _) = detect(
+        &c,
+        None,
+        &SegmentParams::default(),
+        &ShapeParams::default(),
+        &Gripper::MICO,
+    )
+    .unwrap();
+    let iou = |o: &primgrasp_segment::ObjectCloud, l: u32| {
+        let truth = labels.iter().filter(|&&x| x / 10 == l).count();
+        let inter = o
+            .indices
+            .iter()
+            .filter(|&&i| labels[i as usize] / 10 == l)
+            .count();
+        inter as f64 / (o.indices.len() + truth - inter) as f64
+    };
+    let mut radii = Vec::new();
+    for l in [2, 3] {
+        let (k, best) = scene
+            .objects
+            .iter()
+            .enumerate()
+            .map(|(k, o)| (k, iou(o, l)))
+            .max_by(|a, b| a.1.total_cmp(&b.1))
+            .unwrap();
+        assert!(best >= 0.75, "label {l}: best IoU {best:.2}");
+        let (s, _) = det[k].as_ref().unwrap();
+        let primgrasp_shape::classify::Primitive::Cylinder {
+            cylinder, upright, ..
+        } = &s.primitive
+        else {
+            panic!("label {l}: {:?}", s.kind)
+        };
+        assert!(
+            !upright && cylinder.axis.z.abs() < 15f64.to_radians().sin(),
+            "label {l}: axis {}",
+            cylinder.axis
+        );
+        radii.push(cylinder.radius);
+    }
+    // Label 2 is the can (about 0.11 m high), label 3 the tin (about 0.2 m).
+    assert!(
+        radii[0] < radii[1],
+        "can r {} vs tin r {}",
+        radii[0],
+        radii[1]
+    );
+    // Without the split, the paper's pipeline keeps them one object.
+    let (scene, _, _) = detect(
+        &c,
+        None,
+        &SegmentParams::default(),
+        &ShapeParams {
+            split_touching: None,
+            ..ShapeParams::default()
+        },
+        &Gripper::MICO,
+    )
+    .unwrap();
+    assert_eq!(scene.objects.len(), 2);
 }

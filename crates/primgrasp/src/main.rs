@@ -244,6 +244,10 @@ struct SegParamArgs {
     /// RANSAC seed [default: 12345, PCL's].
     #[arg(long)]
     seed: Option<u64>,
+    /// Keep a cluster that is one object standing on another whole, as the paper's Euclidean
+    /// clustering does (by default it is split at the lower object's top).
+    #[arg(long)]
+    no_split_stacked: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -281,6 +285,9 @@ impl SegParamArgs {
         }
         if let (Some(o), Some(m)) = (self.mls_order, p.mls.as_mut()) {
             m.order = o;
+        }
+        if self.no_split_stacked {
+            p.split_stacked = None;
         }
         Ok(p)
     }
@@ -328,6 +335,10 @@ struct ShapeArgs {
     /// Robot folder with robot.toml ([gripper]); default robots/mico, else the built-in MICO figures.
     #[arg(long)]
     robot: Option<PathBuf>,
+    /// Keep an object that no one primitive explains whole (by default, two touching objects
+    /// that a cylinder and another primitive explain are split).
+    #[arg(long)]
+    no_split_touching: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -345,6 +356,8 @@ impl ShapeArgs {
                 ClassifierArg::Paper => primgrasp_shape::classify::Classifier::Paper,
                 ClassifierArg::FitQuality => primgrasp_shape::classify::Classifier::FitQuality,
             },
+            split_touching: (!self.no_split_touching)
+                .then(primgrasp_shape::split::TouchSplit::default),
             ..Default::default()
         }
     }

@@ -50,19 +50,109 @@ pub fn detect_with(
     shape: &ShapeParams,
     gripper: &Gripper,
 ) -> Result<(TableScene, Vec<Detection>, f64), primgrasp_segment::SegmentError> {
-    let scene = segment_with(ws, cloud, base_from_camera, seg)?;
+    let mut scene = segment_with(ws, cloud, base_from_camera, seg)?;
     let t = Instant::now();
     let camera = nalgebra::Point3::from(scene.base_from_camera.translation.vector);
-    let det: Vec<Detection> = scene
-        .objects
-        .iter()
-        .map(|o| {
-            let s = analyse_object(o, &camera, shape)?;
+    let mut analysed: Vec<(ObjectCloud, Result<Shape, Unclassifiable>)> = Vec::new();
+    for o in std::mem::take(&mut scene.objects) {
+        let s = analyse_object(&o, &camera, shape);
+        match (&s, &shape.split_touching) {
+            (Ok(whole), Some(sp)) => {
+                match split_touching(&o, whole, &camera, &scene.plane, shape, sp) {
+                    Some(parts) => analysed.extend(parts.into_iter().map(|p| {
+                        let s = analyse_object(&p, &camera, shape);
+                        (p, s)
+                    })),
+                    None => analysed.push((o, s)),
+                }
+            }
+            _ => analysed.push((o, s)),
+        }
+    }
+    // Most points first, as segmentation orders them.
+    analysed.sort_by_key(|(o, _)| std::cmp::Reverse(o.indices.len()));
+    let mut det = Vec::with_capacity(analysed.len());
+    for (id, (mut o, s)) in analysed.into_iter().enumerate() {
+        o.id = id;
+        scene.objects.push(o);
+        det.push(s.map(|s| {
             let g = primgrasp_grasp::grasps(&s, gripper);
-            Ok((s, g))
+            (s, g)
+        }));
+    }
+    Ok((scene, det, t.elapsed().as_secs_f64() * 1e3))
+}
+
+/// The two touching objects an object is, when one model explains it badly and a cylinder and
+/// another model explain it ([`primgrasp_shape::split`]): its voxels split, and its smoothed and
+/// raw points given to the part of their nearest voxel.
+fn split_touching(
+    o: &ObjectCloud,
+    whole: &Shape,
+    camera: &nalgebra::Point3<f64>,
+    table: &primgrasp_cloud::geom::Plane,
+    shape: &ShapeParams,
+    sp: &primgrasp_shape::split::TouchSplit,
+) -> Option<Vec<ObjectCloud>> {
+    use nalgebra::{Point3, Vector3};
+    let single = whole
+        .scores
+        .iter()
+        .flatten()
+        .map(|s| s.inlier_ratio)
+        .fold(0.0, f64::max);
+    if single >= sp.max_single || o.normals.len() != o.voxels.len() {
+        return None;
+    }
+    let normals: Vec<Vector3<f64>> = o
+        .normals
+        .iter()
+        .zip(&o.voxels)
+        .map(|(n, p)| if n.dot(&(camera - p)) < 0.0 { -n } else { *n })
+        .collect();
+    let parts =
+        primgrasp_shape::split::split_touching(&o.voxels, &normals, single, &shape.fit, sp)?;
+    let mut part_of = vec![0u8; o.voxels.len()];
+    for &k in &parts[1] {
+        part_of[k as usize] = 1;
+    }
+    let tree = primgrasp_cloud::kdtree::KdTree::new(&o.voxels);
+    let mut nn = Vec::new();
+    let mut nearest = |p: &Point3<f64>| {
+        tree.nearest_n(p, 1, &mut nn);
+        nn.first().map_or(0, |&(k, _)| part_of[k])
+    };
+    let smoothed: Vec<u8> = o.points.iter().map(&mut nearest).collect();
+    let raw: Vec<u8> = o.raw_points.iter().map(&mut nearest).collect();
+    let out: Vec<ObjectCloud> = (0..2u8)
+        .map(|k| {
+            let voxel_idx: Vec<usize> = (0..o.voxels.len()).filter(|&v| part_of[v] == k).collect();
+            let raw_idx: Vec<usize> = (0..raw.len()).filter(|&i| raw[i] == k).collect();
+            let raw_points: Vec<Point3<f64>> = raw_idx.iter().map(|&i| o.raw_points[i]).collect();
+            let centroid = Point3::from(
+                raw_points.iter().map(|p| p.coords).sum::<Vector3<f64>>()
+                    / raw_points.len().max(1) as f64,
+            );
+            ObjectCloud {
+                id: o.id,
+                indices: raw_idx.iter().map(|&i| o.indices[i]).collect(),
+                bounds: primgrasp_segment::upright_box(&raw_points, table),
+                raw_points,
+                points: o
+                    .points
+                    .iter()
+                    .zip(&smoothed)
+                    .filter(|(_, &s)| s == k)
+                    .map(|(p, _)| *p)
+                    .collect(),
+                voxels: voxel_idx.iter().map(|&v| o.voxels[v]).collect(),
+                normals: voxel_idx.iter().map(|&v| o.normals[v]).collect(),
+                normal_radius: o.normal_radius,
+                centroid,
+            }
         })
         .collect();
-    Ok((scene, det, t.elapsed().as_secs_f64() * 1e3))
+    out.iter().all(|p| !p.raw_points.is_empty()).then_some(out)
 }
 
 /// [`detect`] on a synthetic scan, in its known base frame, with the default parameters.

@@ -60,6 +60,10 @@ pub struct ShapeParams {
     /// error ≤ 2.5 % at 400), their neighbourhoods drawn from all points; 0 evaluates every
     /// point, as the paper (default 400).
     pub delta_sample: usize,
+    /// Splits an object that no one model explains but a cylinder and another model do: two
+    /// touching objects ([`crate::split`], beyond the paper; applied by the pipeline's
+    /// detection); `None` keeps every segmented object whole.
+    pub split_touching: Option<crate::split::TouchSplit>,
 }
 
 impl Default for ShapeParams {
@@ -82,6 +86,7 @@ impl Default for ShapeParams {
             protrusion_min_fraction: 0.04,
             min_points: 30,
             delta_sample: 400,
+            split_touching: Some(crate::split::TouchSplit::default()),
         }
     }
 }

@@ -599,21 +599,58 @@ pub fn finite_cylinder_score(
     let (lo, hi) = t.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
         (a.0.min(v), a.1.max(v))
     });
-    let planes = if lids {
-        [lid_plane(points, c, lo, eps), lid_plane(points, c, hi, eps)]
-    } else {
-        [None, None]
-    };
+    let caps = Caps::new(points, c, lo, hi, eps, lids);
     (
-        score(
-            points
-                .iter()
-                .map(|p| lidded_cylinder_distance(c, lo, hi, planes, p)),
-            eps,
-        ),
+        score(points.iter().map(|p| caps.distance(c, p)), eps),
         lo,
         hi,
     )
+}
+
+/// A finite cylinder's caps: its axial extent and the lid planes where there are lids.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Caps {
+    /// Lower end along the axis.
+    pub lo: f64,
+    /// Upper end along the axis.
+    pub hi: f64,
+    /// The lid planes at `lo` and `hi` ([`lid_plane`]), where found.
+    pub lids: [Option<Plane>; 2],
+}
+
+impl Caps {
+    /// The caps at [`lo`, `hi`], with lid planes searched for when `lids`.
+    pub fn new(
+        points: &[Point3<f64>],
+        c: &Cylinder,
+        lo: f64,
+        hi: f64,
+        eps: f64,
+        lids: bool,
+    ) -> Self {
+        let lids = if lids {
+            [lid_plane(points, c, lo, eps), lid_plane(points, c, hi, eps)]
+        } else {
+            [None, None]
+        };
+        Self { lo, hi, lids }
+    }
+    /// The caps at the extremes of `c`'s side inliers (within `eps`), with lids; `None` without
+    /// side inliers.
+    pub fn of_side(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> Option<Self> {
+        let (lo, hi) = points
+            .iter()
+            .filter(|p| c.distance(p).abs() <= eps)
+            .map(|p| c.along(p))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+                (a.0.min(v), a.1.max(v))
+            });
+        (lo <= hi).then(|| Self::new(points, c, lo, hi, eps, true))
+    }
+    /// The distance of `p` from the surface of `c` closed by these caps.
+    pub fn distance(&self, c: &Cylinder, p: &Point3<f64>) -> f64 {
+        lidded_cylinder_distance(c, self.lo, self.hi, self.lids, p)
+    }
 }
 
 /// A lid: the least-squares plane of the points inside the cylinder's radius within 2ε of `end`

@@ -3,4 +3,5 @@
 
 pub mod classify;
 pub mod fit;
+pub mod split;
 pub mod variation;
