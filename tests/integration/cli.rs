@@ -174,7 +174,10 @@ fn the_split_switches_restore_the_paper_s_clusters() {
     assert_eq!(count(&["segment"], &t31), 3);
     assert_eq!(count(&["segment", "--no-split-stacked"], &t31), 2);
     assert_eq!(
-        count(&["detect", "--no-split-stacked", "--no-split-touching"], &t31),
+        count(
+            &["detect", "--no-split-stacked", "--no-split-touching"],
+            &t31
+        ),
         2
     );
     assert_eq!(count(&["detect"], &t38), 3);

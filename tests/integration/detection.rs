@@ -366,6 +366,9 @@ fn mosd_primitives_pinned() {
     let want: &[(&str, &[PrimitiveKind])] = &[
         // Boxes subset: both boxes are boxes.
         ("learn10.pcd", &[B, B]),
+        // Stacked-boxes subset: the box standing on the flat box, split off by the stack split,
+        // and the flat box are boxes.
+        ("test18.pcd", &[B, B]),
         // Cylindric subset. learn33: the bowl (0), the pot (1) and the tin, seen in two pieces
         // split by occlusion (3, 5), are cylinders wider than Ω/2 and get pinch grasps; the mugs
         // (2, 4), whose handles face away from the camera, are cylinders. The bowl and the tins

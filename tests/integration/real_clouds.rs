@@ -80,34 +80,24 @@ fn mug_scene_plane_matches_pcl_tutorial_and_the_mug_is_one_cluster() {
 
 /// Labelled mOSD objects that no cluster matches with IoU ≥ 0.5 at the default settings, and why.
 /// Euclidean clustering joins objects that touch; the stack split (`primgrasp_segment::stack`)
-/// separates an object standing on another when the lower one's top shows around it (test31's
-/// Pringles can on the tin, test55's objects 6 and 12); these are the cases left in the eight
-/// scenes.
+/// separates an object standing on another when the lower one's top shows around it (test18's
+/// boxes, test31's Pringles can on the tin, test45's container on the flat box and small box on
+/// the tin, test55's objects 6 and 12); these are the cases left in the eight scenes.
 const KNOWN_MISSES: &[(&str, u32, &str)] = &[
-    (
-        "test18.pcd",
-        2,
-        "stacked: the box stacked on it (label 3) joins its cluster",
-    ),
     (
         "test38.pcd",
         2,
-        "touching: the jar touches the tin standing on its rim (label 3)",
+        "touching: the can lying on its side touches the tin standing on its rim (label 3); detection's split separates them, segmentation does not",
     ),
     (
         "test45.pcd",
         2,
-        "stacked: the white container (label 4) stands on this flat box",
+        "touching: the flat box touches the cereal box (label 5); the container standing on it (label 4) is split off",
     ),
     (
-        "test45.pcd",
-        4,
-        "stacked: stands on the flat box (label 2), 45 mm above the table",
-    ),
-    (
-        "test45.pcd",
-        8,
-        "stacked: the small box lies on the tin (label 7), 67 mm above the table",
+        "test55.pcd",
+        5,
+        "stacked and touching: the stack split cuts it where object 4 lies on it (IoU 0.48)",
     ),
     (
         "test55.pcd",
@@ -158,7 +148,7 @@ fn mosd_objects_are_matched_by_clusters_with_iou_at_least_half() {
     }
     assert_eq!(total, 39, "the eight scenes hold 39 labelled objects");
     // 30 with the paper's clusters alone (`split_stacked: None`).
-    assert!(matched >= 33, "{matched} of 39 matched");
+    assert!(matched >= 35, "{matched} of 39 matched");
 }
 
 #[test]

@@ -6,9 +6,11 @@
 //! and the cluster falls apart (at the same clustering tolerance) into a part lying wholly above
 //! h that rises at least `min_rise` above it (the upper object) and the rest (the lower object's
 //! sides, its top, and anything else standing on the table beside it). A split is made only
-//! then, and only when both parts hold at least `min_fraction` of the cluster, so a bowl's or a
-//! mug's inside (whose walls cross h), a pot's knob (too small) or an embossed lid (too low) are
-//! never split off. The parts are searched again, for stacks of three.
+//! then, only when both parts hold at least `min_fraction` of the cluster, and only when the
+//! lower object stands `min_rise` tall and shows a side below the patch. So a mug's inside
+//! (whose walls cross h), a bowl's inside bottom (its walls all above it, nothing below it), a
+//! pot's knob (too small) or an embossed lid (too low) are never split off. The parts are
+//! searched again, for stacks of three.
 //!
 //! On the mOSD scenes this separates the Pringles can standing on the tin in `test31`
 //! (`tests/integration/detection.rs`); stacks whose upper object is flush with the lower one's
@@ -21,7 +23,9 @@ use primgrasp_cloud::geom::Plane;
 /// Parameters of the stacked-object split.
 #[derive(Debug, Clone, Copy, PartialEq)]
 pub struct StackSplit {
-    /// A point faces up when its normal is within this of the table normal, degrees (default 15).
+    /// A point faces up when its normal is within this of the table normal, degrees (default 45:
+    /// MLS's 15 mm normals bend within 15 mm of an edge, so the voxels of a narrow ledge are not
+    /// level to 15°; mOSD objects matched with IoU ≥ 0.5 at 15°, 35° and 45°: 33, 34, 35 of 39).
     pub up_deg: f64,
     /// Half thickness of the support patch about its height, m (default 0.006: the Kinect's
     /// depth step at 1 m is ~3 mm, and the voxels are 5 mm).
@@ -37,7 +41,7 @@ pub struct StackSplit {
 impl Default for StackSplit {
     fn default() -> Self {
         Self {
-            up_deg: 15.0,
+            up_deg: 45.0,
             band: 0.006,
             min_rise: 0.02,
             min_fraction: 0.1,
@@ -120,7 +124,10 @@ fn split_once(
             continue;
         }
         let h = sum / count as f64;
-        if height.iter().filter(|&&z| z >= h + params.min_rise).count() < need {
+        // The lower object stands at least `min_rise` tall, and something rises above it.
+        if h < params.min_rise
+            || height.iter().filter(|&&z| z >= h + params.min_rise).count() < need
+        {
             continue;
         }
         let rest: Vec<usize> = (0..n)
@@ -151,7 +158,12 @@ fn split_once(
             continue;
         }
         let lower: Vec<u32> = (0..n).filter(|&k| !in_upper[k]).map(|k| part[k]).collect();
-        if lower.len() < need {
+        // The lower object shows below its top (a side), not only the patch: a bowl's inside
+        // bottom, with the walls all above it, is no lower object.
+        let below = (0..n)
+            .filter(|&k| !in_upper[k] && height[k] < h - 2.0 * params.band)
+            .count();
+        if lower.len() < need || below < min_patch {
             continue;
         }
         let mut parts = vec![lower];

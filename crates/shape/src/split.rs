@@ -6,6 +6,7 @@
 //! a cluster, a cylinder is fitted to it (RANSAC + LM, caps as lids); the points it does not
 //! explain are clustered, and the largest such cluster becomes a second object when:
 //! - it and the rest each hold at least `min_part` of the points;
+//! - the first cylinder explains the rest better than three planes do, by `min_margin`;
 //! - a cylinder or a set of planes explains at least `min_explained` of it, and the first
 //!   cylinder as much of the rest;
 //! - each cylinder is seen from outside: most of its side inliers' normals point away from its
@@ -29,6 +30,9 @@ pub struct TouchSplit {
     pub min_explained: f64,
     /// Connectivity of the unexplained points, m (default 0.0125, the clustering tolerance).
     pub tolerance: f64,
+    /// The first cylinder must explain its part by this much more than three planes do
+    /// (default 0.1), so that no box is cut along a face a wide cylinder fits.
+    pub min_margin: f64,
 }
 
 impl Default for TouchSplit {
@@ -38,6 +42,7 @@ impl Default for TouchSplit {
             min_part: 0.2,
             min_explained: 0.85,
             tolerance: 0.0125,
+            min_margin: 0.1,
         }
     }
 }
@@ -84,6 +89,11 @@ pub fn split_touching(
     if explained_a < params.min_explained || !from_outside(points, normals, &part_a, &a, eps) {
         return None;
     }
+    // The first part is a cylinder, not a box whose faces a wide cylinder happens to fit.
+    let pts_a: Vec<Point3<f64>> = part_a.iter().map(|&k| points[k as usize]).collect();
+    if planes_ratio(&pts_a, fit) + params.min_margin > explained_a {
+        return None;
+    }
     let pts_b: Vec<Point3<f64>> = b.iter().map(|&k| points[k as usize]).collect();
     let nrm_b: Vec<Vector3<f64>> = b.iter().map(|&k| normals[k as usize]).collect();
     let idx_b: Vec<u32> = (0..b.len() as u32).collect();
@@ -96,10 +106,18 @@ pub fn split_touching(
             / b.len() as f64;
         from_outside(&pts_b, &nrm_b, &idx_b, &c, eps).then_some(r)
     });
-    let planes = peel_planes(&pts_b, 0.1, (b.len() / 20).max(10), 3, fit);
-    let planes_b = (!planes.is_empty()).then(|| planes_score(&pts_b, &planes, eps).inlier_ratio);
-    let explained_b = cyl_b.unwrap_or(0.0).max(planes_b.unwrap_or(0.0));
+    let explained_b = cyl_b.unwrap_or(0.0).max(planes_ratio(&pts_b, fit));
     (explained_b >= params.min_explained).then_some([part_a, b])
+}
+
+/// The fraction of `points` that up to three peeled planes explain (the box model's).
+fn planes_ratio(points: &[Point3<f64>], fit: &FitParams) -> f64 {
+    let planes = peel_planes(points, 0.1, (points.len() / 20).max(10), 3, fit);
+    if planes.is_empty() {
+        0.0
+    } else {
+        planes_score(points, &planes, fit.distance).inlier_ratio
+    }
 }
 
 /// Most of the side inliers of `c` among `idx` have normals pointing away from its axis.
@@ -227,5 +245,37 @@ mod tests {
             run(&can, 0.5).is_none(),
             "one cylinder leaves nothing to split off"
         );
+    }
+
+    #[test]
+    fn a_box_is_not_cut_along_a_face() {
+        // The top and two side faces of a 12 × 8 × 6 cm box, outward normals, 4 mm grid; even
+        // told that one model explains it badly, no split: three planes explain any cylinder's
+        // part as well.
+        let mut v = Vec::new();
+        let (a, b, c) = (0.12, 0.08, 0.06);
+        let steps = |l: f64| (0..=(l / 0.004) as usize).map(move |i| i as f64 * 0.004);
+        for x in steps(a) {
+            for y in steps(b) {
+                v.push((Point3::new(x, y, c), Vector3::z()));
+            }
+            for z in steps(c) {
+                v.push((Point3::new(x, 0.0, z), -Vector3::y()));
+            }
+        }
+        for y in steps(b) {
+            for z in steps(c) {
+                v.push((Point3::new(0.0, y, z), -Vector3::x()));
+            }
+        }
+        assert!(run(&v, 0.6).is_none());
+        // Without the planes' test the box would be cut.
+        let p: Vec<Point3<f64>> = v.iter().map(|x| x.0).collect();
+        let n: Vec<Vector3<f64>> = v.iter().map(|x| x.1).collect();
+        let loose = TouchSplit {
+            min_margin: -1.0,
+            ..TouchSplit::default()
+        };
+        assert!(split_touching(&p, &n, 0.6, &FitParams::default(), &loose).is_some());
     }
 }
