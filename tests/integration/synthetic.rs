@@ -9,6 +9,11 @@ use primgrasp_synth::{render, ObjectSpec, Scan, SceneSpec};
 /// most of its labelled points) has its centroid within 1.5 cm of the visible-surface centroid;
 /// no table or floor point in any object.
 fn check(scan: &Scan, scene: &TableScene, what: &str) {
+    check_with(scan, scene, what, 0.99)
+}
+
+/// [`check`], with clusters of at least `min_purity`.
+fn check_with(scan: &Scan, scene: &TableScene, what: &str, min_purity: f64) {
     let labels = scan.cloud.label.as_ref().unwrap();
     assert_eq!(
         scene.objects.len(),
@@ -45,7 +50,7 @@ fn check(scan: &Scan, scene: &TableScene, what: &str) {
             .count() as f64
             / owner.indices.len() as f64;
         assert!(
-            purity > 0.99,
+            purity > min_purity,
             "{what}: {} {} cluster purity {purity:.3}",
             t.kind,
             t.id
@@ -117,10 +122,12 @@ fn objects_near_and_far_and_lying() {
         objects: vec![
             ObjectSpec::Sphere {
                 position: [0.25, 0.25],
+                elevation: 0.0,
                 radius: 0.03,
             },
             ObjectSpec::Cylinder {
                 position: [0.75, -0.25],
+                elevation: 0.0,
                 radius: 0.04,
                 height: 0.2,
                 lying: false,
@@ -128,6 +135,7 @@ fn objects_near_and_far_and_lying() {
             },
             ObjectSpec::Cylinder {
                 position: [0.6, 0.3],
+                elevation: 0.0,
                 radius: 0.035,
                 height: 0.15,
                 lying: true,
@@ -135,11 +143,13 @@ fn objects_near_and_far_and_lying() {
             },
             ObjectSpec::Box {
                 position: [0.3, -0.3],
+                elevation: 0.0,
                 size: [0.1, 0.07, 0.05],
                 yaw_deg: 45.0,
             },
             ObjectSpec::Mug {
                 position: [0.55, 0.0],
+                elevation: 0.0,
                 radius: 0.04,
                 height: 0.1,
                 handle: true,
@@ -179,6 +189,7 @@ fn ycb_meshes_from_shared_segment_as_single_objects() {
     {
         spec.objects.push(ObjectSpec::Mesh {
             position: [0.35 + 0.12 * (i % 2) as f64, -0.3 + 0.2 * i as f64],
+            elevation: 0.0,
             path: m.join(name).join("textured.obj"),
             scale: 1.0,
             yaw_deg: 30.0 * i as f64,
@@ -286,4 +297,67 @@ fn an_empty_table_is_no_objects_and_a_tilted_plane_is_no_plane() {
             * scan.base_from_camera;
     let e = segment(&scan.cloud, Some(&tilted), &SegmentParams::default()).unwrap_err();
     assert!(e.to_string().contains("tilted more than 15°"), "{e}");
+}
+
+/// `scenes/stacked.toml`: a can on a flat box and a can on a tin, each pair one Euclidean
+/// cluster. The stack split gives the four objects (purity > 0.97, centroids within 1.5 cm), over
+/// seeds; detection fits each can standing upright with its true radius (3 mm)
+/// and calls the flat box a box; without the split there are two objects.
+#[test]
+fn stacked_objects_are_split_at_the_lower_one_s_top() {
+    use primgrasp_shape::classify::Primitive;
+    let path = std::path::Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/stacked.toml");
+    let spec = SceneSpec::read(&path).unwrap();
+    for seed in 0..3 {
+        let scan = render(&spec, seed).unwrap();
+        let scene = segment(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &SegmentParams::default(),
+        )
+        .unwrap();
+        // The split is made on 5 mm voxels: a few of the lower object's points at the junction
+        // go with the upper one.
+        check_with(&scan, &scene, &format!("stacked seed {seed}"), 0.97);
+        let (scene, det, _) =
+            primgrasp::pipeline::detect_scan(&scan, &primgrasp_grasp::Gripper::MICO).unwrap();
+        let labels = scan.cloud.label.as_ref().unwrap();
+        for t in &scan.truth.objects {
+            let k = (0..scene.objects.len())
+                .max_by_key(|&k| {
+                    scene.objects[k]
+                        .indices
+                        .iter()
+                        .filter(|&&i| labels[i as usize] == t.label)
+                        .count()
+                })
+                .unwrap();
+            let (s, _) = det[k].as_ref().unwrap();
+            match (t.primitive.as_str(), &s.primitive) {
+                ("box", Primitive::Box { .. }) => {}
+                (
+                    "cylinder",
+                    Primitive::Cylinder {
+                        cylinder, upright, ..
+                    },
+                ) => {
+                    let r = t.radius.unwrap();
+                    assert!(*upright, "seed {seed}: object {} not upright", t.id);
+                    assert!(
+                        (cylinder.radius - r).abs() < 0.003,
+                        "seed {seed}: object {} radius {} vs {r}",
+                        t.id,
+                        cylinder.radius
+                    );
+                }
+                (want, got) => panic!("seed {seed}: object {} is a {want}, got {got:?}", t.id),
+            }
+        }
+        let whole = SegmentParams {
+            split_stacked: None,
+            ..SegmentParams::default()
+        };
+        let paper = segment(&scan.cloud, Some(&scan.base_from_camera), &whole).unwrap();
+        assert_eq!(paper.objects.len(), 2, "seed {seed}: without the split");
+    }
 }

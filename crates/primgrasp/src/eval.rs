@@ -179,10 +179,12 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
     match &e.proto {
         Proto::Sphere(r) => ObjectSpec::Sphere {
             position,
+            elevation: 0.0,
             radius: *r,
         },
         Proto::Cylinder(r, h, _) => ObjectSpec::Cylinder {
             position,
+            elevation: 0.0,
             radius: *r,
             height: *h,
             lying: pose.lying,
@@ -190,6 +192,7 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
         },
         Proto::Cup(r, h, handle) => ObjectSpec::Mug {
             position,
+            elevation: 0.0,
             radius: *r,
             height: *h,
             handle: *handle,
@@ -197,6 +200,7 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
         },
         Proto::Bowl(r, h) => ObjectSpec::Bowl {
             position,
+            elevation: 0.0,
             radius: *r,
             height: *h,
         },
@@ -210,12 +214,14 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
             };
             ObjectSpec::Box {
                 position,
+                elevation: 0.0,
                 size,
                 yaw_deg,
             }
         }
         Proto::Mesh(name) => ObjectSpec::Mesh {
             position,
+            elevation: 0.0,
             path: PathBuf::from(mesh_dir).join(name).join("textured.obj"),
             scale: 1.0,
             yaw_deg,

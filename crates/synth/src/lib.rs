@@ -196,6 +196,10 @@ pub enum ObjectSpec {
     Sphere {
         /// [x, y] on the table, m.
         position: [f64; 2],
+        /// Height of its footprint above the table top, m (default 0; more stands it on
+        /// another object of the scene).
+        #[serde(default)]
+        elevation: f64,
         /// Radius, m.
         radius: f64,
     },
@@ -203,6 +207,10 @@ pub enum ObjectSpec {
     Cylinder {
         /// [x, y] on the table, m.
         position: [f64; 2],
+        /// Height of its footprint above the table top, m (default 0; more stands it on
+        /// another object of the scene).
+        #[serde(default)]
+        elevation: f64,
         /// Radius, m.
         radius: f64,
         /// Height (length along the axis), m.
@@ -218,6 +226,10 @@ pub enum ObjectSpec {
     Box {
         /// [x, y] on the table, m.
         position: [f64; 2],
+        /// Height of its footprint above the table top, m (default 0; more stands it on
+        /// another object of the scene).
+        #[serde(default)]
+        elevation: f64,
         /// Size along its x, y, z, m.
         size: [f64; 3],
         /// Yaw, degrees.
@@ -228,6 +240,10 @@ pub enum ObjectSpec {
     Mug {
         /// [x, y] on the table, m.
         position: [f64; 2],
+        /// Height of its footprint above the table top, m (default 0; more stands it on
+        /// another object of the scene).
+        #[serde(default)]
+        elevation: f64,
         /// Outer radius of the body, m.
         radius: f64,
         /// Height, m.
@@ -243,6 +259,10 @@ pub enum ObjectSpec {
     Bowl {
         /// [x, y] on the table, m.
         position: [f64; 2],
+        /// Height of its footprint above the table top, m (default 0; more stands it on
+        /// another object of the scene).
+        #[serde(default)]
+        elevation: f64,
         /// Rim radius, m.
         radius: f64,
         /// Height, m.
@@ -252,6 +272,10 @@ pub enum ObjectSpec {
     Mesh {
         /// [x, y] on the table, m.
         position: [f64; 2],
+        /// Height of its footprint above the table top, m (default 0; more stands it on
+        /// another object of the scene).
+        #[serde(default)]
+        elevation: f64,
         /// Path, relative to the scene file.
         path: PathBuf,
         /// Uniform scale.
@@ -263,6 +287,20 @@ pub enum ObjectSpec {
         /// Primitive class for ground truth: sphere, cylinder or box.
         class: String,
     },
+}
+
+impl ObjectSpec {
+    /// Height of the object's footprint above the table top, m.
+    pub fn elevation(&self) -> f64 {
+        match self {
+            Self::Sphere { elevation, .. }
+            | Self::Cylinder { elevation, .. }
+            | Self::Box { elevation, .. }
+            | Self::Mug { elevation, .. }
+            | Self::Bowl { elevation, .. }
+            | Self::Mesh { elevation, .. } => *elevation,
+        }
+    }
 }
 
 fn yes() -> bool {
@@ -300,10 +338,12 @@ impl SceneSpec {
             "default" => vec![
                 ObjectSpec::Sphere {
                     position: [0.42, 0.18],
+                    elevation: 0.0,
                     radius: 0.035,
                 },
                 ObjectSpec::Cylinder {
                     position: [0.45, 0.0],
+                    elevation: 0.0,
                     radius: 0.033,
                     height: 0.12,
                     lying: false,
@@ -311,12 +351,14 @@ impl SceneSpec {
                 },
                 ObjectSpec::Box {
                     position: [0.40, -0.20],
+                    elevation: 0.0,
                     size: [0.06, 0.16, 0.20],
                     yaw_deg: 20.0,
                 },
             ],
             "mug" => vec![ObjectSpec::Mug {
                 position: [0.45, 0.0],
+                elevation: 0.0,
                 radius: 0.04,
                 height: 0.10,
                 handle: true,
@@ -325,10 +367,12 @@ impl SceneSpec {
             "primitives" => vec![
                 ObjectSpec::Sphere {
                     position: [0.40, 0.22],
+                    elevation: 0.0,
                     radius: 0.04,
                 },
                 ObjectSpec::Cylinder {
                     position: [0.50, 0.08],
+                    elevation: 0.0,
                     radius: 0.035,
                     height: 0.13,
                     lying: false,
@@ -336,6 +380,7 @@ impl SceneSpec {
                 },
                 ObjectSpec::Cylinder {
                     position: [0.38, -0.06],
+                    elevation: 0.0,
                     radius: 0.03,
                     height: 0.14,
                     lying: true,
@@ -343,6 +388,7 @@ impl SceneSpec {
                 },
                 ObjectSpec::Box {
                     position: [0.50, -0.22],
+                    elevation: 0.0,
                     size: [0.05, 0.12, 0.18],
                     yaw_deg: -30.0,
                 },
@@ -414,6 +460,13 @@ impl SceneSpec {
                     })
                 }
             };
+            let e = o.elevation();
+            if !(e.is_finite() && (0.0..5.0).contains(&e)) {
+                return bad(
+                    format!("objects[{i}].elevation"),
+                    "must be a height in metres in [0, 5)",
+                );
+            }
             match o {
                 ObjectSpec::Sphere { radius, .. } => pos(*radius, "radius")?,
                 ObjectSpec::Cylinder { radius, height, .. }
@@ -686,11 +739,13 @@ fn build_object(
     id: usize,
     _label: u32,
 ) -> Result<(Geom, Pose, ObjectTruth), SynthError> {
-    let top = spec.table.top_z;
+    let top = spec.table.top_z + o.elevation();
     // parry's cylinder axis is its local y: rotate it onto the object frame's z.
     let y_to_z = UnitQuaternion::from_axis_angle(&Vector3::x_axis(), std::f64::consts::FRAC_PI_2);
     Ok(match o {
-        ObjectSpec::Sphere { position, radius } => {
+        ObjectSpec::Sphere {
+            position, radius, ..
+        } => {
             let pose = Isometry3::translation(position[0], position[1], top + radius);
             let mut t = truth(id, "sphere", "sphere", &pose);
             t.radius = Some(*radius);
@@ -702,6 +757,7 @@ fn build_object(
             height,
             lying,
             yaw_deg,
+            ..
         } => {
             let (rot, z) = if *lying {
                 // Axis horizontal, along the yaw direction: object z → base (cos yaw, sin yaw, 0).
@@ -732,6 +788,7 @@ fn build_object(
             position,
             size,
             yaw_deg,
+            ..
         } => {
             let pose = Isometry3::from_parts(
                 Translation3::new(position[0], position[1], top + size[2] / 2.0),
@@ -751,6 +808,7 @@ fn build_object(
             height,
             handle,
             yaw_deg,
+            ..
         } => {
             let m = mesh::mug(*radius, *height, (radius * 0.1).max(0.003), *handle);
             let pose_foot = Isometry3::from_parts(
@@ -774,6 +832,7 @@ fn build_object(
             position,
             radius,
             height,
+            ..
         } => {
             let m = mesh::bowl(*radius, *height, (radius * 0.05).max(0.003));
             let foot = Isometry3::translation(position[0], position[1], top);
@@ -789,6 +848,7 @@ fn build_object(
             scale,
             yaw_deg,
             class,
+            ..
         } => {
             let full = if path.is_absolute() {
                 path.clone()
@@ -923,6 +983,16 @@ mod tests {
         assert_eq!(
             e.to_string(),
             "objects[0].radius: -1 is not a size in metres (0, 5)"
+        );
+        let e = SceneSpec::from_toml(
+            "[[objects]]\nkind = \"sphere\"\nposition = [0.4, 0]\nradius = 0.03\nelevation = -0.1\n",
+            "s.toml",
+            Path::new("."),
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "objects[0].elevation: must be a height in metres in [0, 5)"
         );
         let e = SceneSpec::from_toml("[[objects]]\nkind = \"cone\"\n", "s.toml", Path::new("."))
             .unwrap_err();
