@@ -124,6 +124,7 @@ fn grasp_set(n_objects: usize, seed: u64) -> Vec<(primgrasp_grasp::Grasp, Shape)
                         protrusion: None,
                     },
                     scores: [None, None, None],
+                    cylinder_fit: None,
                 }
             }
             _ => {
@@ -137,6 +138,7 @@ fn grasp_set(n_objects: usize, seed: u64) -> Vec<(primgrasp_grasp::Grasp, Shape)
                         radius: r,
                     }),
                     scores: [None, None, None],
+                    cylinder_fit: None,
                 }
             }
         };

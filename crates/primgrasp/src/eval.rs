@@ -425,6 +425,7 @@ pub fn analytic_shape(
         table_one: kind,
         primitive,
         scores: [None; 3],
+        cylinder_fit: None,
     })
 }
 

@@ -110,8 +110,14 @@ fn split_touching(
         .zip(&o.voxels)
         .map(|(n, p)| if n.dot(&(camera - p)) < 0.0 { -n } else { *n })
         .collect();
-    let parts =
-        primgrasp_shape::split::split_touching(&o.voxels, &normals, single, &shape.fit, sp)?;
+    let parts = primgrasp_shape::split::split_touching(
+        &o.voxels,
+        &normals,
+        single,
+        whole.cylinder_fit.as_ref(),
+        &shape.fit,
+        sp,
+    )?;
     let mut part_of = vec![0u8; o.voxels.len()];
     for &k in &parts[1] {
         part_of[k as usize] = 1;

@@ -149,6 +149,8 @@ pub struct Shape {
     pub primitive: Primitive,
     /// The scores of the three models (None where a model could not be fitted).
     pub scores: [Option<Score>; 3],
+    /// The cylinder model's fit, whatever the class (the touching split starts from it).
+    pub cylinder_fit: Option<Cylinder>,
 }
 
 /// Why an object could not be analysed.
@@ -365,6 +367,7 @@ pub fn analyse_with_normals(
         table_one: proposal,
         primitive,
         scores,
+        cylinder_fit: cylinder.map(|c| c.0),
     })
 }
 

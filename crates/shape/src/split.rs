@@ -48,12 +48,14 @@ impl Default for TouchSplit {
 }
 
 /// Splits `points` (with unit normals turned toward the camera) into two touching objects, or
-/// `None`. `single` is the best inlier ratio of one model over all of them. Returns index lists
-/// into `points`, each ascending: the first cylinder's part, then the other.
+/// `None`. `single` is the best inlier ratio of one model over all of them; `first` the
+/// cylinder already fitted to them (`Shape::cylinder_fit`), fitted here when `None`. Returns
+/// index lists into `points`, each ascending: the first cylinder's part, then the other.
 pub fn split_touching(
     points: &[Point3<f64>],
     normals: &[Vector3<f64>],
     single: f64,
+    first: Option<&Cylinder>,
     fit: &FitParams,
     params: &TouchSplit,
 ) -> Option<[Vec<u32>; 2]> {
@@ -64,7 +66,10 @@ pub fn split_touching(
     let need = (params.min_part * n as f64).ceil() as usize;
     let eps = fit.distance;
     let up = Vector3::z();
-    let (a, _) = fit_cylinder(points, normals, Some(&up), fit)?;
+    let a = match first {
+        Some(c) => *c,
+        None => fit_cylinder(points, normals, Some(&up), fit)?.0,
+    };
     let caps = Caps::of_side(points, &a, eps)?;
     let in_a: Vec<bool> = points
         .iter()
@@ -211,6 +216,7 @@ mod tests {
             &p,
             &n,
             single,
+            None,
             &FitParams::default(),
             &TouchSplit::default(),
         )
@@ -276,6 +282,6 @@ mod tests {
             min_margin: -1.0,
             ..TouchSplit::default()
         };
-        assert!(split_touching(&p, &n, 0.6, &FitParams::default(), &loose).is_some());
+        assert!(split_touching(&p, &n, 0.6, None, &FitParams::default(), &loose).is_some());
     }
 }

@@ -18,6 +18,7 @@ fn shape(kind: PrimitiveKind, primitive: Primitive) -> Shape {
         table_one: kind,
         primitive,
         scores: [None, None, None],
+        cylinder_fit: None,
     }
 }
 
