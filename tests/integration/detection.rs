@@ -8,6 +8,24 @@ use primgrasp_shape::classify::{Primitive, ShapeParams};
 use primgrasp_shape::variation::PrimitiveKind;
 use primgrasp_synth::{render, ObjectSpec, SceneSpec};
 
+/// `detect` at the default parameters, in the estimated frame (a real cloud's).
+fn detect_defaults(
+    c: &primgrasp_cloud::Cloud,
+) -> (
+    primgrasp_segment::TableScene,
+    Vec<primgrasp::report::Detection>,
+    f64,
+) {
+    detect(
+        c,
+        None,
+        &SegmentParams::default(),
+        &ShapeParams::default(),
+        &Gripper::MICO,
+    )
+    .unwrap()
+}
+
 fn truth_rotation(v: &[f64; 7]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5]))
 }
@@ -223,14 +241,7 @@ fn learn33_mugs_show_no_handle_and_are_grasped_from_the_camera_side() {
         return;
     };
     let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
-    let (scene, det, _) = detect(
-        &c,
-        None,
-        &SegmentParams::default(),
-        &ShapeParams::default(),
-        &Gripper::MICO,
-    )
-    .unwrap();
+    let (scene, det, _) = detect_defaults(&c);
     let cam = Point3::from(scene.base_from_camera.translation.vector);
     for id in [2, 4] {
         let (shape, grasps) = det[id].as_ref().unwrap();
@@ -263,14 +274,7 @@ fn pcl_mug_cylinder_matches_pcl_and_its_handle_is_found() {
         return;
     };
     let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
-    let (scene, det, _) = detect(
-        &c,
-        None,
-        &SegmentParams::default(),
-        &ShapeParams::default(),
-        &Gripper::MICO,
-    )
-    .unwrap();
+    let (scene, det, _) = detect_defaults(&c);
     let (shape, grasps) = det[0].as_ref().unwrap();
     let Primitive::Cylinder {
         cylinder,
@@ -392,14 +396,7 @@ fn mosd_primitives_pinned() {
     for (name, kinds) in want {
         let Some(p) = shared_cloud(name) else { return };
         let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
-        let (_, det, _) = detect(
-            &c,
-            None,
-            &SegmentParams::default(),
-            &ShapeParams::default(),
-            &Gripper::MICO,
-        )
-        .unwrap();
+        let (_, det, _) = detect_defaults(&c);
         let got: Vec<Option<PrimitiveKind>> = det
             .iter()
             .map(|d| d.as_ref().ok().map(|(s, _)| s.kind))
@@ -419,14 +416,7 @@ fn touching_objects_in_test38_are_split_into_their_labels() {
     };
     let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
     let labels = c.label.clone().unwrap();
-    let (scene, det, _) = detect(
-        &c,
-        None,
-        &SegmentParams::default(),
-        &ShapeParams::default(),
-        &Gripper::MICO,
-    )
-    .unwrap();
+    let (scene, det, _) = detect_defaults(&c);
     let iou = |o: &primgrasp_segment::ObjectCloud, l: u32| {
         let truth = labels.iter().filter(|&&x| x / 10 == l).count();
         let inter = o

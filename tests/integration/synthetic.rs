@@ -5,6 +5,16 @@ use primgrasp_cloud::Cloud;
 use primgrasp_segment::{segment, SegmentError, SegmentParams, TableScene};
 use primgrasp_synth::{render, ObjectSpec, Scan, SceneSpec};
 
+/// Segments a scan in its known base frame at the default parameters.
+fn segment_scan(scan: &Scan) -> TableScene {
+    segment(
+        &scan.cloud,
+        Some(&scan.base_from_camera),
+        &SegmentParams::default(),
+    )
+    .unwrap()
+}
+
 /// Checks one scan: as many objects as the truth; each truth object's cluster (the one holding
 /// most of its labelled points) has its centroid within 1.5 cm of the visible-surface centroid;
 /// no table or floor point in any object.
@@ -72,12 +82,7 @@ fn builtin_scenes_match_ground_truth_over_seeds() {
         let spec = SceneSpec::builtin(name).unwrap();
         for seed in 0..3 {
             let scan = render(&spec, seed).unwrap();
-            let scene = segment(
-                &scan.cloud,
-                Some(&scan.base_from_camera),
-                &SegmentParams::default(),
-            )
-            .unwrap();
+            let scene = segment_scan(&scan);
             check(&scan, &scene, &format!("{name} seed {seed}"));
             // The plane is the table top, z = 0, within noise.
             assert!(
@@ -92,12 +97,7 @@ fn builtin_scenes_match_ground_truth_over_seeds() {
 #[test]
 fn without_a_camera_pose_the_estimated_frame_is_level_and_objects_agree() {
     let scan = render(&SceneSpec::builtin("primitives").unwrap(), 5).unwrap();
-    let given = segment(
-        &scan.cloud,
-        Some(&scan.base_from_camera),
-        &SegmentParams::default(),
-    )
-    .unwrap();
+    let given = segment_scan(&scan);
     let est = segment(&scan.cloud, None, &SegmentParams::default()).unwrap();
     assert!(est.frame_estimated);
     // The estimated z is base z (the table is level in the base frame) within 0.5°.
@@ -160,12 +160,7 @@ fn objects_near_and_far_and_lying() {
     };
     for seed in [11, 12] {
         let scan = render(&spec, seed).unwrap();
-        let scene = segment(
-            &scan.cloud,
-            Some(&scan.base_from_camera),
-            &SegmentParams::default(),
-        )
-        .unwrap();
+        let scene = segment_scan(&scan);
         check(&scan, &scene, &format!("mixed seed {seed}"));
     }
 }
@@ -197,12 +192,7 @@ fn ycb_meshes_from_shared_segment_as_single_objects() {
         });
     }
     let scan = render(&spec, 3).unwrap();
-    let scene = segment(
-        &scan.cloud,
-        Some(&scan.base_from_camera),
-        &SegmentParams::default(),
-    )
-    .unwrap();
+    let scene = segment_scan(&scan);
     check(&scan, &scene, "ycb");
 }
 
@@ -310,12 +300,7 @@ fn stacked_objects_are_split_at_the_lower_one_s_top() {
     let spec = SceneSpec::read(&path).unwrap();
     for seed in 0..3 {
         let scan = render(&spec, seed).unwrap();
-        let scene = segment(
-            &scan.cloud,
-            Some(&scan.base_from_camera),
-            &SegmentParams::default(),
-        )
-        .unwrap();
+        let scene = segment_scan(&scan);
         // The split is made on 5 mm voxels: a few of the lower object's points at the junction
         // go with the upper one.
         check_with(&scan, &scene, &format!("stacked seed {seed}"), 0.97);
