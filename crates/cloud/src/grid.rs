@@ -257,6 +257,37 @@ impl CellGrid<'_> {
     }
 }
 
+/// Connected components of the graph joining points within `tol` of each other (single
+/// linkage, as Euclidean clustering): a label per point, the components numbered in the order of
+/// their smallest index, and the number of components. For the small point sets of shape
+/// analysis; segmentation's clustering has its own image-space fast path.
+pub fn components(points: &[Point3<f64>], tol: f64) -> (Vec<u32>, usize) {
+    let mut label = vec![u32::MAX; points.len()];
+    if points.is_empty() {
+        return (label, 0);
+    }
+    let grid = CellGrid::new(points, tol);
+    let (mut next, mut stack, mut nb) = (0u32, Vec::new(), Vec::new());
+    for s in 0..points.len() {
+        if label[s] != u32::MAX {
+            continue;
+        }
+        label[s] = next;
+        stack.push(s);
+        while let Some(i) = stack.pop() {
+            grid.within(&points[i], &mut nb);
+            for &j in &nb {
+                if label[j] == u32::MAX {
+                    label[j] = next;
+                    stack.push(j);
+                }
+            }
+        }
+        next += 1;
+    }
+    (label, next as usize)
+}
+
 /// Sorts (cell key, point index) pairs as `sort_unstable` would (by key, then index), for keys
 /// packed as three 21-bit fields (x, y, z from the high bits down: every grid in the workspace
 /// packs them so). The fields' ranges in the data are small (a tabletop spans ~100 cells per
@@ -342,6 +373,18 @@ const FORWARD: [(i64, i64, i64); 13] = [
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn components_join_points_within_the_tolerance() {
+        let p: Vec<Point3<f64>> = [0.0, 0.009, 0.018, 0.05, 0.1, 0.109]
+            .iter()
+            .map(|&x| Point3::new(x, 0.0, 0.0))
+            .collect();
+        let (label, n) = components(&p, 0.01);
+        assert_eq!(n, 3);
+        assert_eq!(label, vec![0, 0, 0, 1, 2, 2]);
+        assert_eq!(components(&[], 0.01), (vec![], 0));
+    }
     use proptest::prelude::*;
 
     proptest! {

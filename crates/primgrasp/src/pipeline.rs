@@ -108,7 +108,7 @@ fn split_touching(
         .normals
         .iter()
         .zip(&o.voxels)
-        .map(|(n, p)| if n.dot(&(camera - p)) < 0.0 { -n } else { *n })
+        .map(|(n, p)| primgrasp_shape::variation::toward(n, p, camera))
         .collect();
     let parts = primgrasp_shape::split::split_touching(
         &o.voxels,

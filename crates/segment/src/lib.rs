@@ -497,16 +497,16 @@ pub fn segment_with(
         let grid = voxel_grid(&raw, params.voxel_leaf);
         let primgrasp_cloud::filters::RorMls {
             keep,
-            smoothed: points,
+            smoothed: mut points,
             smoothed_from,
-            normals,
+            mut normals,
         } = ror_then_mls(
             &grid.centroids,
             params.ror_radius,
             params.ror_min_neighbors,
             params.mls.as_ref(),
         );
-        let voxels: Vec<Point3<f64>> = grid
+        let mut voxels: Vec<Point3<f64>> = grid
             .centroids
             .iter()
             .zip(&keep)
@@ -535,6 +535,7 @@ pub fn segment_with(
                 kept += 1;
             }
         }
+        let whole = parts.len() == 1;
         let mut indices = vec![Vec::new(); parts.len()];
         let mut raw_points = vec![Vec::new(); parts.len()];
         for (m, &k) in members.iter().enumerate() {
@@ -554,13 +555,28 @@ pub fn segment_with(
                 removed_outliers.extend_from_slice(&indices);
                 continue;
             }
-            let pick = |v: &[Point3<f64>]| -> Vec<Point3<f64>> {
-                part.iter().map(|&i| v[i as usize]).collect()
-            };
-            let part_normals: Vec<Vector3<f64>> = if normals.len() == voxels.len() {
-                part.iter().map(|&i| normals[i as usize]).collect()
+            // One part (no stack): the cluster's own lists, moved; else the part's, copied.
+            let (part_points, part_voxels, part_normals) = if whole {
+                (
+                    std::mem::take(&mut points),
+                    std::mem::take(&mut voxels),
+                    std::mem::take(&mut normals),
+                )
             } else {
-                Vec::new()
+                (
+                    points
+                        .iter()
+                        .zip(&smoothed_from)
+                        .filter(|(_, &v)| part_of_kept[v as usize] == k as u32)
+                        .map(|(p, _)| *p)
+                        .collect(),
+                    part.iter().map(|&i| voxels[i as usize]).collect(),
+                    if normals.len() == voxels.len() {
+                        part.iter().map(|&i| normals[i as usize]).collect()
+                    } else {
+                        Vec::new()
+                    },
+                )
             };
             // Keep indices and raw points sorted by input index.
             let mut order: Vec<usize> = (0..indices.len()).collect();
@@ -575,13 +591,8 @@ pub fn segment_with(
                 id: objects.len(),
                 indices,
                 raw_points,
-                points: points
-                    .iter()
-                    .zip(&smoothed_from)
-                    .filter(|(_, &v)| part_of_kept[v as usize] == k as u32)
-                    .map(|(p, _)| *p)
-                    .collect(),
-                voxels: pick(&voxels),
+                points: part_points,
+                voxels: part_voxels,
                 normals: part_normals,
                 normal_radius: params.mls.map_or(0.0, |m| m.radius),
                 centroid,

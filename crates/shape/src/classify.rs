@@ -14,8 +14,8 @@ use crate::fit::{
     FitParams, PlanePatch, Score, Sphere,
 };
 use crate::variation::{
-    delta, normals, surface_variation_at, Neighbourhood, PrimitiveKind, TableOne, VariationParams,
-    Weighting,
+    delta, normals, surface_variation_at, toward, Neighbourhood, PrimitiveKind, TableOne,
+    VariationParams, Weighting,
 };
 use nalgebra::{Point3, Vector3};
 use primgrasp_cloud::geom::Moments;
@@ -247,7 +247,7 @@ pub fn analyse_with_normals(
         Some(given) if given.len() == points.len() => given
             .iter()
             .zip(points)
-            .map(|(n, p)| if n.dot(&(camera - p)) < 0.0 { -n } else { *n })
+            .map(|(n, p)| toward(n, p, camera))
             .collect(),
         _ => normals(points, params.normal_radius, camera),
     };
@@ -397,7 +397,11 @@ fn protrusion(points: &[Point3<f64>], c: &Cylinder, params: &ShapeParams) -> Opt
     if out.len() < need {
         return None;
     }
-    let clusters = primgrasp_cloud_cluster(&out, 0.015);
+    let (label, n) = primgrasp_cloud::grid::components(&out, 0.015);
+    let mut clusters: Vec<Vec<usize>> = vec![Vec::new(); n];
+    for (i, &l) in label.iter().enumerate() {
+        clusters[l as usize].push(i);
+    }
     let big = clusters.into_iter().max_by_key(|c| c.len())?;
     if big.len() < need {
         return None;
@@ -412,32 +416,6 @@ fn protrusion(points: &[Point3<f64>], c: &Cylinder, params: &ShapeParams) -> Opt
         away: across.normalize(),
         points: big.len(),
     })
-}
-
-/// Single-linkage clusters (tolerance `tol`) of a few hundred points, by brute force.
-fn primgrasp_cloud_cluster(points: &[Point3<f64>], tol: f64) -> Vec<Vec<usize>> {
-    let mut label = vec![usize::MAX; points.len()];
-    let mut out = Vec::new();
-    for s in 0..points.len() {
-        if label[s] != usize::MAX {
-            continue;
-        }
-        let id = out.len();
-        label[s] = id;
-        let mut stack = vec![s];
-        let mut members = vec![s];
-        while let Some(i) = stack.pop() {
-            for j in 0..points.len() {
-                if label[j] == usize::MAX && (points[i] - points[j]).norm() <= tol {
-                    label[j] = id;
-                    stack.push(j);
-                    members.push(j);
-                }
-            }
-        }
-        out.push(members);
-    }
-    out
 }
 
 #[cfg(test)]

@@ -588,23 +588,28 @@ pub fn finite_cylinder_score(
     eps: f64,
     lids: bool,
 ) -> (Score, f64, f64) {
-    let t: Vec<f64> = points
-        .iter()
-        .filter(|p| c.distance(p).abs() <= eps)
-        .map(|p| c.along(p))
-        .collect();
-    if t.is_empty() {
+    let Some((lo, hi)) = side_extent(points, c, eps) else {
         return (score(std::iter::empty(), eps), 0.0, 0.0);
-    }
-    let (lo, hi) = t.iter().fold((f64::INFINITY, f64::NEG_INFINITY), |a, &v| {
-        (a.0.min(v), a.1.max(v))
-    });
+    };
     let caps = Caps::new(points, c, lo, hi, eps, lids);
     (
         score(points.iter().map(|p| caps.distance(c, p)), eps),
         lo,
         hi,
     )
+}
+
+/// The extent along the axis of `c`'s side inliers (within `eps` of its surface); `None`
+/// without any.
+fn side_extent(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> Option<(f64, f64)> {
+    let (lo, hi) = points
+        .iter()
+        .filter(|p| c.distance(p).abs() <= eps)
+        .map(|p| c.along(p))
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
+            (a.0.min(v), a.1.max(v))
+        });
+    (lo <= hi).then_some((lo, hi))
 }
 
 /// A finite cylinder's caps: its axial extent and the lid planes where there are lids.
@@ -638,14 +643,7 @@ impl Caps {
     /// The caps at the extremes of `c`'s side inliers (within `eps`), with lids; `None` without
     /// side inliers.
     pub fn of_side(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> Option<Self> {
-        let (lo, hi) = points
-            .iter()
-            .filter(|p| c.distance(p).abs() <= eps)
-            .map(|p| c.along(p))
-            .fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
-                (a.0.min(v), a.1.max(v))
-            });
-        (lo <= hi).then(|| Self::new(points, c, lo, hi, eps, true))
+        side_extent(points, c, eps).map(|(lo, hi)| Self::new(points, c, lo, hi, eps, true))
     }
     /// The distance of `p` from the surface of `c` closed by these caps.
     pub fn distance(&self, c: &Cylinder, p: &Point3<f64>) -> f64 {
@@ -660,20 +658,24 @@ impl Caps {
 /// a few millimetres below its rim, an embossed tin's sits a degree or two off square to the
 /// axis fitted to its side, and either puts a wide lid's far half outside ε of a square cap.
 pub fn lid_plane(points: &[Point3<f64>], c: &Cylinder, end: f64, eps: f64) -> Option<Plane> {
-    let near = points
+    let near: Vec<&Point3<f64>> = points
         .iter()
-        .filter(|p| c.distance(p) <= 0.0 && (c.along(p) - end).abs() <= 2.0 * eps);
-    if near.clone().count() < 10 {
+        .filter(|p| c.distance(p) <= 0.0 && (c.along(p) - end).abs() <= 2.0 * eps)
+        .collect();
+    if near.len() < 10 {
         return None;
     }
-    let (plane, e) = Plane::fit(near.clone())?;
+    let (plane, e) = Plane::fit(near.iter().copied())?;
     // Flat: the points' spread across their plane is within ε/2 (a lid, not a rounded top).
     if e.values[0].max(0.0).sqrt() > 0.5 * eps {
         return None;
     }
     // Refitted to the points within ε of it, leaving out the side's and the rim's.
-    let plane =
-        Plane::fit(near.filter(|p| plane.signed_distance(p).abs() <= eps)).map_or(plane, |f| f.0);
+    let plane = Plane::fit(
+        near.into_iter()
+            .filter(|p| plane.signed_distance(p).abs() <= eps),
+    )
+    .map_or(plane, |f| f.0);
     (plane.normal.dot(&c.axis).abs() >= 10f64.to_radians().cos()).then_some(plane)
 }
 

@@ -17,7 +17,7 @@
 
 use crate::fit::{fit_cylinder, peel_planes, planes_score, Caps, Cylinder, FitParams};
 use nalgebra::{Point3, Vector3};
-use primgrasp_cloud::grid::CellGrid;
+use primgrasp_cloud::grid::components;
 
 /// Parameters of the touching-object split.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -148,40 +148,19 @@ fn from_outside(
     side > 0 && out * 10 >= side * 7
 }
 
-/// The largest connected component of `points` at tolerance `tol`, as ascending indices.
+/// The largest connected component of `points` at tolerance `tol` (the first of equal ones), as
+/// ascending indices.
 fn largest_component(points: &[Point3<f64>], tol: f64) -> Vec<u32> {
-    if points.is_empty() {
+    let (label, n) = components(points, tol);
+    let mut size = vec![0usize; n];
+    for &l in &label {
+        size[l as usize] += 1;
+    }
+    let Some(best) = (0..n).max_by_key(|&k| (size[k], std::cmp::Reverse(k))) else {
         return Vec::new();
-    }
-    let grid = CellGrid::new(points, tol);
-    let mut label = vec![u32::MAX; points.len()];
-    let (mut best, mut best_len) = (0u32, 0usize);
-    let mut stack = Vec::new();
-    let mut nb = Vec::new();
-    for s in 0..points.len() {
-        if label[s] != u32::MAX {
-            continue;
-        }
-        let id = s as u32;
-        label[s] = id;
-        stack.push(s);
-        let mut len = 0;
-        while let Some(i) = stack.pop() {
-            len += 1;
-            grid.within(&points[i], &mut nb);
-            for &j in &nb {
-                if label[j] == u32::MAX {
-                    label[j] = id;
-                    stack.push(j);
-                }
-            }
-        }
-        if len > best_len {
-            (best, best_len) = (id, len);
-        }
-    }
+    };
     (0..points.len() as u32)
-        .filter(|&k| label[k as usize] == best)
+        .filter(|&k| label[k as usize] as usize == best)
         .collect()
 }
 

@@ -240,14 +240,26 @@ pub fn normals(
             for &j in nb {
                 m.add(&points[j as usize], 1.0);
             }
-            let n = sym3_eigen(&m.covariance()).vectors.column(0).into_owned();
-            if n.dot(&(viewpoint - p)) < 0.0 {
-                -n
-            } else {
-                n
-            }
+            toward(
+                &sym3_eigen(&m.covariance()).vectors.column(0).into_owned(),
+                p,
+                viewpoint,
+            )
         })
         .collect()
+}
+
+/// The unoriented normal `n` at `p`, turned toward `viewpoint`.
+pub fn toward(
+    n: &nalgebra::Vector3<f64>,
+    p: &Point3<f64>,
+    viewpoint: &Point3<f64>,
+) -> nalgebra::Vector3<f64> {
+    if n.dot(&(viewpoint - p)) < 0.0 {
+        -n
+    } else {
+        *n
+    }
 }
 
 /// Δ of eq. 5 from the σ of an object's points; `None` if no σ is finite.
