@@ -37,11 +37,13 @@ fn fits_recover_true_parameters_under_kinect_noise() {
             ObjectSpec::Sphere {
                 position: [0.40, 0.22],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.04,
             },
             ObjectSpec::Cylinder {
                 position: [0.50, 0.05],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.035,
                 height: 0.13,
                 lying: false,
@@ -50,6 +52,7 @@ fn fits_recover_true_parameters_under_kinect_noise() {
             ObjectSpec::Cylinder {
                 position: [0.38, -0.12],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.03,
                 height: 0.14,
                 lying: true,
@@ -127,6 +130,7 @@ fn the_side_grasp_of_a_mug_is_opposite_its_handle() {
             objects: vec![ObjectSpec::Mug {
                 position: [0.45, 0.0],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.04,
                 height: 0.10,
                 handle: true,

@@ -123,11 +123,13 @@ fn objects_near_and_far_and_lying() {
             ObjectSpec::Sphere {
                 position: [0.25, 0.25],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.03,
             },
             ObjectSpec::Cylinder {
                 position: [0.75, -0.25],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.04,
                 height: 0.2,
                 lying: false,
@@ -136,6 +138,7 @@ fn objects_near_and_far_and_lying() {
             ObjectSpec::Cylinder {
                 position: [0.6, 0.3],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.035,
                 height: 0.15,
                 lying: true,
@@ -144,12 +147,14 @@ fn objects_near_and_far_and_lying() {
             ObjectSpec::Box {
                 position: [0.3, -0.3],
                 elevation: 0.0,
+                mass: None,
                 size: [0.1, 0.07, 0.05],
                 yaw_deg: 45.0,
             },
             ObjectSpec::Mug {
                 position: [0.55, 0.0],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.04,
                 height: 0.1,
                 handle: true,
@@ -185,6 +190,7 @@ fn ycb_meshes_from_shared_segment_as_single_objects() {
         spec.objects.push(ObjectSpec::Mesh {
             position: [0.35 + 0.12 * (i % 2) as f64, -0.3 + 0.2 * i as f64],
             elevation: 0.0,
+            mass: None,
             path: m.join(name).join("textured.obj"),
             scale: 1.0,
             yaw_deg: 30.0 * i as f64,

@@ -180,11 +180,13 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
         Proto::Sphere(r) => ObjectSpec::Sphere {
             position,
             elevation: 0.0,
+            mass: None,
             radius: *r,
         },
         Proto::Cylinder(r, h, _) => ObjectSpec::Cylinder {
             position,
             elevation: 0.0,
+            mass: None,
             radius: *r,
             height: *h,
             lying: pose.lying,
@@ -193,6 +195,7 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
         Proto::Cup(r, h, handle) => ObjectSpec::Mug {
             position,
             elevation: 0.0,
+            mass: None,
             radius: *r,
             height: *h,
             handle: *handle,
@@ -201,6 +204,7 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
         Proto::Bowl(r, h) => ObjectSpec::Bowl {
             position,
             elevation: 0.0,
+            mass: None,
             radius: *r,
             height: *h,
         },
@@ -215,6 +219,7 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
             ObjectSpec::Box {
                 position,
                 elevation: 0.0,
+                mass: None,
                 size,
                 yaw_deg,
             }
@@ -222,6 +227,7 @@ pub fn object(e: &Entry, pose: Pose, position: [f64; 2], mesh_dir: &Path) -> Obj
         Proto::Mesh(name) => ObjectSpec::Mesh {
             position,
             elevation: 0.0,
+            mass: None,
             path: PathBuf::from(mesh_dir).join(name).join("textured.obj"),
             scale: 1.0,
             yaw_deg,

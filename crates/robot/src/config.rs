@@ -24,6 +24,9 @@ pub struct RobotConfig {
     /// `[self_collision]`.
     #[serde(default)]
     pub self_collision: SelfCollision,
+    /// `[sim]`: what the physics simulation needs beyond the URDF.
+    #[serde(default)]
+    pub sim: SimSection,
     /// Where the file was read from (not in the TOML).
     #[serde(skip)]
     pub path: PathBuf,
@@ -63,6 +66,16 @@ pub struct SelfCollision {
     /// `[link_a, link_b, reason]`, reason ∈ adjacent | never | always | default.
     #[serde(default)]
     pub disabled: Vec<[String; 3]>,
+}
+
+/// `[sim]`.
+#[derive(Debug, Clone, Default, Deserialize)]
+#[serde(deny_unknown_fields)]
+pub struct SimSection {
+    /// Convex collision hulls (OBJ, metres, link frame) by link name, relative to the config
+    /// file's folder. Links without one keep their URDF collision shapes.
+    #[serde(default)]
+    pub hulls: BTreeMap<String, PathBuf>,
 }
 
 impl RobotConfig {

@@ -26,6 +26,7 @@
 #![deny(missing_docs)]
 
 pub mod mesh;
+pub mod solid;
 
 use mesh::Mesh;
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
@@ -200,6 +201,10 @@ pub enum ObjectSpec {
         /// another object of the scene).
         #[serde(default)]
         elevation: f64,
+        /// Mass, kg (default: the kind's household density × the solid's volume; see
+        /// [`ObjectSpec::default_density`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f64>,
         /// Radius, m.
         radius: f64,
     },
@@ -211,6 +216,10 @@ pub enum ObjectSpec {
         /// another object of the scene).
         #[serde(default)]
         elevation: f64,
+        /// Mass, kg (default: the kind's household density × the solid's volume; see
+        /// [`ObjectSpec::default_density`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f64>,
         /// Radius, m.
         radius: f64,
         /// Height (length along the axis), m.
@@ -230,6 +239,10 @@ pub enum ObjectSpec {
         /// another object of the scene).
         #[serde(default)]
         elevation: f64,
+        /// Mass, kg (default: the kind's household density × the solid's volume; see
+        /// [`ObjectSpec::default_density`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f64>,
         /// Size along its x, y, z, m.
         size: [f64; 3],
         /// Yaw, degrees.
@@ -244,6 +257,10 @@ pub enum ObjectSpec {
         /// another object of the scene).
         #[serde(default)]
         elevation: f64,
+        /// Mass, kg (default: the kind's household density × the solid's volume; see
+        /// [`ObjectSpec::default_density`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f64>,
         /// Outer radius of the body, m.
         radius: f64,
         /// Height, m.
@@ -263,6 +280,10 @@ pub enum ObjectSpec {
         /// another object of the scene).
         #[serde(default)]
         elevation: f64,
+        /// Mass, kg (default: the kind's household density × the solid's volume; see
+        /// [`ObjectSpec::default_density`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f64>,
         /// Rim radius, m.
         radius: f64,
         /// Height, m.
@@ -276,6 +297,10 @@ pub enum ObjectSpec {
         /// another object of the scene).
         #[serde(default)]
         elevation: f64,
+        /// Mass, kg (default: the kind's household density × the solid's volume; see
+        /// [`ObjectSpec::default_density`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        mass: Option<f64>,
         /// Path, relative to the scene file.
         path: PathBuf,
         /// Uniform scale.
@@ -299,6 +324,18 @@ impl ObjectSpec {
             | Self::Mug { elevation, .. }
             | Self::Bowl { elevation, .. }
             | Self::Mesh { elevation, .. } => *elevation,
+        }
+    }
+
+    /// The mass given in the scene file, kg.
+    pub fn mass(&self) -> Option<f64> {
+        match self {
+            Self::Sphere { mass, .. }
+            | Self::Cylinder { mass, .. }
+            | Self::Box { mass, .. }
+            | Self::Mug { mass, .. }
+            | Self::Bowl { mass, .. }
+            | Self::Mesh { mass, .. } => *mass,
         }
     }
 }
@@ -339,11 +376,13 @@ impl SceneSpec {
                 ObjectSpec::Sphere {
                     position: [0.42, 0.18],
                     elevation: 0.0,
+                    mass: None,
                     radius: 0.035,
                 },
                 ObjectSpec::Cylinder {
                     position: [0.45, 0.0],
                     elevation: 0.0,
+                    mass: None,
                     radius: 0.033,
                     height: 0.12,
                     lying: false,
@@ -352,6 +391,7 @@ impl SceneSpec {
                 ObjectSpec::Box {
                     position: [0.40, -0.20],
                     elevation: 0.0,
+                    mass: None,
                     size: [0.06, 0.16, 0.20],
                     yaw_deg: 20.0,
                 },
@@ -359,6 +399,7 @@ impl SceneSpec {
             "mug" => vec![ObjectSpec::Mug {
                 position: [0.45, 0.0],
                 elevation: 0.0,
+                mass: None,
                 radius: 0.04,
                 height: 0.10,
                 handle: true,
@@ -368,11 +409,13 @@ impl SceneSpec {
                 ObjectSpec::Sphere {
                     position: [0.40, 0.22],
                     elevation: 0.0,
+                    mass: None,
                     radius: 0.04,
                 },
                 ObjectSpec::Cylinder {
                     position: [0.50, 0.08],
                     elevation: 0.0,
+                    mass: None,
                     radius: 0.035,
                     height: 0.13,
                     lying: false,
@@ -381,6 +424,7 @@ impl SceneSpec {
                 ObjectSpec::Cylinder {
                     position: [0.38, -0.06],
                     elevation: 0.0,
+                    mass: None,
                     radius: 0.03,
                     height: 0.14,
                     lying: true,
@@ -389,6 +433,7 @@ impl SceneSpec {
                 ObjectSpec::Box {
                     position: [0.50, -0.22],
                     elevation: 0.0,
+                    mass: None,
                     size: [0.05, 0.12, 0.18],
                     yaw_deg: -30.0,
                 },
@@ -466,6 +511,14 @@ impl SceneSpec {
                     format!("objects[{i}].elevation"),
                     "must be a height in metres in [0, 5)",
                 );
+            }
+            if let Some(m) = o.mass() {
+                if !(m.is_finite() && m > 0.0 && m < 100.0) {
+                    return bad(
+                        format!("objects[{i}].mass"),
+                        &format!("{m} is not a mass in kg (0, 100)"),
+                    );
+                }
             }
             match o {
                 ObjectSpec::Sphere { radius, .. } => pos(*radius, "radius")?,
@@ -810,7 +863,7 @@ fn build_object(
             yaw_deg,
             ..
         } => {
-            let m = mesh::mug(*radius, *height, (radius * 0.1).max(0.003), *handle);
+            let m = mesh::mug(*radius, *height, solid::mug_wall(*radius), *handle);
             let pose_foot = Isometry3::from_parts(
                 Translation3::new(position[0], position[1], top),
                 yaw(*yaw_deg),
@@ -834,7 +887,7 @@ fn build_object(
             height,
             ..
         } => {
-            let m = mesh::bowl(*radius, *height, (radius * 0.05).max(0.003));
+            let m = mesh::bowl(*radius, *height, solid::bowl_wall(*radius));
             let foot = Isometry3::translation(position[0], position[1], top);
             let centre = Isometry3::translation(position[0], position[1], top + height / 2.0);
             let mut t = truth(id, "cylinder", "bowl", &centre);

@@ -30,6 +30,15 @@ pub fn pose_to_parry(p: &Isometry3<f64>) -> Pose {
     )
 }
 
+/// parry pose → nalgebra isometry.
+pub fn pose_from_parry(p: &Pose) -> Isometry3<f64> {
+    let q = p.rotation;
+    Isometry3::from_parts(
+        nalgebra::Translation3::from(vec_from_parry(&p.translation)),
+        nalgebra::UnitQuaternion::new_normalize(nalgebra::Quaternion::new(q.w, q.x, q.y, q.z)),
+    )
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -46,5 +55,8 @@ mod tests {
         let a = p * x;
         let b = q * point_to_parry(&x);
         assert!((vec_from_parry(&b) - a.coords).norm() < 1e-12);
+        let back = pose_from_parry(&q);
+        assert!((back.translation.vector - p.translation.vector).norm() < 1e-15);
+        assert!(back.rotation.angle_to(&p.rotation) < 1e-12);
     }
 }
