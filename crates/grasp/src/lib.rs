@@ -11,7 +11,8 @@
 //!   left–right axis, so (x̂, ŷ, ẑ) is right-handed.
 //! - The approach runs from g_p into the object: −ŷ for side grasps, −ẑ for top and pinch
 //!   grasps, −ĉ_pr opposite a handle, −n into a box face.
-//! - g'_p = g_p + approach · min(half the object's depth along the approach, `max_depth`).
+//! - g'_p = g_p + approach · depth, by the gripper's [`DepthRule`]: the paper's min(half the
+//!   object's depth along the approach, `max_depth`), or (default) to the widest section.
 //! - The tool frame's origin is `pad_depth` behind g'_p along the approach, so the fingertips
 //!   close at g'_p.
 //! - ĉ_pr points from the protrusion toward the axis (horizontal), so Table III's
@@ -22,12 +23,42 @@
 #![deny(missing_docs)]
 
 pub mod intent;
+pub mod robustness;
 
 use nalgebra::{Isometry3, Matrix3, Point3, Rotation3, Translation3, UnitQuaternion, Vector3};
 use primgrasp_shape::classify::{Primitive, Shape};
 use serde::Deserialize;
 
-/// A two-finger parallel gripper.
+/// How deep the fingertips go past the grasped surface.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Default)]
+pub enum DepthRule {
+    /// The paper's Tables II–IV: g'_p = g_p + approach · min(half the depth, `max_depth`).
+    Paper,
+    /// To the primitive's widest section and `depth_margin` past it (beyond the paper): the axis
+    /// of a lying cylinder, the axis line of a side-grasped upright one, the equator of a sphere,
+    /// the middle of a box face; half the finger length below the rim of a top-grasped can.
+    /// Bounded by the palm (`pad_depth + palm_depth − PALM_CLEARANCE`) and by the table (the
+    /// fingertips stay `TABLE_CLEARANCE` above the object's bottom).
+    #[default]
+    Widest,
+}
+
+impl DepthRule {
+    /// The command-line name.
+    pub fn name(self) -> &'static str {
+        match self {
+            DepthRule::Paper => "paper",
+            DepthRule::Widest => "widest",
+        }
+    }
+}
+
+/// The palm's face must stay this far from the object's surface, m.
+pub const PALM_CLEARANCE: f64 = 0.015;
+/// The fingertips stay this far above the object's bottom (the table), m.
+pub const TABLE_CLEARANCE: f64 = 0.01;
+
+/// A two-finger gripper: its geometry, and how it closes.
 #[derive(Debug, Clone, Copy, PartialEq, Deserialize)]
 #[serde(deny_unknown_fields)]
 pub struct Gripper {
@@ -39,19 +70,111 @@ pub struct Gripper {
     pub palm_depth: f64,
     /// From the tool frame's origin to where the fingertips close, along the approach, m.
     pub pad_depth: f64,
-    /// Deepest g'_p goes past g_p into the object, m.
+    /// The paper's cap on g'_p past g_p, m ([`DepthRule::Paper`]).
     pub max_depth: f64,
+    /// How far past the widest section the fingertips close, m ([`DepthRule::Widest`]).
+    #[serde(default = "mico_depth_margin")]
+    pub depth_margin: f64,
+    /// Finger width across the closing plane, m.
+    #[serde(default = "mico_finger_width")]
+    pub finger_width: f64,
+    /// Finger joint closing speed, rad/s (MICO: the URDF's velocity limit, 1).
+    #[serde(default = "mico_finger_speed")]
+    pub finger_speed: f64,
+    /// Finger joint torque limit, N·m (MICO: 1, half the URDF's effort limit of 2).
+    #[serde(default = "mico_finger_torque")]
+    pub finger_torque: f64,
+    /// After the fingers reach the object, the time until the grip is established, s.
+    #[serde(default = "mico_settle")]
+    pub settle: f64,
+    /// The gap between the fingertips, m, against the finger joint angle, rad, ascending in angle
+    /// (MICO: computed from Kinova's meshes, MICO_KINEMATICS.md §4).
+    #[serde(default = "mico_gap")]
+    pub gap_by_angle: [[f64; 2]; 10],
+    /// Which depth rule the grasps follow (not in the file: `--grasp-depth`).
+    #[serde(skip)]
+    pub depth_rule: DepthRule,
+}
+
+fn mico_depth_margin() -> f64 {
+    Gripper::MICO.depth_margin
+}
+fn mico_finger_width() -> f64 {
+    Gripper::MICO.finger_width
+}
+fn mico_finger_speed() -> f64 {
+    Gripper::MICO.finger_speed
+}
+fn mico_finger_torque() -> f64 {
+    Gripper::MICO.finger_torque
+}
+fn mico_settle() -> f64 {
+    Gripper::MICO.settle
+}
+fn mico_gap() -> [[f64; 2]; 10] {
+    Gripper::MICO.gap_by_angle
 }
 
 impl Gripper {
-    /// The MICO 2-finger hand's model-derived figures (MICO_KINEMATICS.md §4).
+    /// The MICO 2-finger hand's model-derived figures (MICO_KINEMATICS.md §1.3, §4).
     pub const MICO: Gripper = Gripper {
         opening: 0.12,
         finger_length: 0.088,
         palm_depth: 0.045,
         pad_depth: 0.04,
         max_depth: 0.03,
+        depth_margin: 0.01,
+        finger_width: 0.023,
+        finger_speed: 1.0,
+        finger_torque: 1.0,
+        settle: 0.3,
+        gap_by_angle: [
+            [0.0, 0.122],
+            [0.2, 0.112],
+            [0.35, 0.102],
+            [0.5, 0.091],
+            [0.7, 0.076],
+            [0.9, 0.059],
+            [1.0, 0.050],
+            [1.1, 0.040],
+            [1.2, 0.026],
+            [1.3, 0.009],
+        ],
+        depth_rule: DepthRule::Widest,
     };
+
+    /// The finger joint angle at which the fingertips are `width` apart, rad (linear between
+    /// the rows of `gap_by_angle`, clamped to its ends).
+    pub fn angle_at_gap(&self, width: f64) -> f64 {
+        let t = &self.gap_by_angle;
+        if width >= t[0][1] {
+            return t[0][0];
+        }
+        for w in t.windows(2) {
+            let ([a0, g0], [a1, g1]) = (w[0], w[1]);
+            if width >= g1 {
+                let s = if g0 > g1 {
+                    (g0 - width) / (g0 - g1)
+                } else {
+                    1.0
+                };
+                return a0 + s * (a1 - a0);
+            }
+        }
+        t[t.len() - 1][0]
+    }
+
+    /// How long the close of an object `width` wide takes from full open: the fingers reach it
+    /// at the finger speed, then `settle` for the grip to build up, s.
+    pub fn close_duration(&self, width: f64) -> f64 {
+        self.angle_at_gap(width) / self.finger_speed + self.settle
+    }
+
+    /// The deepest the fingertips may go past the grasped surface before the palm comes within
+    /// [`PALM_CLEARANCE`] of it, m.
+    pub fn reach(&self) -> f64 {
+        (self.pad_depth + self.palm_depth - PALM_CLEARANCE).max(0.0)
+    }
 }
 
 /// The paper's grasp kinds.
@@ -93,6 +216,11 @@ pub struct Grasp {
     pub g1: Point3<f64>,
     /// g2.
     pub g2: Point3<f64>,
+    /// The primitive's extent across the closing axis at g'_p, m (what the fingers close on).
+    pub width: f64,
+    /// The friction coefficient the grasp needs to hold the primitive against gravity with the
+    /// gripper's grip force ([`robustness::mu_required`]; infinite: it cannot hold).
+    pub mu_required: f64,
 }
 
 /// The horizontal unit vector from `c` toward the base's z axis (−x for a point on the axis).
@@ -105,6 +233,7 @@ pub fn toward_robot(c: &Point3<f64>) -> Vector3<f64> {
     }
 }
 
+#[allow(clippy::too_many_arguments)]
 fn make(
     kind: GraspKind,
     label: &'static str,
@@ -112,12 +241,13 @@ fn make(
     approach: Vector3<f64>,
     closing: Vector3<f64>,
     depth: f64,
+    width: f64,
     g: &Gripper,
 ) -> Option<Grasp> {
     let z = approach.try_normalize(1e-9)?;
     let x = (closing - z * closing.dot(&z)).try_normalize(1e-6)?;
     let y = z.cross(&x);
-    let g_p_prime = g_p + z * depth.clamp(0.0, g.max_depth);
+    let g_p_prime = g_p + z * depth.max(0.0);
     let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
     let origin = g_p_prime - z * g.pad_depth;
     let pose = Isometry3::from_parts(
@@ -133,8 +263,23 @@ fn make(
         g_p_prime,
         g1: g_p_prime + half,
         g2: g_p_prime - half,
+        width,
+        mu_required: f64::INFINITY,
     })
 }
+
+/// How deep g'_p lies past g_p under the gripper's [`DepthRule`]: `paper` is the paper's depth
+/// (before its cap), `widest` the depth of the widest section plus the margin, `room` what the
+/// table leaves (fingertips [`TABLE_CLEARANCE`] above the object's bottom).
+fn depth(g: &Gripper, paper: f64, widest: f64, room: f64) -> f64 {
+    match g.depth_rule {
+        DepthRule::Paper => paper.clamp(0.0, g.max_depth),
+        DepthRule::Widest => widest.min(g.reach()).min(room).max(0.0),
+    }
+}
+
+/// What a pinch grasp closes on: a cup's or bowl's wall, m (the fingers close nearly shut).
+const PINCH_WALL: f64 = 0.01;
 
 /// The grasps of one analysed object (Tables II–IV).
 pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
@@ -150,7 +295,8 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                 s.center + y * s.radius,
                 -y,
                 x,
-                s.radius,
+                depth(g, s.radius, s.radius + g.depth_margin, f64::INFINITY),
+                2.0 * s.radius,
                 g,
             ));
             out.extend(make(
@@ -159,7 +305,13 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                 s.center + z * s.radius,
                 -z,
                 x,
-                s.radius,
+                depth(
+                    g,
+                    s.radius,
+                    s.radius + g.depth_margin,
+                    2.0 * s.radius - TABLE_CLEARANCE,
+                ),
+                2.0 * s.radius,
                 g,
             ));
         }
@@ -181,7 +333,13 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + y * r + z * (h / 2.0),
                     -z,
                     y,
-                    h / 2.0,
+                    depth(
+                        g,
+                        h / 2.0,
+                        (h / 2.0).min(g.finger_length / 2.0),
+                        h - TABLE_CLEARANCE,
+                    ),
+                    PINCH_WALL,
                     g,
                 ));
             } else if !upright {
@@ -192,7 +350,8 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + z * r,
                     -z,
                     perp,
-                    r,
+                    depth(g, r, r + g.depth_margin, 2.0 * r - TABLE_CLEARANCE),
+                    2.0 * r,
                     g,
                 ));
             } else {
@@ -206,11 +365,21 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                             c + cpr * r,
                             -cpr,
                             perp,
-                            r,
+                            depth(g, r, r + g.depth_margin, f64::INFINITY),
+                            2.0 * r,
                             g,
                         ));
                     }
-                    None => out.extend(make(GraspKind::Side, "side", c + y * r, -y, x, r, g)),
+                    None => out.extend(make(
+                        GraspKind::Side,
+                        "side",
+                        c + y * r,
+                        -y,
+                        x,
+                        depth(g, r, r + g.depth_margin, f64::INFINITY),
+                        2.0 * r,
+                        g,
+                    )),
                 }
                 out.extend(make(
                     GraspKind::Top,
@@ -218,7 +387,8 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + z * (h / 2.0),
                     -z,
                     x,
-                    h / 2.0,
+                    depth(g, h / 2.0, g.finger_length / 2.0, h - TABLE_CLEARANCE),
+                    2.0 * r,
                     g,
                 ));
             }
@@ -240,7 +410,13 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                         pl.centroid,
                         -z,
                         *v0,
-                        extents.z / 2.0,
+                        depth(
+                            g,
+                            extents.z / 2.0,
+                            extents.z / 2.0,
+                            extents.z - TABLE_CLEARANCE,
+                        ),
+                        extents.x,
                         g,
                     ));
                 } else if n.dot(v1).abs() >= cos30 {
@@ -251,12 +427,16 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                         pl.centroid,
                         a,
                         *v0,
-                        extents.y / 2.0,
+                        depth(g, extents.y / 2.0, extents.y / 2.0, f64::INFINITY),
+                        extents.x,
                         g,
                     ));
                 }
             }
         }
+    }
+    for x in &mut out {
+        x.mu_required = robustness::mu_required(x, shape, g);
     }
     out
 }

@@ -34,12 +34,18 @@ pub struct PickParams {
     pub rate_hz: f64,
     /// QP trust region around the collision-free path, rad (halved on collision, 3 times).
     pub trust_region: f64,
-    /// Time the gripper is given to close, s.
-    pub close_time: f64,
+    /// Time the gripper is given to close, s; `None` (default): as long as the gripper needs
+    /// for the grasp's width (`Gripper::close_duration`: the finger travel at the finger speed,
+    /// plus the settle time).
+    pub close_time: Option<f64>,
     /// Distinct pre-grasp configurations offered to RRT-Connect as goal states.
     pub goal_states: usize,
     /// QP knots every this many samples (20 at 100 Hz: 0.2 s).
     pub knot_every: usize,
+    /// Grasps that hold at this friction coefficient (`robustness::mu_required` ≤ it) are
+    /// tried before those that need more, each group nearest pre-grasp first (beyond the
+    /// paper); 0 ranks by joint distance alone.
+    pub design_friction: f64,
 }
 
 impl Default for PickParams {
@@ -53,9 +59,10 @@ impl Default for PickParams {
             lift: 0.10,
             rate_hz: 100.0,
             trust_region: 0.1,
-            close_time: 0.5,
+            close_time: None,
             goal_states: 4,
             knot_every: 20,
+            design_friction: 0.3,
         }
     }
 }
@@ -101,6 +108,8 @@ pub struct Plan {
     pub pregrasp_index: usize,
     /// Sample at the grasp (the gripper closes here).
     pub grasp_index: usize,
+    /// How long the arm holds still at the grasp for the close, s (the lift starts after it).
+    pub close_duration_s: f64,
     /// Last sample, lifted.
     pub lift_index: usize,
     /// The object picked.
@@ -145,7 +154,9 @@ pub fn pick(
             match &v {
                 Verdict::Feasible { pregrasp_q, .. } => {
                     let d = crate::traj::dist(pregrasp_q, start);
-                    feasible.push((d, *id, k, g.clone(), *shape, v));
+                    let weak =
+                        params.design_friction > 0.0 && !(g.mu_required <= params.design_friction);
+                    feasible.push((weak, d, *id, k, g.clone(), *shape, v));
                 }
                 Verdict::Rejected { reason, detail, .. } => attempts.push(Attempt {
                     object_id: *id,
@@ -160,13 +171,18 @@ pub fn pick(
         feasibility_ms: t0.elapsed().as_secs_f64() * 1e3,
         ..PickTimes::default()
     };
-    feasible.sort_by(|a, b| a.0.total_cmp(&b.0).then(a.1.cmp(&b.1)).then(a.2.cmp(&b.2)));
+    feasible.sort_by(|a, b| {
+        a.0.cmp(&b.0)
+            .then(a.1.total_cmp(&b.1))
+            .then(a.2.cmp(&b.2))
+            .then(a.3.cmp(&b.3))
+    });
     if checker.contact_at(start, None).is_some() || !robot.arm.within_limits(start, 1e-9) {
         let why = match checker.contact_at(start, None) {
             Some(c) => format!("start configuration in collision: {c}"),
             None => "start configuration outside the joint limits".into(),
         };
-        for (_, id, k, g, ..) in &feasible {
+        for (_, _, id, k, g, ..) in &feasible {
             attempts.push(Attempt {
                 object_id: *id,
                 grasp_index: *k,
@@ -176,7 +192,7 @@ pub fn pick(
         }
         return (None, attempts);
     }
-    for (_, id, k, g, shape, v) in feasible {
+    for (_, _, id, k, g, shape, v) in feasible {
         match plan_one(checker, id, k, &g, shape, &v, start, params, &mut times) {
             Ok(mut plan) => {
                 attempts.push(Attempt {
@@ -599,7 +615,11 @@ fn plan_one(
     points.extend(approach_t.into_iter().skip(1));
     let grasp_index = points.len() - 1;
     let hold = points[grasp_index].clone();
-    for _ in 0..(params.close_time / dt).round() as usize {
+    let close_duration = params
+        .close_time
+        .unwrap_or_else(|| checker.gripper.close_duration(grasp.width));
+    let hold_samples = (close_duration / dt).ceil() as usize;
+    for _ in 0..hold_samples {
         points.push(hold.clone());
     }
     points.extend(lift_t.into_iter().skip(1));
@@ -610,6 +630,7 @@ fn plan_one(
         points,
         pregrasp_index,
         grasp_index,
+        close_duration_s: hold_samples as f64 * dt,
         lift_index,
         object_id: id,
         grasp_index_in_object: k,

@@ -59,6 +59,9 @@ enum Cmd {
     Pick(PickArgs),
     /// Re-check a plan file independently: limits, velocities, accelerations and collisions.
     Validate(ValidateArgs),
+    /// Replay a pick in physics (rapier3d) on a scene file's ground truth: does the object come
+    /// up? Plans first when no plan is given.
+    Simulate(SimulateArgs),
     /// Which grasp is the operator heading for? Track a teleoperation log (paper §V).
     Intent {
         /// `detect --json` output with the candidate grasps.
@@ -111,6 +114,52 @@ struct PickSource {
     /// Seed (OMPL's process seed and every IK seed); default: the scene's, else 0.
     #[arg(long)]
     seed: Option<u64>,
+    /// How deep the fingertips close past the grasped surface: to the primitive's widest
+    /// section (default), or the paper's min(half the depth, 3 cm).
+    #[arg(long, value_enum, default_value_t = GraspDepth::Widest)]
+    grasp_depth: GraspDepth,
+    /// Hold the arm still this long for the close, s (default: as long as robot.toml's
+    /// [gripper] implies for the grasp's width: finger travel at the finger speed, plus settle).
+    #[arg(long)]
+    close_time: Option<f64>,
+    /// Grasp order: those that hold at μ = 0.3 first, then nearest pre-grasp (default); or
+    /// nearest pre-grasp alone (the order before the robustness score).
+    #[arg(long, value_enum, default_value_t = Rank::Robustness)]
+    rank: Rank,
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum Rank {
+    /// Grasps that need μ ≤ 0.3 first, each group nearest pre-grasp first.
+    Robustness,
+    /// Nearest pre-grasp (joint space) first.
+    Distance,
+}
+
+impl Rank {
+    fn design_friction(self) -> f64 {
+        match self {
+            Rank::Robustness => primgrasp_plan::PickParams::default().design_friction,
+            Rank::Distance => 0.0,
+        }
+    }
+}
+
+#[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
+enum GraspDepth {
+    /// To the primitive's widest section, plus a margin (beyond the paper).
+    Widest,
+    /// The paper's Tables II–IV: min(half the object's depth, 3 cm) past g_p.
+    Paper,
+}
+
+impl GraspDepth {
+    fn rule(self) -> primgrasp_grasp::DepthRule {
+        match self {
+            GraspDepth::Widest => primgrasp_grasp::DepthRule::Widest,
+            GraspDepth::Paper => primgrasp_grasp::DepthRule::Paper,
+        }
+    }
 }
 
 #[derive(Args)]
@@ -123,6 +172,37 @@ struct PickArgs {
     /// Put stage timings in plan.json's stats (they make the file differ from run to run).
     #[arg(long)]
     timings: bool,
+    #[command(flatten)]
+    viz: VizArgs,
+}
+
+#[derive(Args)]
+struct SimulateArgs {
+    /// A pick scene with [cloud] synth = …, or a synthetic scene (scenes/*.toml).
+    scene: PathBuf,
+    /// A plan.json for this scene (default: plan one with `pick`).
+    plan: Option<PathBuf>,
+    /// Coulomb friction μ on every contact.
+    #[arg(long, default_value_t = 0.6)]
+    friction: f64,
+    /// Factor on every object's mass.
+    #[arg(long, default_value_t = 1.0)]
+    mass_scale: f64,
+    /// Seed of the scan's noise and of planning (default: the scene's, else 0).
+    #[arg(long)]
+    seed: Option<u64>,
+    /// How deep the fingertips close past the grasped surface, when planning.
+    #[arg(long, value_enum, default_value_t = GraspDepth::Widest)]
+    grasp_depth: GraspDepth,
+    /// Hold the arm still this long for the close when planning, s (default: robot.toml's).
+    #[arg(long)]
+    close_time: Option<f64>,
+    /// Grasp order when planning.
+    #[arg(long, value_enum, default_value_t = Rank::Robustness)]
+    rank: Rank,
+    /// Print JSON.
+    #[arg(long)]
+    json: bool,
     #[command(flatten)]
     viz: VizArgs,
 }
@@ -376,6 +456,40 @@ enum EvalCmd {
         #[command(flatten)]
         shape: ShapeArgs,
     },
+    /// Grasp success in physics: every view of `eval primitives` (and the YCB meshes) through
+    /// detect → pick from Home → simulate, then again with the ground-truth primitive's grasps.
+    Grasps {
+        /// Runs per pose configuration.
+        #[arg(long, default_value_t = 3)]
+        runs: usize,
+        /// Seed of the placement, noise and planning.
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// Coulomb friction μ on every contact.
+        #[arg(long, default_value_t = 0.6)]
+        friction: f64,
+        /// Factor on every object's mass.
+        #[arg(long, default_value_t = 1.0)]
+        mass_scale: f64,
+        /// How deep the fingertips close past the grasped surface.
+        #[arg(long, value_enum, default_value_t = GraspDepth::Widest)]
+        grasp_depth: GraspDepth,
+        /// Hold the arm still this long for the close, s (default: robot.toml's [gripper]).
+        #[arg(long)]
+        close_time: Option<f64>,
+        /// Grasp order.
+        #[arg(long, value_enum, default_value_t = Rank::Robustness)]
+        rank: Rank,
+        /// Skip the ground-truth-primitive pass.
+        #[arg(long)]
+        no_ground_truth: bool,
+        /// Only the catalogue entries whose name contains this.
+        #[arg(long)]
+        only: Option<String>,
+        /// Print JSON (every view).
+        #[arg(long)]
+        json: bool,
+    },
     /// Shared-control intent against a simulated joystick operator (paper §V, Table VI).
     Intent {
         /// Seeds per built-in scene.
@@ -459,6 +573,7 @@ fn main() {
             },
         ),
         Cmd::Validate(a) => run_validate(a),
+        Cmd::Simulate(a) => run_simulate(a, quiet),
         Cmd::Bench(a) => primgrasp::bench::run(a, quiet),
     };
     if let Err(e) = r {
@@ -598,6 +713,7 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
                 params: Default::default(),
                 seed: s.seed.unwrap_or(0),
                 name: c.display().to_string(),
+                grasp_source: primgrasp::pickcmd::GraspSource::Detected,
             }
         }
         (None, None) => anyhow::bail!("give a pick scene file, or --cloud FILE --camera-pose …"),
@@ -609,6 +725,14 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
             Start::Named(st.clone())
         };
         input.start = resolve_start(&input.robot, Some(&start), "--start")?;
+    }
+    input.gripper.depth_rule = s.grasp_depth.rule();
+    input.params.design_friction = s.rank.design_friction();
+    if let Some(t) = s.close_time {
+        if !(t.is_finite() && (0.0..=30.0).contains(&t)) {
+            anyhow::bail!("--close-time {t}: need seconds in [0, 30]");
+        }
+        input.params.close_time = Some(t);
     }
     Ok(input)
 }
@@ -670,6 +794,97 @@ fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
     Ok(())
 }
 
+fn run_simulate(a: SimulateArgs, quiet: bool) -> Result<()> {
+    use primgrasp::simcmd;
+    a.viz.check()?;
+    let mut setup = simcmd::sim_setup(&a.scene, a.seed)?;
+    setup.input.gripper.depth_rule = a.grasp_depth.rule();
+    setup.input.params.design_friction = a.rank.design_friction();
+    if let Some(t) = a.close_time {
+        if !(t.is_finite() && (0.0..=30.0).contains(&t)) {
+            anyhow::bail!("--close-time {t}: need seconds in [0, 30]");
+        }
+        setup.input.params.close_time = Some(t);
+    }
+    let params = simcmd::sim_params(&setup.input, a.friction, a.mass_scale)?;
+    let hulls =
+        primgrasp_sim::LinkHulls::load(&setup.input.robot).map_err(|e| anyhow::anyhow!("{e}"))?;
+    let (plan, plan_name) = match &a.plan {
+        Some(p) => (
+            simcmd::SimPlan::read(p, &setup.input.robot)?,
+            p.display().to_string(),
+        ),
+        None => {
+            seed_ompl(setup.input.seed);
+            let out = primgrasp::pickcmd::run_pick(&setup.input, quiet)?;
+            let Some(plan) = &out.plan else {
+                primgrasp::pickcmd::print_attempts(&out);
+                anyhow::bail!(
+                    "{}: nothing can be picked, so nothing to simulate (reasons above)",
+                    setup.input.name
+                );
+            };
+            (simcmd::SimPlan::from_plan(plan), "the plan".to_string())
+        }
+    };
+    let scene =
+        primgrasp_sim::SimScene::new(&setup.spec, &mut primgrasp_sim::ShapeCache::default())?;
+    let t = Instant::now();
+    let report = simcmd::simulate(&setup, &scene, &hulls, &plan, &params, &plan_name)?;
+    let sim_ms = t.elapsed().as_secs_f64() * 1e3;
+    if a.viz.wanted() {
+        let title = format!(
+            "simulate {}: {} ({} grasp), lifted {:.0} mm",
+            setup.input.name,
+            report.outcome.name(),
+            plan.label,
+            report.lift_height_m * 1e3
+        );
+        let d = simcmd::sim_drawing(&setup.input.robot, &hulls, &scene, &report, &title);
+        a.viz.write(&d, quiet)?;
+    }
+    if a.json {
+        let j = simcmd::SimJson {
+            scene: setup.input.name.clone(),
+            report: &report,
+            label: &plan.label,
+            close_time_s: plan.close_time_s,
+            close_duration_s: plan.close_duration_s,
+            target_mass_kg: simcmd::target_mass(&scene, report.target, &params),
+            params: &params,
+        };
+        println!("{}", serde_json::to_string(&j)?);
+        return Ok(());
+    }
+    println!(
+        "{}: {} — {}",
+        setup.input.name,
+        report.outcome.name(),
+        report.detail
+    );
+    println!(
+        "  target: object {} ({:.3} kg), {} grasp; lift height {:.1} mm; grip at the lift start {:.1} N and {:.1} N; slip {:.1} mm",
+        report.target,
+        simcmd::target_mass(&scene, report.target, &params),
+        plan.label,
+        report.lift_height_m * 1e3,
+        report.grip_force_n[0],
+        report.grip_force_n[1],
+        report.slip_m * 1e3
+    );
+    if !quiet {
+        println!(
+            "  μ = {}, masses × {}, finger torque {} N·m at {} rad/s; {:.1} s simulated in {sim_ms:.0} ms",
+            params.friction,
+            params.mass_scale,
+            params.finger_torque_nm,
+            params.finger_speed_rad_s,
+            report.duration_s
+        );
+    }
+    Ok(())
+}
+
 fn run_validate(mut a: ValidateArgs) -> Result<()> {
     let plan = match (a.plan.take(), &a.source.cloud) {
         (Some(p), _) => p,
@@ -719,6 +934,114 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
         EvalCmd::Intent { trials, seed } => {
             anyhow::ensure!(trials >= 1, "--trials must be at least 1");
             primgrasp::intentcmd::eval_intent(trials, seed, quiet)
+        }
+        EvalCmd::Grasps {
+            runs,
+            seed,
+            friction,
+            mass_scale,
+            grasp_depth,
+            close_time,
+            rank,
+            no_ground_truth,
+            only,
+            json,
+        } => {
+            use primgrasp::evalgrasps::{self, GraspMode};
+            anyhow::ensure!(runs >= 1, "--runs must be at least 1");
+            if let Some(t) = close_time {
+                anyhow::ensure!(
+                    t.is_finite() && (0.0..=30.0).contains(&t),
+                    "--close-time {t}: need seconds in [0, 30]"
+                );
+            }
+            let mut entries = primgrasp::eval::catalogue();
+            let mesh_dir = PathBuf::from("../shared/data/meshes");
+            let meshes = primgrasp::eval::mesh_catalogue(&mesh_dir);
+            if meshes.is_empty() {
+                eprintln!("note: ../shared/data/meshes not found; the YCB meshes are left out");
+            }
+            entries.extend(meshes);
+            if let Some(o) = &only {
+                entries.retain(|e| e.name.contains(o.as_str()));
+                anyhow::ensure!(
+                    !entries.is_empty(),
+                    "--only {o:?}: no catalogue entry matches"
+                );
+            }
+            let robot = primgrasp::robotcmd::load_robot(None)?;
+            let mut gripper = primgrasp::pipeline::load_gripper(None)?;
+            gripper.depth_rule = grasp_depth.rule();
+            let hulls =
+                primgrasp_sim::LinkHulls::load(&robot).map_err(|e| anyhow::anyhow!("{e}"))?;
+            let sim = primgrasp_sim::SimParams {
+                friction,
+                mass_scale,
+                finger_torque_nm: gripper.finger_torque,
+                finger_speed_rad_s: gripper.finger_speed,
+                frame_every_s: 0.0,
+                ..Default::default()
+            };
+            sim.check().map_err(|e| anyhow::anyhow!("{e}"))?;
+            seed_ompl(seed);
+            let p = evalgrasps::GraspEvalParams {
+                runs,
+                seed,
+                sim,
+                gripper,
+                close_time,
+                design_friction: rank.design_friction(),
+                ground_truth: !no_ground_truth,
+            };
+            let t = Instant::now();
+            let mut bar: Option<primgrasp::progress::Progress> = None;
+            let views =
+                evalgrasps::run_grasps(&entries, &robot, &hulls, &p, &mesh_dir, |done, total| {
+                    bar.get_or_insert_with(|| {
+                        primgrasp::progress::Progress::new(
+                            "eval grasps",
+                            "views",
+                            total as u64,
+                            quiet,
+                        )
+                    })
+                    .set(done as u64);
+                })?;
+            if let Some(b) = bar {
+                b.finish();
+            }
+            if json {
+                println!("{}", serde_json::to_string(&views)?);
+                return Ok(());
+            }
+            let modes: &[GraspMode] = if no_ground_truth {
+                &[GraspMode::Detected]
+            } else {
+                &[GraspMode::Detected, GraspMode::GroundTruth]
+            };
+            for &m in modes {
+                let (table, rate) = evalgrasps::table(&entries, &views, m);
+                println!(
+                    "{}:",
+                    match m {
+                        GraspMode::Detected => "detected grasps (the whole pipeline)",
+                        GraspMode::GroundTruth =>
+                            "ground-truth primitive's grasps (perception left out)",
+                    }
+                );
+                println!("{table}");
+                println!("not held:\n{}", evalgrasps::misses(&views, m));
+                println!("held: {rate:.1} % of the planned views");
+            }
+            println!(
+                "μ = {friction}, masses × {mass_scale}, grasp depth {}, close time {}, rank by {}; {} views in {:.0} s (seed {seed}, {runs} runs per pose)",
+                gripper.depth_rule.name(),
+                close_time.map_or("from robot.toml".to_string(), |t| format!("{t} s")),
+                match rank { Rank::Robustness => "robustness (μ ≤ 0.3 first), then distance", Rank::Distance => "joint distance" },
+                views.len(),
+                t.elapsed().as_secs_f64()
+            );
+            Ok(())
         }
         EvalCmd::Primitives { runs, seed, shape } => {
             anyhow::ensure!(runs >= 1, "--runs must be at least 1");

@@ -347,6 +347,20 @@ pub struct PickInput {
     pub seed: u64,
     /// For messages.
     pub name: String,
+    /// Where the grasps come from.
+    pub grasp_source: GraspSource,
+}
+
+/// Where a pick's grasps come from.
+#[derive(Debug, Clone, Default)]
+pub enum GraspSource {
+    /// Detected: the perceived primitives' grasps (what `pick` does).
+    #[default]
+    Detected,
+    /// The ground-truth primitive of the scene object nearest each detected one (for `eval
+    /// grasps`, to tell perception errors from grasp, TSR and planning errors). The collision
+    /// world stays the perceived one.
+    GroundTruth(Vec<primgrasp_synth::ObjectTruth>),
 }
 
 /// `plan.json`, shaped like trajectory_msgs/JointTrajectory.
@@ -390,6 +404,13 @@ pub struct GripperJson {
     pub time_from_start: f64,
     /// `open` or `close`.
     pub command: &'static str,
+    /// `close` only: how long the arm holds still for the close, s (the finger travel to the
+    /// object's width at the finger speed, plus the settle time of robot.toml's `[gripper]`).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub close_duration_s: Option<f64>,
+    /// `close` only: when the grip is expected to be established and the lift starts, s.
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub grip_established_s: Option<f64>,
 }
 
 fn r6(v: f64) -> f64 {
@@ -434,10 +455,16 @@ pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
             GripperJson {
                 time_from_start: 0.0,
                 command: "open",
+                close_duration_s: None,
+                grip_established_s: None,
             },
             GripperJson {
                 time_from_start: r6(plan.grasp_index as f64 * plan.dt),
                 command: "close",
+                close_duration_s: Some(r6(plan.close_duration_s)),
+                grip_established_s: Some(r6(
+                    plan.grasp_index as f64 * plan.dt + plan.close_duration_s
+                )),
             },
         ],
         stats,
@@ -543,9 +570,36 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
             .map(|o| o.id)
     });
     let mut objects = Vec::new();
+    // Ground-truth grasps: the analytic shape of the scene object nearest each detected one.
+    let cam = Point3::from(input.camera.translation.vector);
+    let truth: Vec<Option<(Shape, Vec<Grasp>)>> = scene
+        .objects
+        .iter()
+        .map(|o| match &input.grasp_source {
+            GraspSource::Detected => None,
+            GraspSource::GroundTruth(t) => t
+                .iter()
+                .min_by(|a, b| {
+                    let d = |t: &primgrasp_synth::ObjectTruth| {
+                        (Point3::from(t.visible_centroid) - o.centroid).norm()
+                    };
+                    d(a).total_cmp(&d(b))
+                })
+                .and_then(|t| crate::eval::analytic_shape(t, &cam))
+                .map(|s| {
+                    let g = primgrasp_grasp::grasps(&s, &input.gripper);
+                    (s, g)
+                }),
+        })
+        .collect();
     let mut cands: Vec<(usize, &Shape, &[Grasp])> = Vec::new();
-    for (o, d) in scene.objects.iter().zip(&det) {
-        if let Ok((s, g)) = d {
+    for ((o, d), t) in scene.objects.iter().zip(&det).zip(&truth) {
+        let sg = match (t, d) {
+            (Some((s, g)), _) => Some((s, g)),
+            (None, Ok((s, g))) => Some((s, g)),
+            (None, Err(_)) => None,
+        };
+        if let Some((s, g)) = sg {
             objects.push((o.id, s.kind.name().to_string()));
             if target.is_none() || target == Some(Some(o.id)) {
                 cands.push((o.id, s, g.as_slice()));
@@ -663,6 +717,7 @@ pub fn scene_input(path: &Path, seed_override: Option<u64>) -> Result<(PickInput
             params,
             seed,
             name: path.display().to_string(),
+            grasp_source: GraspSource::Detected,
         },
         s,
     ))

@@ -243,5 +243,6 @@ pub fn add_plan(d: &mut Drawing, robot: &Robot, start: &[f64], plan: &Plan) {
         frames,
         dt: plan.dt * every as f64,
         tool: tools,
+        part_colors: Vec::new(),
     });
 }

@@ -84,6 +84,11 @@ pub struct GraspJson {
     pub g1: [f64; 3],
     /// See `g_p`.
     pub g2: [f64; 3],
+    /// The object's width across the closing axis at g'_p, m (what the fingers close on).
+    pub width: f64,
+    /// The friction coefficient this grasp needs to hold the primitive against gravity
+    /// (`robustness::mu_required`; null: it cannot hold).
+    pub mu_required: Option<f64>,
     /// `feasible`'s verdict.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub feasibility: Option<FeasibilityJson>,
@@ -183,6 +188,8 @@ impl GraspJson {
             g_p_prime: p3(&g.g_p_prime),
             g1: p3(&g.g1),
             g2: p3(&g.g2),
+            width: g.width,
+            mu_required: g.mu_required.is_finite().then_some(g.mu_required),
             feasibility: None,
         }
     }

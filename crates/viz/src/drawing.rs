@@ -56,6 +56,9 @@ pub struct Animation {
     pub dt: f64,
     /// Tool position per frame.
     pub tool: Vec<Point3<f64>>,
+    /// Colours of the parts whose index is here (the others are drawn in the robot's colour):
+    /// (index into `parts`, colour). Simulated objects use it.
+    pub part_colors: Vec<(usize, Rgb)>,
 }
 
 /// Everything to draw.

@@ -87,9 +87,13 @@ pub fn page_data(d: &Drawing) -> Value {
         let parts: Vec<Value> = a
             .parts
             .iter()
-            .map(|(link, tris)| {
+            .enumerate()
+            .map(|(j, (link, tris))| {
                 let flat: Vec<f64> = tris.iter().flat_map(|t| t.iter().flat_map(xyz)).collect();
-                json!({"link": link, "tris": flat})
+                match a.part_colors.iter().find(|(k, _)| *k == j) {
+                    Some((_, c)) => json!({"link": link, "tris": flat, "color": colors.id(*c)}),
+                    None => json!({"link": link, "tris": flat}),
+                }
             })
             .collect();
         let frames: Vec<Value> = a
@@ -250,7 +254,8 @@ window.addEventListener("error", e => { document.body.dataset.status = "error: "
         const pose = fr[j]; if (!pose) return;
         const q = pose.slice(3), tp = pose.slice(0, 3), T = part.tris;
         const tf = i => { const r = rot(q, [T[i], T[i + 1], T[i + 2]]); return [r[0] + tp[0], r[1] + tp[1], r[2] + tp[2]]; };
-        for (let i = 0; i < T.length; i += 9) tri(tf(i), tf(i + 3), tf(i + 6), A.robot_color);
+        const ci = part.color === undefined ? A.robot_color : part.color;
+        for (let i = 0; i < T.length; i += 9) tri(tf(i), tf(i + 3), tf(i + 6), ci);
       });
     }
     for (const l of D.lines) { const a = P(l[0], l[1], l[2]), b = P(l[3], l[4], l[5]); items.push([(a[2] + b[2]) / 2 - 0.004, 2, [a, b], l[6], l[7]]); }

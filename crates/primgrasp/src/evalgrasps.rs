@@ -1,0 +1,330 @@
+//! `primgrasp eval grasps`: every view of the `eval primitives` set (the 30 household objects
+//! and the YCB meshes, in the paper's poses) goes through detect → pick from Home → simulate;
+//! and again with the grasps of the ground-truth primitive, which takes perception out.
+
+use crate::eval::{object, poses, Entry, Pose};
+use crate::pickcmd::{GraspSource, PickInput};
+use crate::simcmd::{plan_and_simulate, SimSetup};
+use primgrasp_grasp::Gripper;
+use primgrasp_robot::Robot;
+use primgrasp_sim::{LinkHulls, Outcome, ShapeCache, SimParams};
+use serde::Serialize;
+use std::path::Path;
+
+/// Plausible household masses, kg, of the catalogue's objects (YCB's published masses for the
+/// YCB meshes: Calli et al., "The YCB Object and Model Set", IEEE RAM 2015).
+pub fn mass_kg(name: &str) -> f64 {
+    match name {
+        "Al. foil box" => 0.25,
+        "Apple (green)" => 0.15,
+        "Apple (red)" => 0.18,
+        "Band-aid box" => 0.05,
+        "Cereals box" => 0.40,
+        "Ceramic bowl" => 0.30,
+        "Chocolate bar" => 0.10,
+        "Chocolate box" => 0.25,
+        "Coffeemate" => 0.40,
+        "Cookies box" => 0.30,
+        "Flashlight" => 0.15,
+        "Glass1" => 0.20,
+        "Glass2" => 0.25,
+        "Hairbrush1" => 0.08,
+        "Hairbrush2" => 0.10,
+        "Mug1" | "Mug2" => 0.30,
+        "Mustard" => 0.35,
+        "Orange" => 0.18,
+        "Plastic bowl" => 0.05,
+        "Pringles can" => 0.20,
+        "Ritz box" => 0.30,
+        "Soap" => 0.12,
+        "Soup can" => 0.35,
+        "Tape" => 0.10,
+        "Tennis ball" => 0.058,
+        "Toothpaste" => 0.15,
+        "Travel mug1" | "Travel mug2" => 0.30,
+        "Wafers box" => 0.15,
+        // YCB (Calli et al. 2015, Table I).
+        "tomato_soup_can" => 0.349,
+        "master_chef_can" => 0.414,
+        "cracker_box" => 0.411,
+        "sugar_box" => 0.514,
+        "mustard_bottle" => 0.603,
+        "tennis_ball" => 0.058,
+        "baseball" => 0.148,
+        "apple" => 0.068,
+        "mug" => 0.118,
+        "bowl" => 0.147,
+        _ => 0.3,
+    }
+}
+
+/// Which grasps a view was planned with.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Serialize)]
+#[serde(rename_all = "snake_case")]
+pub enum GraspMode {
+    /// The detected primitive's grasps (the whole pipeline).
+    Detected,
+    /// The ground-truth primitive's grasps.
+    GroundTruth,
+}
+
+/// One simulated view.
+#[derive(Debug, Clone, Serialize)]
+pub struct GraspView {
+    /// Catalogue index.
+    pub entry: usize,
+    /// The object's name.
+    pub name: &'static str,
+    /// Yaw, degrees.
+    pub yaw_deg: f64,
+    /// Lying.
+    pub lying: bool,
+    /// Which grasps.
+    pub mode: GraspMode,
+    /// The simulated outcome (None: nothing could be planned).
+    pub outcome: Option<Outcome>,
+    /// The grasp's label (planned views).
+    pub label: String,
+    /// The simulator's sentence, or why nothing was planned.
+    pub detail: String,
+    /// The target's final height above its start, m.
+    pub lift_height_m: f64,
+}
+
+/// Settings of `eval grasps`.
+#[derive(Debug, Clone, Copy)]
+pub struct GraspEvalParams {
+    /// Views per pose configuration.
+    pub runs: usize,
+    /// Seed of the placement, noise and planning.
+    pub seed: u64,
+    /// The simulator's settings (μ, masses).
+    pub sim: SimParams,
+    /// The gripper (depth rule, timing).
+    pub gripper: Gripper,
+    /// The close time when fixed (None: the gripper's).
+    pub close_time: Option<f64>,
+    /// `PickParams::design_friction` (0: rank by joint distance alone).
+    pub design_friction: f64,
+    /// Also plan every view with the ground-truth primitive's grasps.
+    pub ground_truth: bool,
+}
+
+/// Runs every view; deterministic in `p.seed` (OMPL's process seed is set once by the caller).
+pub fn run_grasps(
+    entries: &[Entry],
+    robot: &Robot,
+    hulls: &LinkHulls,
+    p: &GraspEvalParams,
+    mesh_dir: &Path,
+    mut progress: impl FnMut(usize, usize),
+) -> anyhow::Result<Vec<GraspView>> {
+    use rand::{Rng, SeedableRng};
+    let mut rng = rand_pcg::Pcg64::seed_from_u64(p.seed);
+    let modes: &[GraspMode] = if p.ground_truth {
+        &[GraspMode::Detected, GraspMode::GroundTruth]
+    } else {
+        &[GraspMode::Detected]
+    };
+    let total: usize = entries
+        .iter()
+        .map(|e| poses(e).len() * p.runs)
+        .sum::<usize>()
+        * modes.len();
+    let mut out = Vec::with_capacity(total);
+    let mut cache = ShapeCache::default();
+    let start = robot.named("Home")?;
+    for (ei, e) in entries.iter().enumerate() {
+        for pose in poses(e) {
+            for _ in 0..p.runs {
+                let jitter = [rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02)];
+                let noise_seed: u64 = rng.random();
+                let mut o = object(e, pose, [0.45 + jitter[0], jitter[1]], mesh_dir);
+                set_mass(&mut o, mass_kg(e.name));
+                let spec = primgrasp_synth::SceneSpec {
+                    objects: vec![o],
+                    ..Default::default()
+                };
+                let scan = primgrasp_synth::render(&spec, noise_seed)?;
+                for &mode in modes {
+                    let params = primgrasp_plan::PickParams {
+                        close_time: p.close_time,
+                        design_friction: p.design_friction,
+                        ..Default::default()
+                    };
+                    let input = PickInput {
+                        cloud: scan.cloud.clone(),
+                        camera: scan.base_from_camera,
+                        robot: robot.clone(),
+                        gripper: p.gripper,
+                        start: start.clone(),
+                        target: None,
+                        params,
+                        seed: noise_seed % 1000,
+                        name: format!(
+                            "{} (yaw {}°{})",
+                            e.name,
+                            pose.yaw_deg,
+                            if pose.lying { ", lying" } else { "" }
+                        ),
+                        grasp_source: match mode {
+                            GraspMode::Detected => GraspSource::Detected,
+                            GraspMode::GroundTruth => {
+                                GraspSource::GroundTruth(scan.truth.objects.clone())
+                            }
+                        },
+                    };
+                    let setup = SimSetup {
+                        spec: spec.clone(),
+                        input,
+                    };
+                    out.push(view(ei, e, pose, mode, &setup, &mut cache, hulls, &p.sim));
+                    progress(out.len(), total);
+                }
+            }
+        }
+    }
+    Ok(out)
+}
+
+#[allow(clippy::too_many_arguments)]
+fn view(
+    ei: usize,
+    e: &Entry,
+    pose: Pose,
+    mode: GraspMode,
+    setup: &SimSetup,
+    cache: &mut ShapeCache,
+    hulls: &LinkHulls,
+    sim: &SimParams,
+) -> GraspView {
+    let mut v = GraspView {
+        entry: ei,
+        name: e.name,
+        yaw_deg: pose.yaw_deg,
+        lying: pose.lying,
+        mode,
+        outcome: None,
+        label: String::new(),
+        detail: String::new(),
+        lift_height_m: 0.0,
+    };
+    match plan_and_simulate(setup, cache, hulls, sim) {
+        Ok(Some((plan, r))) => {
+            v.outcome = Some(r.outcome);
+            v.label = plan.grasp.label.to_string();
+            v.detail = r.detail;
+            v.lift_height_m = r.lift_height_m;
+        }
+        Ok(None) => v.detail = "nothing could be planned".into(),
+        Err(err) => v.detail = format!("{err:#}"),
+    }
+    v
+}
+
+fn set_mass(o: &mut primgrasp_synth::ObjectSpec, m: f64) {
+    use primgrasp_synth::ObjectSpec::*;
+    match o {
+        Sphere { mass, .. }
+        | Cylinder { mass, .. }
+        | Box { mass, .. }
+        | Mug { mass, .. }
+        | Bowl { mass, .. }
+        | Mesh { mass, .. } => *mass = Some(m),
+    }
+}
+
+/// The table of one mode: object, #views, #planned, #held, % held, and the count of each
+/// failure cause; then the overall line. Returns the table and the held share of the planned
+/// views, %.
+pub fn table(entries: &[Entry], views: &[GraspView], mode: GraspMode) -> (String, f64) {
+    use std::fmt::Write;
+    let causes = &Outcome::ALL[1..];
+    let mut s = String::from("| object | #views | #planned | #held | % held |");
+    for c in causes {
+        let _ = write!(s, " {} |", c.name());
+    }
+    s.push_str("\n|---|---:|---:|---:|---:|");
+    for _ in causes {
+        s.push_str("---:|");
+    }
+    s.push('\n');
+    let (mut n_all, mut p_all, mut h_all) = (0, 0, 0);
+    let mut c_all = vec![0usize; causes.len()];
+    for (ei, e) in entries.iter().enumerate() {
+        let v: Vec<&GraspView> = views
+            .iter()
+            .filter(|v| v.entry == ei && v.mode == mode)
+            .collect();
+        if v.is_empty() {
+            continue;
+        }
+        let planned = v.iter().filter(|v| v.outcome.is_some()).count();
+        let held = v
+            .iter()
+            .filter(|v| v.outcome == Some(Outcome::Held))
+            .count();
+        let _ = write!(
+            s,
+            "| {} | {} | {} | {} | {:.0} |",
+            e.name,
+            v.len(),
+            planned,
+            held,
+            100.0 * held as f64 / planned.max(1) as f64
+        );
+        for (k, c) in causes.iter().enumerate() {
+            let n = v.iter().filter(|v| v.outcome == Some(*c)).count();
+            c_all[k] += n;
+            let _ = write!(s, " {} |", n);
+        }
+        s.push('\n');
+        n_all += v.len();
+        p_all += planned;
+        h_all += held;
+    }
+    let rate = 100.0 * h_all as f64 / p_all.max(1) as f64;
+    let _ = write!(
+        s,
+        "| **all** | {n_all} | {p_all} | {h_all} | **{rate:.1}** |"
+    );
+    for c in &c_all {
+        let _ = write!(s, " {c} |");
+    }
+    s.push('\n');
+    (s, rate)
+}
+
+/// Every view that was planned and not held, one line each.
+pub fn misses(views: &[GraspView], mode: GraspMode) -> String {
+    use std::fmt::Write;
+    let mut s = String::new();
+    for v in views.iter().filter(|v| v.mode == mode) {
+        match v.outcome {
+            Some(Outcome::Held) => {}
+            Some(o) => {
+                let _ = writeln!(
+                    s,
+                    "- {} (yaw {}°{}), {} grasp: {}: {}",
+                    v.name,
+                    v.yaw_deg,
+                    if v.lying { ", lying" } else { "" },
+                    v.label,
+                    o.name(),
+                    v.detail
+                );
+            }
+            None => {
+                let _ = writeln!(
+                    s,
+                    "- {} (yaw {}°{}): not planned: {}",
+                    v.name,
+                    v.yaw_deg,
+                    if v.lying { ", lying" } else { "" },
+                    v.detail
+                );
+            }
+        }
+    }
+    s
+}
