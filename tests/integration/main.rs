@@ -11,4 +11,5 @@ mod intent;
 mod pick;
 mod pictures;
 mod real_clouds;
+mod simulate;
 mod synthetic;

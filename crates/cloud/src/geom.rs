@@ -214,6 +214,9 @@ impl Plane {
 /// it vectorises: x = k·ln 2 + r with |r| ≤ ln 2 / 2, e^(−x) = 2^(−k) · e^(−r), the second factor
 /// a degree-11 Taylor polynomial. Beyond x = 700 the result is e^(−700) (the weights it gives
 /// are negligible either way).
+// rustfmt takes minutes over the ten-deep Horner nesting below (exponential in the depth), and
+// has nothing to change in it.
+#[rustfmt::skip]
 #[inline(always)]
 pub fn exp_neg(x: f64) -> f64 {
     const LN2: f64 = std::f64::consts::LN_2;

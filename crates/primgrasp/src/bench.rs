@@ -25,6 +25,9 @@ pub enum Target {
     Intent,
     /// Drawing the pictures: render and PNG at 640×480 and 1280×720, and the HTML page.
     Render,
+    /// The physics replay of each pick scene's plan: wall time per simulated pick, and how much
+    /// faster than real time.
+    Sim,
 }
 
 /// `primgrasp bench` arguments.
@@ -149,7 +152,12 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
             s.elapsed().as_secs_f64() * 1e3
         };
         let (scene, d) = match target {
-            Target::Segment | Target::Ik | Target::Pick | Target::Intent | Target::Render => (
+            Target::Segment
+            | Target::Ik
+            | Target::Pick
+            | Target::Intent
+            | Target::Render
+            | Target::Sim => (
                 primgrasp_segment::segment_with(&mut ws, &cloud, pose.as_ref(), &params)
                     .with_context(|| input.to_string())?,
                 0.0,
@@ -208,6 +216,9 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
     if a.target == Target::Pick {
         return crate::benchpick::run(a.runs, quiet);
     }
+    if a.target == Target::Sim {
+        return bench_sim(a.runs, quiet);
+    }
     if a.target == Target::Ik {
         if a.samples == 0 {
             bail!("--samples must be at least 1");
@@ -239,6 +250,7 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
         Target::Pick => "pick",
         Target::Intent => "intent",
         Target::Render => "render",
+        Target::Sim => "sim",
     };
     if !a.json {
         println!(
@@ -304,5 +316,72 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
             median(&totals)
         );
     }
+    Ok(())
+}
+
+/// `bench sim`: each pick scene with ground truth planned once, then simulated `runs` times.
+fn bench_sim(runs: usize, quiet: bool) -> Result<()> {
+    use crate::simcmd::{sim_params, sim_setup, simulate, SimPlan};
+    let dir = Path::new("scenes/pick");
+    let mut files: Vec<PathBuf> = std::fs::read_dir(dir)
+        .map_err(|e| anyhow::anyhow!("{}: {e} (run from the repository root)", dir.display()))?
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|x| x == "toml"))
+        .collect();
+    files.sort();
+    primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
+    primgrasp_ompl_sys::set_seed(1);
+    println!(
+        "sim, median of {runs} runs per scene after one warm-up, 1 thread (the plan is made once)"
+    );
+    println!("| scene | outcome | simulated (s) | wall (ms) | × real time |");
+    println!("|---|---|---:|---:|---:|");
+    let mut progress =
+        crate::progress::Progress::new("bench sim", "scenes", files.len() as u64, quiet);
+    let (mut walls, mut ratios) = (Vec::new(), Vec::new());
+    for f in &files {
+        progress.inc();
+        let Ok(setup) = sim_setup(f, None) else {
+            continue;
+        };
+        let out = crate::pickcmd::run_pick(&setup.input, true)?;
+        let Some(plan) = &out.plan else {
+            continue;
+        };
+        let plan = SimPlan::from_plan(plan);
+        let mut params = sim_params(&setup.input, 0.6, 1.0)?;
+        params.frame_every_s = 0.0;
+        let hulls = primgrasp_sim::LinkHulls::load(&setup.input.robot)
+            .map_err(|e| anyhow::anyhow!("{e}"))?;
+        let scene = primgrasp_sim::SimScene::new(&setup.spec, &mut Default::default())?;
+        let mut t = Vec::with_capacity(runs);
+        let mut last = None;
+        for i in 0..=runs {
+            let t0 = Instant::now();
+            let r = simulate(&setup, &scene, &hulls, &plan, &params, "the plan")?;
+            if i > 0 {
+                t.push(t0.elapsed().as_secs_f64() * 1e3);
+            }
+            last = Some(r);
+        }
+        let Some(r) = last else { continue };
+        let ms = median(&t);
+        let ratio = r.duration_s / (ms / 1e3);
+        walls.push(ms);
+        ratios.push(ratio);
+        println!(
+            "| {} | {} | {:.1} | {ms:.0} | {ratio:.0} |",
+            f.file_stem().and_then(|s| s.to_str()).unwrap_or("?"),
+            r.outcome.name(),
+            r.duration_s
+        );
+    }
+    progress.finish();
+    println!(
+        "median over scenes: {:.0} ms per simulated pick, {:.0}× real time",
+        median(&walls),
+        median(&ratios)
+    );
     Ok(())
 }

@@ -105,16 +105,23 @@ impl SimScene {
         })
     }
 
-    /// The object whose solid lies nearest `p` (base frame), with that distance (0 inside).
+    /// The object nearest `p` (base frame), by the distance from `p` to its bounding box (0
+    /// inside, so a point in a cup's cavity belongs to the cup), ties broken by the distance to
+    /// its centre; with that box distance.
     pub fn nearest(&self, p: &Point3<f64>) -> Option<(usize, f64)> {
+        use parry3d_f64::query::PointQuery;
         self.objects
             .iter()
             .enumerate()
             .map(|(i, o)| {
                 let pose = pose_to_parry(&o.solid.base_from_body);
-                (i, o.shape.distance_to_point(&pose, point_to_parry(p), true))
+                let aabb = o.shape.compute_aabb(&pose);
+                let d = aabb.distance_to_local_point(point_to_parry(p), true);
+                let centre = (o.solid.base_from_body.translation.vector - p.coords).norm();
+                (i, d, centre)
             })
-            .min_by(|a, b| a.1.total_cmp(&b.1))
+            .min_by(|a, b| a.1.total_cmp(&b.1).then(a.2.total_cmp(&b.2)))
+            .map(|(i, d, _)| (i, d))
     }
 }
 
@@ -757,7 +764,25 @@ impl<'a> SimWorld<'a> {
         }
         let (grip_force, grip_angle) = grip.unwrap_or(([0.0; 2], [0.0; 2]));
         let both = grip_force.iter().all(|f| *f > 0.0);
-        let (outcome, detail) = if let Some(c) = collision {
+        let other_moved = worst_other.filter(|w| w.1 > judge::MOVED_M || w.2 > judge::TIPPED_DEG);
+        let lifted = lift_height >= judge::LIFTED_M && forces_end.iter().all(|f| *f > 0.0);
+        // Held when it is up, in both fingers, and nothing else moved; otherwise the first
+        // cause in the order of `Outcome`.
+        let (outcome, detail) = if lifted && other_moved.is_none() {
+            let lapse = lost.map_or(String::new(), |(s, k)| {
+                format!("; finger {}'s contact lapsed at {s:.2} s", k + 1)
+            });
+            (
+                Outcome::Held,
+                format!(
+                    "lifted {:.0} mm with {:.1} N and {:.1} N of grip, {:.1} mm of slip{lapse}",
+                    lift_height * 1e3,
+                    grip_force[0],
+                    grip_force[1],
+                    slip * 1e3
+                ),
+            )
+        } else if let Some(c) = collision {
             (Outcome::Collision, c)
         } else if let Some(k) = knocked {
             (Outcome::Knocked, k)
@@ -769,43 +794,29 @@ impl<'a> SimWorld<'a> {
                     grip_force[0], grip_force[1], grip_angle[0], grip_angle[1]
                 ),
             )
-        } else if let Some((s, k)) = lost {
+        } else if !lifted {
             (
                 Outcome::Slipped,
-                format!(
-                    "finger {} lost the target at {s:.2} s; it ended {:.0} mm above its start",
-                    k + 1,
-                    lift_height * 1e3
-                ),
+                match lost {
+                    Some((s, k)) => format!(
+                        "finger {} lost the target at {s:.2} s; it ended {:.0} mm above its start",
+                        k + 1,
+                        lift_height * 1e3
+                    ),
+                    None => format!(
+                        "the target ended {:.0} mm above its start ({:.0} mm of slip)",
+                        lift_height * 1e3,
+                        slip * 1e3
+                    ),
+                },
             )
-        } else if lift_height < judge::LIFTED_M || forces_end.iter().any(|f| *f <= 0.0) {
-            (
-                Outcome::Slipped,
-                format!(
-                    "the target ended {:.0} mm above its start ({:.0} mm of slip)",
-                    lift_height * 1e3,
-                    slip * 1e3
-                ),
-            )
-        } else if let Some((i, moved, tilt)) =
-            worst_other.filter(|w| w.1 > judge::MOVED_M || w.2 > judge::TIPPED_DEG)
-        {
+        } else {
+            let (i, moved, tilt) = other_moved.unwrap_or((0, 0.0, 0.0));
             (
                 Outcome::Disturbed,
                 format!(
                     "object {i} moved {:.0} mm and tilted {tilt:.0}°",
                     moved * 1e3
-                ),
-            )
-        } else {
-            (
-                Outcome::Held,
-                format!(
-                    "lifted {:.0} mm with {:.1} N and {:.1} N of grip, {:.1} mm of slip",
-                    lift_height * 1e3,
-                    grip_force[0],
-                    grip_force[1],
-                    slip * 1e3
                 ),
             )
         };

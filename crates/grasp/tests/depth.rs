@@ -1,0 +1,183 @@
+//! Where the fingertips close: to the widest section (the default) or by the paper's rule.
+
+#![allow(clippy::unwrap_used, clippy::expect_used)]
+
+use nalgebra::{Point3, Vector3};
+use primgrasp_grasp::robustness::PAD_LENGTH;
+use primgrasp_grasp::{grasps, DepthRule, Grasp, Gripper, TABLE_CLEARANCE};
+use primgrasp_shape::classify::{Primitive, Shape};
+use primgrasp_shape::fit::{Cylinder, Sphere};
+use primgrasp_shape::variation::PrimitiveKind;
+
+fn shape(kind: PrimitiveKind, primitive: Primitive) -> Shape {
+    Shape {
+        kind,
+        delta: 0.0,
+        table_one: kind,
+        primitive,
+        scores: [None; 3],
+        cylinder_fit: None,
+    }
+}
+
+/// A cylinder of radius `r`, length `h` on the table (z = 0) at (0.45, 0.1).
+fn cylinder(upright: bool, r: f64, h: f64) -> Shape {
+    let (axis, c) = if upright {
+        (Vector3::z(), Point3::new(0.45, 0.1, h / 2.0))
+    } else {
+        (Vector3::new(0.6, 0.8, 0.0), Point3::new(0.45, 0.1, r))
+    };
+    shape(
+        PrimitiveKind::Cylinder,
+        Primitive::Cylinder {
+            cylinder: Cylinder {
+                point: c,
+                axis,
+                radius: r,
+            },
+            centroid: c,
+            height: h,
+            upright,
+            protrusion: None,
+        },
+    )
+}
+
+fn labelled(s: &Shape, g: &Gripper, label: &str) -> Grasp {
+    grasps(s, g).into_iter().find(|x| x.label == label).unwrap()
+}
+
+fn approach(x: &Grasp) -> Vector3<f64> {
+    x.base_from_tool.rotation * Vector3::z()
+}
+
+fn closing(x: &Grasp) -> Vector3<f64> {
+    x.base_from_tool.rotation * Vector3::x()
+}
+
+#[test]
+fn a_lying_cylinders_top_lateral_grasp_closes_at_or_below_its_axis() {
+    let g = Gripper::MICO;
+    for r in [0.02, 0.033, 0.045] {
+        let s = cylinder(false, r, 0.16);
+        let x = labelled(&s, &g, "top-lateral");
+        // Fingertips below the axis (z = r) and above the table clearance.
+        assert!(
+            x.g_p_prime.z <= r + 1e-9,
+            "r {r}: tips at {}",
+            x.g_p_prime.z
+        );
+        assert!(
+            x.g_p_prime.z >= TABLE_CLEARANCE - 1e-9,
+            "r {r}: tips at {}",
+            x.g_p_prime.z
+        );
+        // Closing across the axis, horizontally.
+        let Primitive::Cylinder { cylinder, .. } = &s.primitive else {
+            unreachable!()
+        };
+        assert!(closing(&x).dot(&cylinder.axis).abs() < 1e-9);
+        assert!(closing(&x).z.abs() < 1e-9);
+    }
+    // The paper's rule stops the tips min(r, 3 cm) down from the top: above the axis when r > 3 cm.
+    let paper = Gripper {
+        depth_rule: DepthRule::Paper,
+        ..Gripper::MICO
+    };
+    let s = cylinder(false, 0.045, 0.16);
+    let x = labelled(&s, &paper, "top-lateral");
+    assert!(
+        (x.g_p_prime.z - (0.09 - 0.03)).abs() < 1e-9,
+        "{}",
+        x.g_p_prime.z
+    );
+}
+
+#[test]
+fn an_upright_cans_side_grasp_closes_on_its_axis_line() {
+    let g = Gripper::MICO;
+    for r in [0.02, 0.033, 0.045] {
+        let s = cylinder(true, r, 0.12);
+        let x = labelled(&s, &g, "side");
+        let a = approach(&x);
+        let c = Point3::new(0.45, 0.1, 0.06);
+        // The axis lies on the pads: between the fingertips and PAD_LENGTH behind them.
+        let along = (c - x.g_p_prime).dot(&a);
+        assert!(
+            (-PAD_LENGTH..=0.0).contains(&along),
+            "r {r}: axis {along} m along the approach"
+        );
+        // and on the closing plane through g'_p (no offset across the fingers).
+        let off = (c - x.g_p_prime) - a * along;
+        assert!(off.dot(&(x.base_from_tool.rotation * Vector3::y())).abs() < 1e-9);
+        // The tips pass the axis by the gripper's margin.
+        assert!((-along - g.depth_margin).abs() < 1e-9);
+        // θ = 0 on both pads: all the friction carries the weight.
+        assert!(x.mu_required < 0.1, "{}", x.mu_required);
+    }
+}
+
+#[test]
+fn an_upright_cans_top_grasp_reaches_half_the_finger_length_below_the_rim() {
+    let g = Gripper::MICO;
+    let s = cylinder(true, 0.033, 0.12);
+    let x = labelled(&s, &g, "top");
+    assert!(
+        (0.12 - x.g_p_prime.z - g.finger_length / 2.0).abs() < 1e-9,
+        "{}",
+        x.g_p_prime.z
+    );
+    // A short can: the tips stop TABLE_CLEARANCE above the table.
+    let s = cylinder(true, 0.033, 0.04);
+    let x = labelled(&s, &g, "top");
+    assert!(
+        (x.g_p_prime.z - TABLE_CLEARANCE).abs() < 1e-9,
+        "{}",
+        x.g_p_prime.z
+    );
+    // The paper's: min(h/2, 3 cm) below the top.
+    let paper = Gripper {
+        depth_rule: DepthRule::Paper,
+        ..Gripper::MICO
+    };
+    let s = cylinder(true, 0.033, 0.12);
+    let x = labelled(&s, &paper, "top");
+    assert!((x.g_p_prime.z - 0.09).abs() < 1e-9, "{}", x.g_p_prime.z);
+}
+
+#[test]
+fn a_spheres_grasps_close_past_its_equator_within_the_palms_reach() {
+    let g = Gripper::MICO;
+    let s = shape(
+        PrimitiveKind::Sphere,
+        Primitive::Sphere(Sphere {
+            center: Point3::new(0.45, 0.0, 0.04),
+            radius: 0.04,
+        }),
+    );
+    for x in grasps(&s, &g) {
+        let along = (Point3::new(0.45, 0.0, 0.04) - x.g_p_prime).dot(&approach(&x));
+        assert!(
+            (along + g.depth_margin).abs() < 1e-9,
+            "{}: {along}",
+            x.label
+        );
+        assert!((x.g_p_prime - x.g_p).norm() <= g.reach() + 1e-9);
+    }
+}
+
+#[test]
+fn the_close_takes_the_finger_travel_plus_the_settle_time() {
+    let g = Gripper::MICO;
+    // Sheet §4: the tips are 59 mm apart at 0.9 rad, 50 mm at 1.0 rad.
+    assert!((g.angle_at_gap(0.059) - 0.9).abs() < 1e-12);
+    assert!((g.angle_at_gap(0.0545) - 0.95).abs() < 1e-12);
+    assert_eq!(g.angle_at_gap(0.2), 0.0);
+    assert_eq!(g.angle_at_gap(0.0), 1.3);
+    // A 66 mm can at 1 rad/s: 0.82 rad, then 0.3 s of settle.
+    let t = g.close_duration(0.066);
+    assert!(
+        (t - (0.7 + 0.2 * (0.076 - 0.066) / (0.076 - 0.059) + 0.3)).abs() < 1e-9,
+        "{t}"
+    );
+}

@@ -1,0 +1,189 @@
+//! `primgrasp simulate` and the grasp timing it checks: every pick scene with ground truth is
+//! held in physics; the plan's lift starts after the close robot.toml implies; the old 0.5 s
+//! close lifts before the fingers arrive; bad input gets one sentence and writes nothing.
+use crate::common::{bin, run_json, temp_dir};
+use primgrasp::pickcmd::{run_pick, scene_input};
+use std::path::{Path, PathBuf};
+
+fn scene(name: &str) -> PathBuf {
+    Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes/pick")
+        .join(name)
+}
+
+fn fails_with(args: &[&str], want: &str) {
+    let out = bin().args(args).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success(), "{args:?} should fail");
+    assert!(err.contains(want), "{args:?}: {err}");
+    assert_eq!(
+        err.lines().filter(|l| l.starts_with("error:")).count(),
+        1,
+        "{err}"
+    );
+    assert!(!err.contains("panicked"), "{err}");
+}
+
+#[test]
+fn the_lift_starts_after_the_close_robot_toml_implies() {
+    let (input, _) = scene_input(&scene("three_primitives.toml"), None).unwrap();
+    let out = run_pick(&input, true).unwrap();
+    let plan = out.plan.unwrap();
+    let g = &input.gripper;
+    let need = g.angle_at_gap(plan.grasp.width) / g.finger_speed + g.settle;
+    assert!(
+        plan.close_duration_s >= need - 1e-9,
+        "{} < {need}",
+        plan.close_duration_s
+    );
+    // The arm holds still from the close command to at least then.
+    let hold = (need / plan.dt).floor() as usize;
+    for i in plan.grasp_index..=plan.grasp_index + hold {
+        assert_eq!(
+            plan.points[i], plan.points[plan.grasp_index],
+            "sample {i} moves"
+        );
+    }
+    // plan.json says so.
+    let json =
+        serde_json::to_value(primgrasp::pickcmd::plan_json(&input.robot, &plan, false)).unwrap();
+    let close = &json["gripper"][1];
+    assert_eq!(close["command"], "close");
+    let t = close["time_from_start"].as_f64().unwrap();
+    let d = close["close_duration_s"].as_f64().unwrap();
+    assert!((close["grip_established_s"].as_f64().unwrap() - (t + d)).abs() < 1e-6);
+    assert!(d >= need - 1e-6);
+}
+
+#[test]
+fn every_pick_scene_with_ground_truth_is_held_in_physics() {
+    for name in [
+        "three_primitives.toml",
+        "four_objects.toml",
+        "sphere.toml",
+        "one_grasp_free.toml",
+    ] {
+        let j = run_json(
+            bin()
+                .args(["simulate", "--json", "--quiet"])
+                .arg(scene(name)),
+        );
+        assert_eq!(j["outcome"], "held", "{name}: {}", j["detail"]);
+        assert!(j["lift_height_m"].as_f64().unwrap() > 0.08, "{name}: {j}");
+        for f in j["grip_force_n"].as_array().unwrap() {
+            assert!(f.as_f64().unwrap() > 2.0, "{name}: {j}");
+        }
+    }
+}
+
+#[test]
+fn the_papers_half_second_close_lifts_before_the_fingers_arrive() {
+    let j = run_json(
+        bin()
+            .args([
+                "simulate",
+                "--json",
+                "--quiet",
+                "--close-time",
+                "0.5",
+                "--grasp-depth",
+                "paper",
+            ])
+            .arg(scene("three_primitives.toml")),
+    );
+    assert_eq!(j["outcome"], "missed", "{}", j["detail"]);
+    // At 1 rad/s the fingers have turned 0.5 rad of the ≥ 0.8 they need.
+    for a in j["grip_angle_rad"].as_array().unwrap() {
+        assert!(a.as_f64().unwrap() < 0.55, "{j}");
+    }
+}
+
+#[test]
+fn a_written_plan_replays_and_the_pictures_are_written() {
+    let dir = temp_dir("simulate-plan");
+    let plan = dir.join("plan.json");
+    let s = scene("three_primitives.toml");
+    crate::common::run_ok(bin().args(["pick", "--quiet", "--out"]).arg(&plan).arg(&s));
+    let png = dir.join("sim.png");
+    let html = dir.join("sim.html");
+    let j = run_json(
+        bin()
+            .args(["simulate", "--json", "--quiet"])
+            .arg(&s)
+            .arg(&plan)
+            .arg("--viz")
+            .arg(&png)
+            .arg("--html")
+            .arg(&html),
+    );
+    assert_eq!(j["outcome"], "held", "{}", j["detail"]);
+    let img = image::open(&png).unwrap();
+    assert!(img.width() > 100 && img.height() > 100);
+    let page = std::fs::read_to_string(&html).unwrap();
+    // The replay animates the objects as parts with their own colour.
+    assert!(page.contains("\"color\""), "no coloured object parts");
+}
+
+#[test]
+fn bad_input_gets_one_sentence_and_no_file() {
+    let dir = temp_dir("simulate-bad");
+    let png = dir.join("never.png");
+    let s = scene("three_primitives.toml");
+    let s = s.to_str().unwrap();
+    fails_with(&["simulate", s, "--friction", "0"], "friction = 0");
+    fails_with(&["simulate", s, "--mass-scale", "-1"], "mass_scale = -1");
+    // A pick scene whose cloud is a recorded file has no ground truth.
+    let cloud_scene = dir.join("cloud.toml");
+    std::fs::write(
+        &cloud_scene,
+        "[cloud]\npath = \"scan.pcd\"\ncamera_pose = [0, 0, 1, 0, 0, 0, 1]\n",
+    )
+    .unwrap();
+    std::fs::write(dir.join("scan.pcd"), "not a pcd").unwrap();
+    let out = bin().arg("simulate").arg(&cloud_scene).output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!out.status.success());
+    assert!(
+        err.contains("recorded cloud") || err.contains("scan.pcd"),
+        "{err}"
+    );
+    // A plan with another robot's joints.
+    let plan = dir.join("other.json");
+    std::fs::write(&plan, r#"{"joint_names": ["a", "b"], "points": []}"#).unwrap();
+    fails_with(
+        &["simulate", s, plan.to_str().unwrap()],
+        "are not the robot's",
+    );
+    // A plan for another scene: its grasp is nowhere near this scene's objects.
+    let real = dir.join("real.json");
+    crate::common::run_ok(
+        bin().args(["pick", "--quiet", "--out"]).arg(&real).arg(
+            scene("out_of_reach.toml")
+                .parent()
+                .unwrap()
+                .join("reach_limit.toml"),
+        ),
+    );
+    fails_with(
+        &[
+            "simulate",
+            s,
+            real.to_str().unwrap(),
+            "--viz",
+            png.to_str().unwrap(),
+        ],
+        "the plan is for another scene",
+    );
+    assert!(!png.exists(), "no picture of a failed simulation");
+    // A non-positive mass in the scene file is named.
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        "[[objects]]\nkind = \"sphere\"\nposition = [0.45, 0]\nradius = 0.03\nmass = -0.2\n",
+    )
+    .unwrap();
+    fails_with(
+        &["simulate", bad.to_str().unwrap()],
+        "objects[0].mass: -0.2 is not a mass in kg",
+    );
+}
