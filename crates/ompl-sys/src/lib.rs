@@ -307,7 +307,9 @@ impl RrtConnect {
     }
 
     /// Plans for at most `seconds`; with `simplify_seconds` > 0, then runs OMPL's path
-    /// simplifier on the result.
+    /// simplifier on the result for that long; with `f64::INFINITY`, OMPL's `simplifyMax`, which
+    /// runs a fixed count of shortcut attempts to convergence, so the result (and the validity
+    /// check count) does not depend on the machine's speed.
     pub fn solve(&mut self, seconds: f64, simplify_seconds: f64) -> Solution {
         // RRT-Connect skips invalid goal states and runs into its time limit; say so at once.
         if !self.goal_states.is_empty()
@@ -325,7 +327,13 @@ impl RrtConnect {
         }
         let status = ffi::solve(self.inner.pin_mut(), seconds.max(0.0));
         if matches!(status, Status::Exact | Status::Approximate) && simplify_seconds > 0.0 {
-            ffi::simplify(self.inner.pin_mut(), simplify_seconds);
+            // OMPL's SimpleSetup takes a duration of 0 as simplifyMax.
+            let d = if simplify_seconds.is_finite() {
+                simplify_seconds
+            } else {
+                0.0
+            };
+            ffi::simplify(self.inner.pin_mut(), d);
         }
         let flat = ffi::solution(&self.inner);
         let path = flat.chunks(self.n).map(<[f64]>::to_vec).collect();

@@ -19,7 +19,9 @@ use std::time::{Duration, Instant};
 pub struct PickParams {
     /// RRT-Connect time limit per grasp, s.
     pub plan_time: f64,
-    /// OMPL path simplifier time, s.
+    /// OMPL path simplifier time, s (`f64::INFINITY`, the default: OMPL's `simplifyMax`, to
+    /// convergence, so that a seed gives the same plan and check count on any machine; a time
+    /// limit made `rrt_validity_checks` vary from run to run).
     pub simplify_time: f64,
     /// RRT-Connect range, rad (0: OMPL's default, a fifth of the space's extent).
     pub range: f64,
@@ -52,7 +54,7 @@ impl Default for PickParams {
     fn default() -> Self {
         PickParams {
             plan_time: 1.0,
-            simplify_time: 0.01,
+            simplify_time: f64::INFINITY,
             range: 0.0,
             resolution: 0.01,
             tool_step: 0.005,

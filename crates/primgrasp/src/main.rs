@@ -183,10 +183,10 @@ struct SimulateArgs {
     /// A plan.json for this scene (default: plan one with `pick`).
     plan: Option<PathBuf>,
     /// Coulomb friction μ on every contact.
-    #[arg(long, default_value_t = 0.6)]
+    #[arg(long, default_value_t = 0.6, allow_hyphen_values = true)]
     friction: f64,
     /// Factor on every object's mass.
-    #[arg(long, default_value_t = 1.0)]
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     mass_scale: f64,
     /// Seed of the scan's noise and of planning (default: the scene's, else 0).
     #[arg(long)]
@@ -466,10 +466,10 @@ enum EvalCmd {
         #[arg(long, default_value_t = 1)]
         seed: u64,
         /// Coulomb friction μ on every contact.
-        #[arg(long, default_value_t = 0.6)]
+        #[arg(long, default_value_t = 0.6, allow_hyphen_values = true)]
         friction: f64,
         /// Factor on every object's mass.
-        #[arg(long, default_value_t = 1.0)]
+        #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
         mass_scale: f64,
         /// How deep the fingertips close past the grasped surface.
         #[arg(long, value_enum, default_value_t = GraspDepth::Widest)]
