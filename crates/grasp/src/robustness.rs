@@ -58,7 +58,7 @@ fn line_mu(p: &Primitive, c: &Point3<f64>, x: &Vector3<f64>, f: f64) -> f64 {
     let weight = DENSITY * volume * G;
     let mut worst: f64 = 0.0;
     for n in [n1, n2] {
-        let cos = n.dot(&x).abs().min(1.0);
+        let cos = n.dot(x).abs().min(1.0);
         if cos < 10f64.to_radians().sin() {
             return f64::INFINITY;
         }

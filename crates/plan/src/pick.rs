@@ -156,8 +156,8 @@ pub fn pick(
             match &v {
                 Verdict::Feasible { pregrasp_q, .. } => {
                     let d = crate::traj::dist(pregrasp_q, start);
-                    let weak =
-                        params.design_friction > 0.0 && !(g.mu_required <= params.design_friction);
+                    let weak = params.design_friction > 0.0
+                        && (g.mu_required.is_nan() || g.mu_required > params.design_friction);
                     feasible.push((weak, d, *id, k, g.clone(), *shape, v));
                 }
                 Verdict::Rejected { reason, detail, .. } => attempts.push(Attempt {
