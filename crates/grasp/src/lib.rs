@@ -72,7 +72,9 @@ pub struct Gripper {
     pub pad_depth: f64,
     /// The paper's cap on g'_p past g_p, m ([`DepthRule::Paper`]).
     pub max_depth: f64,
-    /// How far past the widest section the fingertips close, m ([`DepthRule::Widest`]).
+    /// How far past the widest section the fingertips close, m ([`DepthRule::Widest`]). The
+    /// MICO's 2 cm puts that section on the middle of the distal pad (its last 43 mm); at 1 cm,
+    /// thin objects touched next to the rounded tip and slid out of it in `eval grasps`.
     #[serde(default = "mico_depth_margin")]
     pub depth_margin: f64,
     /// Finger width across the closing plane, m.
@@ -91,6 +93,18 @@ pub struct Gripper {
     /// (MICO: computed from Kinova's meshes, MICO_KINEMATICS.md §4).
     #[serde(default = "mico_gap")]
     pub gap_by_angle: [[f64; 2]; 10],
+    /// The finger knuckle (proximal joint axis) of the finger on the +x side, as [x, z] in the
+    /// tool frame, m; the other finger mirrors it (MICO: sheet §4, (0.031, −0.0452)).
+    #[serde(default = "mico_knuckle")]
+    pub knuckle: [f64; 2],
+    /// The inner (closing) face of the +x finger in the closing plane, [x, z] in the tool frame,
+    /// m, from the knuckle to the fingertip, at the finger angle `inner_face_angle`; closing turns
+    /// it about the knuckle (MICO: ray casts of the finger hulls, `robots/mico/hulls`).
+    #[serde(default = "mico_inner_face")]
+    pub inner_face: [[f64; 2]; 8],
+    /// The finger joint angle at which `inner_face` is given, rad.
+    #[serde(default = "mico_inner_face_angle")]
+    pub inner_face_angle: f64,
     /// Which depth rule the grasps follow (not in the file: `--grasp-depth`).
     #[serde(skip)]
     pub depth_rule: DepthRule,
@@ -114,6 +128,15 @@ fn mico_settle() -> f64 {
 fn mico_gap() -> [[f64; 2]; 10] {
     Gripper::MICO.gap_by_angle
 }
+fn mico_knuckle() -> [f64; 2] {
+    Gripper::MICO.knuckle
+}
+fn mico_inner_face() -> [[f64; 2]; 8] {
+    Gripper::MICO.inner_face
+}
+fn mico_inner_face_angle() -> f64 {
+    Gripper::MICO.inner_face_angle
+}
 
 impl Gripper {
     /// The MICO 2-finger hand's model-derived figures (MICO_KINEMATICS.md §1.3, §4).
@@ -123,7 +146,7 @@ impl Gripper {
         palm_depth: 0.045,
         pad_depth: 0.04,
         max_depth: 0.03,
-        depth_margin: 0.01,
+        depth_margin: 0.02,
         finger_width: 0.023,
         finger_speed: 1.0,
         finger_torque: 1.0,
@@ -140,6 +163,18 @@ impl Gripper {
             [1.2, 0.026],
             [1.3, 0.009],
         ],
+        knuckle: [0.031, -0.0452],
+        inner_face: [
+            [0.0260, -0.045],
+            [0.0275, -0.025],
+            [0.0295, -0.005],
+            [0.0305, 0.005],
+            [0.0330, 0.018],
+            [0.0355, 0.028],
+            [0.0380, 0.038],
+            [0.0395, 0.0425],
+        ],
+        inner_face_angle: 0.9,
         depth_rule: DepthRule::Widest,
     };
 
@@ -280,6 +315,12 @@ fn depth(g: &Gripper, paper: f64, widest: f64, room: f64) -> f64 {
 
 /// What a pinch grasp closes on: a cup's or bowl's wall, m (the fingers close nearly shut).
 const PINCH_WALL: f64 = 0.01;
+/// How far below the rim a pinch grasp's fingertips close ([`DepthRule::Widest`]), m: half the
+/// pads' span, on the wall just under the rim. A bowl's wall curves inward below its rim (a
+/// spherical-cap bowl of 8 cm rim radius, 6 cm deep, is 9 mm inside its rim 2 cm down and 31 mm inside
+/// 4.4 cm down), and the fingertips meet on the closing axis, so deeper they close beside the
+/// wall, not on it.
+pub const PINCH_DEPTH: f64 = 0.015;
 
 /// The grasps of one analysed object (Tables II–IV).
 pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
@@ -333,12 +374,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + y * r + z * (h / 2.0),
                     -z,
                     y,
-                    depth(
-                        g,
-                        h / 2.0,
-                        (h / 2.0).min(g.finger_length / 2.0),
-                        h - TABLE_CLEARANCE,
-                    ),
+                    depth(g, h / 2.0, (h / 2.0).min(PINCH_DEPTH), h - TABLE_CLEARANCE),
                     PINCH_WALL,
                     g,
                 ));

@@ -37,7 +37,23 @@ impl Gripper {
 }
 
 /// The friction coefficient `grasp` needs to hold `shape` (f64::INFINITY: it cannot).
+///
+/// Top and side grasps use the fingers' real faces ([`finger_contacts`]); pinch grasps, which
+/// close on a wall the primitive does not model, use flat pads square to the closing axis
+/// ([`flat_pad_mu`]).
 pub fn mu_required(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> f64 {
+    if grasp.kind == crate::GraspKind::Pinch {
+        return flat_pad_mu(grasp, shape, gripper);
+    }
+    match contacts_and_volume(grasp, shape, gripper) {
+        Some((c, volume)) => contact_mu(&c, grasp, volume),
+        None => f64::INFINITY,
+    }
+}
+
+/// The flat-pad estimate: pads square to the closing axis over [`PAD_LENGTH`] back from the
+/// fingertips, touching where the primitive's surface is most nearly square to them.
+pub fn flat_pad_mu(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> f64 {
     let pose = grasp.base_from_tool;
     let x = pose.rotation * Vector3::x();
     let z = pose.rotation * Vector3::z();
@@ -48,6 +64,260 @@ pub fn mu_required(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> f64 {
             line_mu(&shape.primitive, &c, &x, f)
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+/// Where one finger first touches the primitive as it closes.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct FingerContact {
+    /// The finger joint angle at the touch, rad.
+    pub angle: f64,
+    /// The contact point, base frame.
+    pub point: Point3<f64>,
+    /// The contact normal pointing into the object, base frame (unit).
+    pub normal: Vector3<f64>,
+    /// The normal force the finger presses with at its torque limit, N.
+    pub force: f64,
+    /// The normal's tilt from the closing axis toward the fingertips, rad: positive when the
+    /// finger pushes the object out of the hand.
+    pub tilt: f64,
+}
+
+/// The two fingers' contacts for `grasp` on `shape`, from the fingers' inner faces
+/// ([`Gripper::inner_face`]) turned about their knuckles until each first meets the primitive's
+/// section in the closing plane (the tool frame's x–z plane). None when a finger already
+/// overlaps the primitive fully open (the hand cannot get there) or closes past it.
+pub fn finger_contacts(
+    grasp: &Grasp,
+    shape: &Shape,
+    gripper: &Gripper,
+) -> Option<[FingerContact; 2]> {
+    contacts_and_volume(grasp, shape, gripper).map(|(c, _)| c)
+}
+
+fn contacts_and_volume(
+    grasp: &Grasp,
+    shape: &Shape,
+    gripper: &Gripper,
+) -> Option<([FingerContact; 2], f64)> {
+    let pose = grasp.base_from_tool;
+    let x = pose.rotation * Vector3::x();
+    let z = pose.rotation * Vector3::z();
+    let origin = Point3::from(pose.translation.vector);
+    let (section, volume) = section(&shape.primitive, grasp, &origin, &x, &z)?;
+    let mut out = [None, None];
+    for (k, side) in [1.0, -1.0].into_iter().enumerate() {
+        let c = finger_touch(&section, gripper, side)?;
+        let point = origin + x * c.point[0] + z * c.point[1];
+        let normal = (x * c.normal[0] + z * c.normal[1]).normalize();
+        // Normal force from the torque: τ = N · |r × n| about the knuckle.
+        let r = [
+            c.point[0] - side * gripper.knuckle[0],
+            c.point[1] - gripper.knuckle[1],
+        ];
+        let arm = (r[0] * c.normal[1] - r[1] * c.normal[0]).abs().max(1e-3);
+        let tilt = c.normal[1].atan2(c.normal[0].abs());
+        out[k] = Some(FingerContact {
+            angle: c.angle,
+            point,
+            normal,
+            force: gripper.finger_torque / arm,
+            tilt,
+        });
+    }
+    Some(([out[0]?, out[1]?], volume))
+}
+
+/// The friction the two contacts need to carry the primitive's weight and the squeeze of tilted
+/// normals: the friction forces fᵢ (in each contact's tangent plane) that balance
+/// Σ Nᵢ nᵢ + m g with the least total, and μ = maxᵢ |fᵢ| / Nᵢ.
+fn contact_mu(c: &[FingerContact; 2], grasp: &Grasp, volume: f64) -> f64 {
+    let y = grasp.base_from_tool.rotation * Vector3::y();
+    let weight = Vector3::new(0.0, 0.0, -DENSITY * volume * G);
+    let r = c[0].normal * c[0].force + c[1].normal * c[1].force + weight;
+    let t = |n: &Vector3<f64>| y.cross(n).normalize();
+    let a = nalgebra::Matrix3x4::from_columns(&[t(&c[0].normal), y, t(&c[1].normal), y]);
+    let Ok(pinv) = a.pseudo_inverse(1e-9) else {
+        return f64::INFINITY;
+    };
+    let f = pinv * (-r);
+    if (a * f + r).norm() > 1e-6 * (1.0 + r.norm()) {
+        return f64::INFINITY;
+    }
+    let m0 = (f[0] * f[0] + f[1] * f[1]).sqrt() / c[0].force;
+    let m1 = (f[2] * f[2] + f[3] * f[3]).sqrt() / c[1].force;
+    m0.max(m1)
+}
+
+/// The section of the primitive by the closing plane (through `origin`, spanned by the unit
+/// vectors `x` and `z`), as a convex polygon of [x, z] points in that frame, counter-clockwise
+/// seen from +y... in angle order; and the primitive's volume. None when the plane misses it
+/// within the fingers' reach.
+fn section(
+    p: &Primitive,
+    grasp: &Grasp,
+    origin: &Point3<f64>,
+    x: &Vector3<f64>,
+    z: &Vector3<f64>,
+) -> Option<(Vec<[f64; 2]>, f64)> {
+    // An interior point: the middle of the first closing line, from the fingertips back toward
+    // the palm, that crosses the primitive.
+    let (c0, volume) = (0..=20).find_map(|k| {
+        let c = grasp.g_p_prime - z * (0.005 * k as f64);
+        crossing_t(p, &c, x).map(|h| (c + x * ((h.t_in + h.t_out) / 2.0), h.volume))
+    })?;
+    let mut poly = Vec::with_capacity(SECTION_RAYS);
+    for k in 0..SECTION_RAYS {
+        let a = std::f64::consts::TAU * k as f64 / SECTION_RAYS as f64;
+        let d = x * a.cos() + z * a.sin();
+        let h = crossing_t(p, &c0, &d)?;
+        let q = c0 + d * h.t_out.max(0.0);
+        poly.push([(q - origin).dot(x), (q - origin).dot(z)]);
+    }
+    Some((poly, volume))
+}
+
+/// Rays cast to trace a section (every 2°).
+const SECTION_RAYS: usize = 180;
+
+/// One finger's first touch in the closing plane, in the tool frame's [x, z].
+struct Touch {
+    angle: f64,
+    point: [f64; 2],
+    normal: [f64; 2],
+}
+
+/// The +x finger (`side` = 1) or its mirror (−1): its inner face at joint angle `q`.
+fn face_at(g: &Gripper, side: f64, q: f64) -> [[f64; 2]; 8] {
+    let (s, c) = (q - g.inner_face_angle).sin_cos();
+    let (kx, kz) = (g.knuckle[0], g.knuckle[1]);
+    g.inner_face.map(|[px, pz]| {
+        // Closing turns the fingertip toward the closing axis: about the knuckle, by q.
+        let (rx, rz) = (px - kx, pz - kz);
+        let (qx, qz) = (rx * c - rz * s, rx * s + rz * c);
+        [side * (kx + qx), kz + qz]
+    })
+}
+
+/// The finger's first touch on the convex polygon `poly` as it closes from 0 to its closed
+/// limit (1.35 rad, where the MICO's fingertips meet); None when it overlaps at 0 or never
+/// touches.
+fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
+    const CLOSED: f64 = 1.35;
+    let hits = |q: f64| overlaps(poly, &face_at(g, side, q));
+    if hits(0.0) {
+        return None;
+    }
+    let step = 0.01;
+    let mut hi = (1..=(CLOSED / step).ceil() as usize)
+        .map(|k| k as f64 * step)
+        .find(|&q| hits(q))?;
+    let mut lo = hi - step;
+    for _ in 0..30 {
+        let mid = (lo + hi) / 2.0;
+        if hits(mid) {
+            hi = mid;
+        } else {
+            lo = mid;
+        }
+    }
+    let face = face_at(g, side, lo);
+    let centroid = {
+        let n = poly.len() as f64;
+        let s = poly
+            .iter()
+            .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+        [s[0] / n, s[1] / n]
+    };
+    // The closest pair of features: an object vertex against a face segment (the face's
+    // normal), or a face vertex against an object edge (the edge's normal).
+    let mut best = (f64::INFINITY, [0.0, 0.0], [0.0, 0.0]);
+    for w in face.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let mut n = [-(b[1] - a[1]), b[0] - a[0]];
+        let len = (n[0] * n[0] + n[1] * n[1]).sqrt().max(1e-12);
+        n = [n[0] / len, n[1] / len];
+        if (centroid[0] - a[0]) * n[0] + (centroid[1] - a[1]) * n[1] < 0.0 {
+            n = [-n[0], -n[1]];
+        }
+        for p in poly {
+            let (d, foot) = point_segment(*p, a, b);
+            if d < best.0 {
+                best = (d, [(p[0] + foot[0]) / 2.0, (p[1] + foot[1]) / 2.0], n);
+            }
+        }
+    }
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let mut n = [-(b[1] - a[1]), b[0] - a[0]];
+        let len = (n[0] * n[0] + n[1] * n[1]).sqrt().max(1e-12);
+        n = [n[0] / len, n[1] / len];
+        // Into the object: toward the centroid.
+        if (centroid[0] - a[0]) * n[0] + (centroid[1] - a[1]) * n[1] < 0.0 {
+            n = [-n[0], -n[1]];
+        }
+        for p in &face {
+            let (d, foot) = point_segment(*p, a, b);
+            if d < best.0 - 1e-9 {
+                best = (d, [(p[0] + foot[0]) / 2.0, (p[1] + foot[1]) / 2.0], n);
+            }
+        }
+    }
+    Some(Touch {
+        angle: hi,
+        point: best.1,
+        normal: best.2,
+    })
+}
+
+/// The distance from `p` to the segment `a`–`b`, and the nearest point.
+fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
+    let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
+    let l2 = dx * dx + dz * dz;
+    let t = if l2 > 0.0 {
+        (((p[0] - a[0]) * dx + (p[1] - a[1]) * dz) / l2).clamp(0.0, 1.0)
+    } else {
+        0.0
+    };
+    let f = [a[0] + t * dx, a[1] + t * dz];
+    (((p[0] - f[0]).powi(2) + (p[1] - f[1]).powi(2)).sqrt(), f)
+}
+
+/// Whether the polyline `face` meets the convex polygon `poly` (a vertex inside, or two edges
+/// crossing).
+fn overlaps(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
+    let inside = |p: [f64; 2]| {
+        let mut sign = 0.0;
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+            if c.abs() < 1e-15 {
+                continue;
+            }
+            if sign == 0.0 {
+                sign = c.signum();
+            } else if c.signum() != sign {
+                return false;
+            }
+        }
+        true
+    };
+    if face.iter().any(|p| inside(*p)) {
+        return true;
+    }
+    let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+        (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+    };
+    for w in face.windows(2) {
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            let (d1, d2) = (cross(a, b, w[0]), cross(a, b, w[1]));
+            let (d3, d4) = (cross(w[0], w[1], a), cross(w[0], w[1], b));
+            if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
+                return true;
+            }
+        }
+    }
+    false
 }
 
 /// μ_required for the closing line `c + t x` with grip force `f`.
@@ -75,6 +345,21 @@ fn crossing(
     c: &Point3<f64>,
     x: &Vector3<f64>,
 ) -> Option<(Vector3<f64>, Vector3<f64>, f64)> {
+    crossing_t(p, c, x).map(|h| (h.n_in, h.n_out, h.volume))
+}
+
+/// Where a line crosses a primitive.
+struct Hit {
+    t_in: f64,
+    n_in: Vector3<f64>,
+    t_out: f64,
+    n_out: Vector3<f64>,
+    volume: f64,
+}
+
+/// The line `c + t x` (x a unit vector) through the primitive: the parameters and outward
+/// normals where it enters and leaves, and the primitive's volume.
+fn crossing_t(p: &Primitive, c: &Point3<f64>, x: &Vector3<f64>) -> Option<Hit> {
     match p {
         Primitive::Sphere(s) => {
             let d = c - s.center;
@@ -84,9 +369,15 @@ fn crossing(
                 return None;
             }
             let r = disc.sqrt();
-            let (p1, p2) = (c + x * (-b - r), c + x * (-b + r));
-            let v = 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3);
-            Some(((p1 - s.center).normalize(), (p2 - s.center).normalize(), v))
+            let (t1, t2) = (-b - r, -b + r);
+            let (p1, p2) = (c + x * t1, c + x * t2);
+            Some(Hit {
+                t_in: t1,
+                n_in: (p1 - s.center).normalize(),
+                t_out: t2,
+                n_out: (p2 - s.center).normalize(),
+                volume: 4.0 / 3.0 * std::f64::consts::PI * s.radius.powi(3),
+            })
         }
         Primitive::Cylinder {
             cylinder,
@@ -126,7 +417,13 @@ fn crossing(
             }
             hits.sort_by(|p, q| p.0.total_cmp(&q.0));
             match (hits.first(), hits.last()) {
-                (Some(a), Some(b)) if hits.len() >= 2 => Some((a.1, b.1, v)),
+                (Some(a), Some(b)) if hits.len() >= 2 => Some(Hit {
+                    t_in: a.0,
+                    n_in: a.1,
+                    t_out: b.0,
+                    n_out: b.1,
+                    volume: v,
+                }),
                 _ => None,
             }
         }
@@ -165,7 +462,13 @@ fn crossing(
                     n_out = n1;
                 }
             }
-            (t_in < t_out).then_some((n_in, n_out, extents.x * extents.y * extents.z))
+            (t_in < t_out).then_some(Hit {
+                t_in,
+                n_in,
+                t_out,
+                n_out,
+                volume: extents.x * extents.y * extents.z,
+            })
         }
     }
 }
@@ -177,7 +480,7 @@ mod tests {
     use primgrasp_shape::fit::Cylinder;
     use primgrasp_shape::variation::PrimitiveKind;
 
-    fn cylinder(upright: bool, r: f64, h: f64) -> Shape {
+    pub(super) fn cylinder(upright: bool, r: f64, h: f64) -> Shape {
         let (axis, c) = if upright {
             (Vector3::z(), Point3::new(0.45, 0.0, h / 2.0))
         } else {
@@ -203,19 +506,153 @@ mod tests {
         }
     }
 
+    /// A gripper whose fingers are straight lines from the knuckle, tilted `phi0` outward at
+    /// q = 0 (the analytic case).
+    fn straight(phi0: f64) -> Gripper {
+        let (kx, kz) = (0.03, -0.045);
+        let mut face = [[0.0; 2]; 8];
+        for (j, p) in face.iter_mut().enumerate() {
+            let s = 0.088 * j as f64 / 7.0;
+            *p = [kx + s * phi0.sin(), kz + s * phi0.cos()];
+        }
+        Gripper {
+            knuckle: [kx, kz],
+            inner_face: face,
+            inner_face_angle: 0.0,
+            ..Gripper::MICO
+        }
+    }
+
     #[test]
-    fn a_grasp_through_the_axis_needs_only_the_friction_that_carries_the_weight() {
-        let g = Gripper::MICO;
-        let s = cylinder(true, 0.033, 0.10);
-        let side = grasps(&s, &g)
+    fn straight_fingers_touch_a_lying_cylinder_where_the_analytic_tangent_is() {
+        let phi0 = 40f64.to_radians();
+        let g = straight(phi0);
+        for r in [0.02, 0.03, 0.045] {
+            let s = cylinder(false, r, 0.16);
+            let x = grasps(&s, &g)
+                .into_iter()
+                .find(|x| x.label == "top-lateral")
+                .unwrap();
+            let c = finger_contacts(&x, &s, &g).unwrap();
+            // The axis in the tool frame, and the line through the knuckle at φ = φ0 − q that
+            // passes r from it: 0.03 cos φ + (z_c + 0.045) sin φ = r.
+            let axis = x.base_from_tool.inverse() * Point3::new(0.45, 0.0, r);
+            assert!(axis.x.abs() < 1e-9, "{axis}");
+            let dist = |phi: f64| 0.03 * phi.cos() + (axis.z + 0.045) * phi.sin();
+            let (mut lo, mut hi) = (-1.0f64, phi0);
+            for _ in 0..60 {
+                let mid = (lo + hi) / 2.0;
+                if dist(mid) > r {
+                    hi = mid;
+                } else {
+                    lo = mid;
+                }
+            }
+            let phi = (lo + hi) / 2.0;
+            for k in &c {
+                assert!(
+                    (k.angle - (phi0 - phi)).abs() < 2e-3,
+                    "r {r}: q {} vs {}",
+                    k.angle,
+                    phi0 - phi
+                );
+                assert!(
+                    (k.tilt - phi).abs() < 1.5f64.to_radians(),
+                    "r {r}: tilt {} vs {}",
+                    k.tilt.to_degrees(),
+                    phi.to_degrees()
+                );
+                // The normal force: τ over the distance from the knuckle to the tangent point.
+                let arm = ((axis.z + 0.045) * phi.cos() - 0.03 * phi.sin()).abs();
+                assert!(
+                    (k.force - g.finger_torque / arm).abs() < 0.03 * k.force,
+                    "r {r}: {} vs {}",
+                    k.force,
+                    g.finger_torque / arm
+                );
+                let local = x.base_from_tool.inverse() * k.point;
+                let from_axis = ((local.x - axis.x).powi(2) + (local.z - axis.z).powi(2)).sqrt();
+                assert!(
+                    (from_axis - r).abs() < 5e-4,
+                    "r {r}: contact {from_axis} from the axis"
+                );
+            }
+            let (a, b) = (
+                x.base_from_tool.inverse() * c[0].point,
+                x.base_from_tool.inverse() * c[1].point,
+            );
+            assert!(
+                (a.x + b.x).abs() < 1e-6 && (a.z - b.z).abs() < 1e-6,
+                "mirror images: {a} {b}"
+            );
+            // Gravity along the approach: μ = tan φ + m g / (2 N cos φ).
+            let m = DENSITY * std::f64::consts::PI * r * r * 0.16;
+            let n = c[0].force.min(c[1].force);
+            // (A negative φ squeezes it toward the palm; friction holds it there as well.)
+            let want = (phi.tan() + m * G / (2.0 * n * phi.cos())).abs();
+            assert!(
+                (x.mu_required - want).abs() < 0.03 * want + 0.01,
+                "r {r}: μ {} vs {want}",
+                x.mu_required
+            );
+        }
+    }
+
+    #[test]
+    fn a_side_grasp_carries_the_squeeze_and_the_weight_at_right_angles() {
+        let phi0 = 40f64.to_radians();
+        let g = straight(phi0);
+        let s = cylinder(true, 0.04, 0.12);
+        let x = grasps(&s, &g)
             .into_iter()
             .find(|x| x.label == "side")
             .unwrap();
-        let mu = mu_required(&side, &s, &g);
-        // θ = 0: μ = m g / (2 F).
-        let m = DENSITY * std::f64::consts::PI * 0.033f64.powi(2) * 0.10;
-        let want = m * G / (2.0 * g.grip_force());
-        assert!((mu - want).abs() < 1e-6, "{mu} vs {want}");
+        let c = finger_contacts(&x, &s, &g).unwrap();
+        let phi = c[0].tilt;
+        let m = DENSITY * std::f64::consts::PI * 0.04f64.powi(2) * 0.12;
+        let n = c[0].force;
+        // Gravity across the closing plane: μ = √(tan² φ + (m g / 2N)²).
+        let want = (phi.tan().powi(2) + (m * G / (2.0 * n)).powi(2)).sqrt();
+        assert!(
+            (x.mu_required - want).abs() < 0.02 * want,
+            "{} vs {want}",
+            x.mu_required
+        );
+    }
+
+    #[test]
+    fn wider_objects_need_more_friction_on_the_micos_fingers() {
+        // The MICO's fingers splay out below 0.92 rad: the wider the object, the more the pads
+        // squeeze it out of the hand.
+        let g = Gripper::MICO;
+        let mu: Vec<f64> = [0.02, 0.03, 0.04, 0.05]
+            .iter()
+            .map(|&r| {
+                let s = cylinder(false, r, 0.16);
+                let x = grasps(&s, &g)
+                    .into_iter()
+                    .find(|x| x.label == "top-lateral")
+                    .unwrap();
+                x.mu_required
+            })
+            .collect();
+        assert!(mu.windows(2).all(|w| w[0] < w[1]), "{mu:?}");
+        assert!(mu[0] < 0.2 && mu[3] > 0.45, "{mu:?}");
+    }
+
+    #[test]
+    fn a_finger_that_hits_the_object_fully_open_cannot_hold() {
+        let g = Gripper::MICO;
+        // 13 cm across: wider than the fingers open.
+        let s = cylinder(false, 0.059, 0.16);
+        let mut x = grasps(&s, &g)
+            .into_iter()
+            .find(|x| x.label == "top-lateral")
+            .unwrap();
+        x.base_from_tool.translation.vector.z -= 0.06;
+        x.g_p_prime.z -= 0.06;
+        assert!(finger_contacts(&x, &s, &g).is_none());
+        assert_eq!(mu_required(&x, &s, &g), f64::INFINITY);
     }
 
     #[test]
@@ -231,7 +668,7 @@ mod tests {
                 .into_iter()
                 .find(|x| x.label == "top-lateral")
                 .unwrap();
-            mu_required(&x, &s, g)
+            flat_pad_mu(&x, &s, g)
         };
         // The paper's fingertips stop 1.5 cm above the axis of a 4.5 cm cylinder.
         assert!(
@@ -254,6 +691,8 @@ mod tests {
             .find(|x| x.label == "top")
             .unwrap();
         top.g_p_prime.z += 0.05;
+        assert_eq!(flat_pad_mu(&top, &s, &g), f64::INFINITY);
+        top.base_from_tool.translation.vector.z += 0.1;
         assert_eq!(mu_required(&top, &s, &g), f64::INFINITY);
     }
 }

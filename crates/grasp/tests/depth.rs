@@ -112,8 +112,10 @@ fn an_upright_cans_side_grasp_closes_on_its_axis_line() {
         assert!(off.dot(&(x.base_from_tool.rotation * Vector3::y())).abs() < 1e-9);
         // The tips pass the axis by the gripper's margin.
         assert!((-along - g.depth_margin).abs() < 1e-9);
-        // θ = 0 on both pads: all the friction carries the weight.
-        assert!(x.mu_required < 0.1, "{}", x.mu_required);
+        // Pads square to the closing axis would meet the surface at θ = 0 there, so all their
+        // friction would carry the weight.
+        let flat = primgrasp_grasp::robustness::flat_pad_mu(&x, &s, &g);
+        assert!(flat < 0.1, "{flat}");
     }
 }
 
@@ -180,4 +182,28 @@ fn the_close_takes_the_finger_travel_plus_the_settle_time() {
         (t - (0.7 + 0.2 * (0.076 - 0.066) / (0.076 - 0.059) + 0.3)).abs() < 1e-9,
         "{t}"
     );
+}
+
+#[test]
+fn a_pinch_grasp_closes_on_the_wall_just_under_the_rim() {
+    let g = Gripper::MICO;
+    // A bowl 16 cm across and 6 cm deep: wider than the 12 cm opening, so a pinch.
+    let s = cylinder(true, 0.08, 0.06);
+    let x = labelled(&s, &g, "pinch-rim");
+    assert!((x.g_p.z - 0.06).abs() < 1e-9, "g_p on the rim: {}", x.g_p.z);
+    assert!(
+        (x.g_p_prime.z - (0.06 - primgrasp_grasp::PINCH_DEPTH)).abs() < 1e-9,
+        "{}",
+        x.g_p_prime.z
+    );
+    // Across the wall: the closing axis is radial.
+    let radial = (x.g_p - Point3::new(0.45, 0.1, 0.06)).normalize();
+    assert!(closing(&x).dot(&radial).abs() > 0.999);
+    // The paper's rule goes half the height down, where this bowl's wall is 3 cm further in.
+    let paper = Gripper {
+        depth_rule: DepthRule::Paper,
+        ..Gripper::MICO
+    };
+    let p = labelled(&s, &paper, "pinch-rim");
+    assert!((p.g_p_prime.z - 0.03).abs() < 1e-9, "{}", p.g_p_prime.z);
 }

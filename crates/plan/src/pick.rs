@@ -45,8 +45,8 @@ pub struct PickParams {
     /// QP knots every this many samples (20 at 100 Hz: 0.2 s).
     pub knot_every: usize,
     /// Grasps that hold at this friction coefficient (`robustness::mu_required` ≤ it) are
-    /// tried before those that need more, each group nearest pre-grasp first (beyond the
-    /// paper); 0 ranks by joint distance alone.
+    /// tried first, nearest pre-grasp first; then the others, least friction needed first
+    /// (beyond the paper); 0 ranks by joint distance alone.
     pub design_friction: f64,
 }
 
@@ -155,10 +155,18 @@ pub fn pick(
             let v = checker.check(*id, g, shape, k as u64);
             match &v {
                 Verdict::Feasible { pregrasp_q, .. } => {
-                    let d = crate::traj::dist(pregrasp_q, start);
+                    let d = crate::traj::dist(&robot.arm.nearest_turn(pregrasp_q, start), start);
                     let weak = params.design_friction > 0.0
                         && (g.mu_required.is_nan() || g.mu_required > params.design_friction);
-                    feasible.push((weak, d, *id, k, g.clone(), *shape, v));
+                    // Among the weak grasps, the least demanding first.
+                    let need = if weak && g.mu_required.is_finite() {
+                        g.mu_required
+                    } else if weak {
+                        f64::INFINITY
+                    } else {
+                        0.0
+                    };
+                    feasible.push((weak, need, d, *id, k, g.clone(), *shape, v));
                 }
                 Verdict::Rejected { reason, detail, .. } => attempts.push(Attempt {
                     object_id: *id,
@@ -176,15 +184,16 @@ pub fn pick(
     feasible.sort_by(|a, b| {
         a.0.cmp(&b.0)
             .then(a.1.total_cmp(&b.1))
-            .then(a.2.cmp(&b.2))
+            .then(a.2.total_cmp(&b.2))
             .then(a.3.cmp(&b.3))
+            .then(a.4.cmp(&b.4))
     });
     if checker.contact_at(start, None).is_some() || !robot.arm.within_limits(start, 1e-9) {
         let why = match checker.contact_at(start, None) {
             Some(c) => format!("start configuration in collision: {c}"),
             None => "start configuration outside the joint limits".into(),
         };
-        for (_, _, id, k, g, ..) in &feasible {
+        for (_, _, _, id, k, g, ..) in &feasible {
             attempts.push(Attempt {
                 object_id: *id,
                 grasp_index: *k,
@@ -194,7 +203,7 @@ pub fn pick(
         }
         return (None, attempts);
     }
-    for (_, _, id, k, g, shape, v) in feasible {
+    for (_, _, _, id, k, g, shape, v) in feasible {
         match plan_one(checker, id, k, &g, shape, &v, start, params, &mut times) {
             Ok(mut plan) => {
                 attempts.push(Attempt {
@@ -215,6 +224,18 @@ pub fn pick(
         }
     }
     (None, attempts)
+}
+
+/// The bounds RRT-Connect and the smoother work in: a continuous joint's are one turn either
+/// side of `start`, the others' their limits.
+fn plan_bounds(arm: &primgrasp_robot::kin::Arm, start: &[f64]) -> (Vec<f64>, Vec<f64>) {
+    let tau = std::f64::consts::TAU;
+    (0..arm.dof())
+        .map(|j| match (arm.continuous[j], start.get(j)) {
+            (true, Some(&s)) => (s - tau, s + tau),
+            _ => (arm.lower[j], arm.upper[j]),
+        })
+        .unzip()
 }
 
 /// The planner's validity test: within the limits and free of every contact.
@@ -514,7 +535,19 @@ fn plan_one(
     let mut why = String::from("no pre-grasp configuration");
     for (grasp_q, pre_q) in &pairs {
         match straight_segments(robot, &pc, grasp_q, pre_q, params) {
-            Ok(s) => ready.push(s),
+            Ok(mut s) => {
+                // Continuous joints: the pre-grasp the short way round from the start, and
+                // no 2π jump anywhere along the approach and the lift.
+                s.approach[0] = arm.nearest_turn(&s.approach[0], start);
+                arm.unwrap_path(&mut s.approach);
+                if let Some(last) = s.approach.last().cloned() {
+                    if let Some(first) = s.lift.first_mut() {
+                        *first = arm.nearest_turn(first, &last);
+                    }
+                }
+                arm.unwrap_path(&mut s.lift);
+                ready.push(s)
+            }
             Err(e) => why = e,
         }
     }
@@ -523,10 +556,14 @@ fn plan_one(
         return Err(why);
     }
 
+    // The planning bounds: a continuous joint may turn up to one full turn either way from the
+    // start (so the start is planned from exactly as given, and a path may go round the long
+    // way where the short way is blocked); the others keep their limits.
+    let (lower, upper) = plan_bounds(arm, start);
     let t = Instant::now();
     let mut rrt = RrtConnect::new(
-        &arm.lower,
-        &arm.upper,
+        &lower,
+        &upper,
         params.resolution,
         validity(robot, &checker.collider, &checker.world),
     )
@@ -577,8 +614,8 @@ fn plan_one(
             &reference,
             dt,
             params.knot_every,
-            &arm.lower,
-            &arm.upper,
+            &lower,
+            &upper,
             v,
             a,
             delta,
@@ -613,6 +650,16 @@ fn plan_one(
     let approach_t = timed(&approach, "approach")?;
     let lift_t = timed(&lift, "lift")?;
     let mut points = transit;
+    // The plan starts exactly where the robot is, in its own joint values.
+    if let Some(p0) = points.first_mut() {
+        if crate::traj::dist(p0, start) > 1e-6 {
+            return Err(format!(
+                "the smoothed path starts {:.2e} rad from the start",
+                crate::traj::dist(p0, start)
+            ));
+        }
+        p0.copy_from_slice(start);
+    }
     let pregrasp_index = points.len() - 1;
     points.extend(approach_t.into_iter().skip(1));
     let grasp_index = points.len() - 1;

@@ -3,11 +3,13 @@
 //! and again with the grasps of the ground-truth primitive, which takes perception out.
 
 use crate::eval::{object, poses, Entry, Pose};
+use crate::pickcmd::run_pick;
 use crate::pickcmd::{GraspSource, PickInput};
-use crate::simcmd::{plan_and_simulate, SimSetup};
+use crate::simcmd::{simulate, SimPlan, SimSetup};
 use primgrasp_grasp::Gripper;
+use primgrasp_plan::Plan;
 use primgrasp_robot::Robot;
-use primgrasp_sim::{LinkHulls, Outcome, ShapeCache, SimParams};
+use primgrasp_sim::{LinkHulls, Outcome, ShapeCache, SimParams, SimScene};
 use serde::Serialize;
 use std::path::Path;
 
@@ -89,6 +91,8 @@ pub struct GraspView {
     pub detail: String,
     /// The target's final height above its start, m.
     pub lift_height_m: f64,
+    /// The planned grasp's `mu_required` (null: not planned, or it cannot hold).
+    pub mu_required: Option<f64>,
 }
 
 /// Settings of `eval grasps`.
@@ -111,15 +115,20 @@ pub struct GraspEvalParams {
 }
 
 /// Runs every view; deterministic in `p.seed` (OMPL's process seed is set once by the caller).
+///
+/// Detection and planning run one view after another (OMPL's seed is per process); the physics
+/// replays then run on every core (rayon), each in its own rapier world, so the results do not
+/// depend on the number of threads.
 pub fn run_grasps(
     entries: &[Entry],
     robot: &Robot,
     hulls: &LinkHulls,
     p: &GraspEvalParams,
     mesh_dir: &Path,
-    mut progress: impl FnMut(usize, usize),
+    progress: impl FnMut(usize, usize) + Send,
 ) -> anyhow::Result<Vec<GraspView>> {
     use rand::{Rng, SeedableRng};
+    use rayon::prelude::*;
     let mut rng = rand_pcg::Pcg64::seed_from_u64(p.seed);
     let modes: &[GraspMode] = if p.ground_truth {
         &[GraspMode::Detected, GraspMode::GroundTruth]
@@ -131,7 +140,16 @@ pub fn run_grasps(
         .map(|e| poses(e).len() * p.runs)
         .sum::<usize>()
         * modes.len();
-    let mut out = Vec::with_capacity(total);
+    // Progress: a plan counts half a view, its simulation the other half.
+    let progress = std::sync::Mutex::new((progress, 0usize));
+    let tick = |n: usize| {
+        if let Ok(mut g) = progress.lock() {
+            g.1 += n;
+            let done = g.1;
+            (g.0)(done / 2, total);
+        }
+    };
+    let mut jobs: Vec<(GraspView, Option<Job>)> = Vec::with_capacity(total);
     let mut cache = ShapeCache::default();
     let start = robot.named("Home")?;
     for (ei, e) in entries.iter().enumerate() {
@@ -178,26 +196,39 @@ pub fn run_grasps(
                         spec: spec.clone(),
                         input,
                     };
-                    out.push(view(ei, e, pose, mode, &setup, &mut cache, hulls, &p.sim));
-                    progress(out.len(), total);
+                    jobs.push(plan_view(ei, e, pose, mode, setup, &mut cache));
+                    tick(1);
                 }
             }
         }
     }
-    Ok(out)
+    Ok(jobs
+        .into_par_iter()
+        .map(|(mut v, job)| {
+            if let Some(job) = job {
+                finish_view(&mut v, &job, hulls, &p.sim);
+            }
+            tick(1);
+            v
+        })
+        .collect())
 }
 
-#[allow(clippy::too_many_arguments)]
-fn view(
+/// A planned view waiting for its physics replay.
+struct Job {
+    setup: SimSetup,
+    scene: SimScene,
+    plan: Plan,
+}
+
+fn plan_view(
     ei: usize,
     e: &Entry,
     pose: Pose,
     mode: GraspMode,
-    setup: &SimSetup,
+    setup: SimSetup,
     cache: &mut ShapeCache,
-    hulls: &LinkHulls,
-    sim: &SimParams,
-) -> GraspView {
+) -> (GraspView, Option<Job>) {
     let mut v = GraspView {
         entry: ei,
         name: e.name,
@@ -208,18 +239,47 @@ fn view(
         label: String::new(),
         detail: String::new(),
         lift_height_m: 0.0,
+        mu_required: None,
     };
-    match plan_and_simulate(setup, cache, hulls, sim) {
-        Ok(Some((plan, r))) => {
-            v.outcome = Some(r.outcome);
-            v.label = plan.grasp.label.to_string();
-            v.detail = r.detail;
-            v.lift_height_m = r.lift_height_m;
-        }
+    let planned = run_pick(&setup.input, true).map(|out| out.plan);
+    match planned {
+        Ok(Some(plan)) => match SimScene::new(&setup.spec, cache) {
+            Ok(scene) => {
+                v.label = plan.grasp.label.to_string();
+                v.mu_required = plan
+                    .grasp
+                    .mu_required
+                    .is_finite()
+                    .then_some(plan.grasp.mu_required);
+                return (v, Some(Job { setup, scene, plan }));
+            }
+            Err(err) => v.detail = format!("{err}"),
+        },
         Ok(None) => v.detail = "nothing could be planned".into(),
         Err(err) => v.detail = format!("{err:#}"),
     }
-    v
+    (v, None)
+}
+
+fn finish_view(v: &mut GraspView, job: &Job, hulls: &LinkHulls, sim: &SimParams) {
+    match simulate(
+        &job.setup,
+        &job.scene,
+        hulls,
+        &SimPlan::from_plan(&job.plan),
+        sim,
+        "the plan",
+    ) {
+        Ok(r) => {
+            v.outcome = Some(r.outcome);
+            v.detail = r.detail;
+            v.lift_height_m = r.lift_height_m;
+        }
+        Err(err) => {
+            v.label.clear();
+            v.detail = format!("{err:#}");
+        }
+    }
 }
 
 fn set_mass(o: &mut primgrasp_synth::ObjectSpec, m: f64) {

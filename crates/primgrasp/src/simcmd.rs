@@ -83,6 +83,9 @@ pub struct SimPlan {
     pub label: String,
     /// The close duration the plan allows, s.
     pub close_duration_s: f64,
+    /// Planned here for this scene (not read from a file): its grasp is simulated even when
+    /// it lies far from every object (the fingers then close on air: `missed`).
+    pub planned_here: bool,
 }
 
 impl SimPlan {
@@ -95,6 +98,7 @@ impl SimPlan {
             g_p_prime: p.grasp.g_p_prime,
             label: p.grasp.label.to_string(),
             close_duration_s: p.close_duration_s,
+            planned_here: true,
         }
     }
 
@@ -129,6 +133,7 @@ impl SimPlan {
             g_p_prime: Point3::new(xyz[0], xyz[1], xyz[2]),
             label: v["grasp"]["label"].as_str().unwrap_or("").to_string(),
             close_duration_s: close["close_duration_s"].as_f64().unwrap_or(f64::NAN),
+            planned_here: false,
         })
     }
 }
@@ -170,7 +175,7 @@ pub fn simulate(
     let Some((target, d)) = scene.nearest(&plan.g_p_prime) else {
         bail!("{}: no objects to simulate", setup.input.name);
     };
-    if d > 0.03 {
+    if d > 0.03 && !plan.planned_here {
         let g = plan.g_p_prime;
         bail!(
             "{plan_name}: grasp.g_p_prime ({:.3}, {:.3}, {:.3}) is {:.0} mm from every object of {}: the plan is for another scene",
