@@ -278,3 +278,100 @@ fn base_pose_moves_the_world_into_the_robot_frame() {
     let plan = out.plan.expect("picked");
     check_plan(&moved, &plan, "moved base");
 }
+
+/// The MICO's Home as the robot reports it (continuous joints 1 and 4 past π), and the same
+/// configuration wrapped into [−π, π].
+const HOME_REPORTED: &str = "4.80469,2.92482,1.002,4.20319,1.4458,1.3233";
+
+#[test]
+fn a_start_past_pi_is_kept_exactly_and_continuous_joints_take_the_short_way() {
+    let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
+    let tau = std::f64::consts::TAU;
+    let reported: Vec<f64> = HOME_REPORTED
+        .split(',')
+        .map(|s| s.parse().unwrap())
+        .collect();
+    let wrapped: Vec<f64> = reported
+        .iter()
+        .zip(&robot.arm.continuous)
+        .map(|(&v, &c)| {
+            if c {
+                (v + std::f64::consts::PI).rem_euclid(tau) - std::f64::consts::PI
+            } else {
+                v
+            }
+        })
+        .collect();
+    let dir = temp_dir("pick-continuous");
+    for scene in ["sphere", "mug_and_can", "three_primitives"] {
+        let path =
+            Path::new(env!("CARGO_MANIFEST_DIR")).join(format!("../../scenes/pick/{scene}.toml"));
+        for (name, start) in [("reported", &reported), ("wrapped", &wrapped)] {
+            let arg = start
+                .iter()
+                .map(|v| format!("{v}"))
+                .collect::<Vec<_>>()
+                .join(",");
+            let f = dir.join(format!("{scene}-{name}.json"));
+            let o = bin()
+                .arg("pick")
+                .arg(&path)
+                .args(["--quiet", "--start", &arg, "--out"])
+                .arg(&f)
+                .output()
+                .unwrap();
+            assert!(
+                o.status.success(),
+                "{scene} {name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+            let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+            let pts: Vec<(f64, Vec<f64>)> = j["points"]
+                .as_array()
+                .unwrap()
+                .iter()
+                .map(|p| {
+                    (
+                        p["time_from_start"].as_f64().unwrap(),
+                        p["positions"]
+                            .as_array()
+                            .unwrap()
+                            .iter()
+                            .map(|v| v.as_f64().unwrap())
+                            .collect(),
+                    )
+                })
+                .collect();
+            // The first point is the start, bit for bit, in the robot's own values.
+            assert_eq!(&pts[0].1, start, "{scene} {name}: first point");
+            // No jump: every step within the velocity limit over the sample period.
+            for w in pts.windows(2) {
+                let dt = w[1].0 - w[0].0;
+                for (k, (a, b)) in w[0].1.iter().zip(&w[1].1).enumerate() {
+                    assert!(
+                        (b - a).abs() <= robot.velocity_limits[k] * dt * 1.001 + 1e-9,
+                        "{scene} {name}: joint {} steps {:.4} rad in {dt} s at {} s",
+                        k + 1,
+                        b - a,
+                        w[0].0
+                    );
+                }
+            }
+            // Joint 1 turns the short way round: less than half a turn from start to lift.
+            let last = &pts[pts.len() - 1].1;
+            assert!(
+                (last[0] - start[0]).abs() <= std::f64::consts::PI,
+                "{scene} {name}: joint 1 {} → {}",
+                start[0],
+                last[0]
+            );
+            // And validate accepts it.
+            let o = bin().arg("validate").arg(&path).arg(&f).output().unwrap();
+            assert!(
+                o.status.success(),
+                "{scene} {name}: {}",
+                String::from_utf8_lossy(&o.stderr)
+            );
+        }
+    }
+}

@@ -413,6 +413,7 @@ pub struct GripperJson {
     pub grip_established_s: Option<f64>,
 }
 
+/// Rounded to 1e-9 (velocities, accelerations and times: no 0.30000000000000004 in the file).
 fn r6(v: f64) -> f64 {
     (v * 1e9).round() / 1e9
 }
@@ -425,7 +426,8 @@ pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
         .iter()
         .enumerate()
         .map(|(i, q)| PointJson {
-            positions: q.iter().map(|x| r6(*x)).collect(),
+            // Positions in full (round-trip) precision: the first point is the start exactly.
+            positions: q.clone(),
             velocities: v[i].iter().map(|x| r6(*x)).collect(),
             accelerations: a[i].iter().map(|x| r6(*x)).collect(),
             time_from_start: r6(i as f64 * plan.dt),
@@ -651,7 +653,7 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
 
 /// The start configuration: a name, joint values, or Home.
 pub fn resolve_start(robot: &Robot, start: Option<&Start>, what: &str) -> Result<Vec<f64>> {
-    let mut q = match start {
+    let q = match start {
         None => robot.named("Home")?,
         Some(Start::Named(n)) => robot.named(n)?,
         Some(Start::Values(v)) => {
@@ -665,7 +667,7 @@ pub fn resolve_start(robot: &Robot, start: Option<&Start>, what: &str) -> Result
             v.clone()
         }
     };
-    robot.arm.enforce_limits(&mut q);
+    // Continuous joints keep the given values (no wrapping): the plan starts exactly there.
     if !robot.arm.within_limits(&q, 1e-9) {
         bail!("{what}: {q:?} is outside the joint limits");
     }

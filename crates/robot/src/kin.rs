@@ -175,12 +175,37 @@ impl Arm {
         }
     }
 
-    /// Whether `q` is within the bounds (with `tol` slack).
+    /// Whether `q` is within the joint limits (with `tol` slack). A continuous joint has none:
+    /// any finite value is within them (its configured bounds are for sampling and IK).
     pub fn within_limits(&self, q: &[f64], tol: f64) -> bool {
         q.len() == self.dof()
-            && q.iter()
-                .zip(self.lower.iter().zip(&self.upper))
-                .all(|(v, (lo, hi))| v.is_finite() && *v >= lo - tol && *v <= hi + tol)
+            && q.iter().enumerate().all(|(i, v)| {
+                v.is_finite()
+                    && (self.continuous[i]
+                        || (*v >= self.lower[i] - tol && *v <= self.upper[i] + tol))
+            })
+    }
+
+    /// `q` with every continuous joint turned by whole turns to lie within π of `reference`
+    /// (the same configuration, reached the short way round from `reference`).
+    pub fn nearest_turn(&self, q: &[f64], reference: &[f64]) -> Vec<f64> {
+        let tau = std::f64::consts::TAU;
+        q.iter()
+            .enumerate()
+            .map(|(i, &v)| match (self.continuous.get(i), reference.get(i)) {
+                (Some(true), Some(r)) => v + tau * ((r - v) / tau).round(),
+                _ => v,
+            })
+            .collect()
+    }
+
+    /// Makes a path continuous: every continuous joint of every point after the first is turned
+    /// by whole turns to lie within π of the point before it (no 2π jumps).
+    pub fn unwrap_path(&self, path: &mut [Vec<f64>]) {
+        for k in 1..path.len() {
+            let (done, rest) = path.split_at_mut(k);
+            rest[0] = self.nearest_turn(&rest[0], &done[k - 1]);
+        }
     }
 
     /// The midpoint of the bounds (for the MICO: the stretched vertical arm).

@@ -450,7 +450,10 @@ impl Robot {
         &self.config.robot.tip_link
     }
 
-    /// A named configuration (`[named]`), continuous joints wrapped into their bounds.
+    /// A named configuration (`[named]`). Continuous joints keep the configured values, as the
+    /// robot reports them (the MICO's Home has joint 1 at 4.80469, not −1.4785); a revolute
+    /// joint configured outside its URDF limits is clamped to them (the MoveIt SRDF's Retract
+    /// puts joint 3 at 0.4688, below the URDF's 0.6109).
     pub fn named(&self, name: &str) -> Result<Vec<f64>> {
         let q = self
             .config
@@ -470,7 +473,11 @@ impl Robot {
                 ),
             })?;
         let mut q = q.clone();
-        self.arm.enforce_limits(&mut q);
+        for (i, v) in q.iter_mut().enumerate() {
+            if !self.arm.continuous.get(i).copied().unwrap_or(false) {
+                *v = v.clamp(self.arm.lower[i], self.arm.upper[i]);
+            }
+        }
         Ok(q)
     }
 

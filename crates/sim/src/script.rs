@@ -59,6 +59,8 @@ pub fn scripted_pick(
     let pre = ik
         .solve(&pre_pose, start)
         .map_err(|s| SimError::Trajectory(format!("no IK solution at the pre-grasp ({s:?})")))?;
+    // Continuous joints the short way round from the start.
+    let pre = robot.arm.nearest_turn(&pre, start);
     let mut points = vec![start.to_vec()];
     let span = start
         .iter()
@@ -79,6 +81,7 @@ pub fn scripted_pick(
             let q = ik.solve(&target, &prev).map_err(|s| {
                 SimError::Trajectory(format!("no IK solution along a straight move ({s:?})"))
             })?;
+            let q = robot.arm.nearest_turn(&q, &prev);
             let jump = q
                 .iter()
                 .zip(&prev)
