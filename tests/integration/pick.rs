@@ -375,3 +375,106 @@ fn a_start_past_pi_is_kept_exactly_and_continuous_joints_take_the_short_way() {
         }
     }
 }
+
+#[test]
+fn velocity_scale_times_the_plan_to_the_scaled_limits_and_the_executed_grasp_is_written() {
+    let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/sphere.toml");
+    let dir = temp_dir("pick-velocity-scale");
+    let f = dir.join("plan.json");
+    // 0.417 of the URDF's limits keeps all six joints at or under MoveIt's 0.35 rad/s.
+    let o = bin()
+        .arg("pick")
+        .arg(&scene)
+        .args(["--quiet", "--velocity-scale", "0.417", "--out"])
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+    let limits: Vec<f64> = j["velocity_limits"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    for (k, l) in limits.iter().enumerate() {
+        assert!(
+            (l - robot.velocity_limits[k] * 0.417).abs() < 1e-12,
+            "joint {k}: {l}"
+        );
+        assert!(*l <= 0.35 + 1e-9, "joint {k}: {l}");
+    }
+    let pts = j["points"].as_array().unwrap();
+    let q = |p: &serde_json::Value| -> Vec<f64> {
+        p["positions"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .map(|v| v.as_f64().unwrap())
+            .collect()
+    };
+    let dt = j["stats"]["sample_period_s"].as_f64().unwrap();
+    for w in pts.windows(2) {
+        let (a, b) = (q(&w[0]), q(&w[1]));
+        for k in 0..6 {
+            assert!(
+                (b[k] - a[k]).abs() / dt <= limits[k] * 1.001,
+                "joint {} at {} rad/s",
+                k + 1,
+                (b[k] - a[k]).abs() / dt
+            );
+        }
+    }
+    // At rest at both ends.
+    for p in [&pts[0], &pts[pts.len() - 1]] {
+        for key in ["velocities", "accelerations"] {
+            assert!(p[key]
+                .as_array()
+                .unwrap()
+                .iter()
+                .all(|v| v.as_f64() == Some(0.0)));
+        }
+    }
+    // The executed grasp is the FK of the grasp_index point.
+    let gi = j["grasp_index"].as_u64().unwrap() as usize;
+    let tool = robot.arm.fk(&q(&pts[gi]));
+    let pos: Vec<f64> = j["executed_grasp"]["position"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|v| v.as_f64().unwrap())
+        .collect();
+    assert!(
+        (tool.translation.vector - nalgebra::Vector3::new(pos[0], pos[1], pos[2])).norm() < 1e-6
+    );
+    // Slower than at full speed.
+    let full = dir.join("full.json");
+    let o = bin()
+        .arg("pick")
+        .arg(&scene)
+        .args(["--quiet", "--out"])
+        .arg(&full)
+        .output()
+        .unwrap();
+    assert!(o.status.success());
+    let jf: serde_json::Value = serde_json::from_slice(&std::fs::read(&full).unwrap()).unwrap();
+    assert!(
+        j["stats"]["duration_s"].as_f64().unwrap() > jf["stats"]["duration_s"].as_f64().unwrap()
+    );
+    // Out of range: named, non-zero exit, no file.
+    for bad in ["0", "1.5", "-0.2", "nan"] {
+        let g = dir.join(format!("bad{bad}.json"));
+        let o = bin()
+            .arg("pick")
+            .arg(&scene)
+            .args(["--quiet", "--velocity-scale", bad, "--out"])
+            .arg(&g)
+            .output()
+            .unwrap();
+        assert!(!o.status.success(), "{bad}");
+        let err = String::from_utf8_lossy(&o.stderr);
+        assert!(err.contains("--velocity-scale"), "{bad}: {err}");
+        assert!(!g.exists(), "{bad}: a file was written");
+    }
+}

@@ -44,6 +44,9 @@ pub struct PickParams {
     pub goal_states: usize,
     /// QP knots every this many samples (20 at 100 Hz: 0.2 s).
     pub knot_every: usize,
+    /// Factor on the robot's joint velocity limits for the timing, in (0, 1] (MoveIt's MICO
+    /// configuration runs at 0.35 rad/s against the URDF's 0.628 for joints 1–3: 0.557).
+    pub velocity_scale: f64,
     /// Grasps that hold at this friction coefficient (`robustness::mu_required` ≤ it) are
     /// tried first, nearest pre-grasp first; then the others, least friction needed first
     /// (beyond the paper); 0 ranks by joint distance alone.
@@ -64,6 +67,7 @@ impl Default for PickParams {
             close_time: None,
             goal_states: 4,
             knot_every: 20,
+            velocity_scale: 1.0,
             design_friction: 0.3,
         }
     }
@@ -130,6 +134,8 @@ pub struct Plan {
     pub rrt_waypoints: usize,
     /// OMPL validity checks.
     pub rrt_checks: u64,
+    /// The joint velocity limits the plan is timed to, rad/s (the robot's × `velocity_scale`).
+    pub velocity_limits: Vec<f64>,
     /// Stage times.
     pub times: PickTimes,
 }
@@ -602,7 +608,16 @@ fn plan_one(
     // Timing and smoothing of the transit; re-validation.
     let t = Instant::now();
     let dt = 1.0 / params.rate_hz;
-    let v = &robot.velocity_limits;
+    let scale = if params.velocity_scale > 0.0 && params.velocity_scale <= 1.0 {
+        params.velocity_scale
+    } else {
+        return Err(format!(
+            "velocity_scale = {}: need a factor in (0, 1]",
+            params.velocity_scale
+        ));
+    };
+    let scaled: Vec<f64> = robot.velocity_limits.iter().map(|v| v * scale).collect();
+    let v = &scaled;
     let a = &robot.acceleration_limits;
     let reference = time_segments(&path, dt, v, a)
         .ok_or("the planned path: no timing within the joint limits")?;
@@ -690,6 +705,7 @@ fn plan_one(
         trust_region: if smoothed { delta } else { 0.0 },
         rrt_waypoints: path.len(),
         rrt_checks: sol.checks,
+        velocity_limits: scaled.clone(),
         times: PickTimes::default(),
     })
 }

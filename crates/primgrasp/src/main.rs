@@ -126,6 +126,10 @@ struct PickSource {
     /// nearest pre-grasp alone (the order before the robustness score).
     #[arg(long, value_enum, default_value_t = Rank::Robustness)]
     rank: Rank,
+    /// Factor on the URDF's joint velocity limits for the timing, in (0, 1] (MoveIt's MICO
+    /// configuration runs at 0.35 rad/s against the URDF's 0.628: 0.557).
+    #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
+    velocity_scale: f64,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -728,6 +732,13 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
     }
     input.gripper.depth_rule = s.grasp_depth.rule();
     input.params.design_friction = s.rank.design_friction();
+    if !(s.velocity_scale > 0.0 && s.velocity_scale <= 1.0) {
+        anyhow::bail!(
+            "--velocity-scale {}: need a factor in (0, 1] of the URDF's velocity limits",
+            s.velocity_scale
+        );
+    }
+    input.params.velocity_scale = s.velocity_scale;
     if let Some(t) = s.close_time {
         if !(t.is_finite() && (0.0..=30.0).contains(&t)) {
             anyhow::bail!("--close-time {t}: need seconds in [0, 30]");

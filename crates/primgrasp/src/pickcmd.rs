@@ -380,8 +380,45 @@ pub struct PlanJson {
     pub lift_index: usize,
     /// Gripper commands.
     pub gripper: Vec<GripperJson>,
+    /// The tool pose the trajectory reaches at `grasp_index` (FK of that point): the grasp as
+    /// executed, somewhere in the grasp's TSR (`grasp` is the nominal one).
+    pub executed_grasp: PoseJson,
+    /// The joint velocity limits the trajectory is timed to, rad/s, in `joint_names` order (the
+    /// URDF's × `--velocity-scale`).
+    pub velocity_limits: Vec<f64>,
     /// Figures.
     pub stats: serde_json::Value,
+}
+
+/// A pose in the base frame: position (m), quaternion x y z w, and the 4×4 matrix.
+#[derive(Debug, Serialize)]
+pub struct PoseJson {
+    /// m.
+    pub position: [f64; 3],
+    /// Unit quaternion, x y z w.
+    pub orientation_xyzw: [f64; 4],
+    /// Row-major 4×4 homogeneous matrix.
+    pub pose: [[f64; 4]; 4],
+}
+
+impl PoseJson {
+    /// From an isometry.
+    pub fn new(p: &nalgebra::Isometry3<f64>) -> Self {
+        let t = p.translation.vector;
+        let q = p.rotation;
+        let m = p.to_homogeneous();
+        let mut pose = [[0.0; 4]; 4];
+        for (r, row) in pose.iter_mut().enumerate() {
+            for (c, v) in row.iter_mut().enumerate() {
+                *v = r6(m[(r, c)]);
+            }
+        }
+        PoseJson {
+            position: [r6(t.x), r6(t.y), r6(t.z)],
+            orientation_xyzw: [r6(q.i), r6(q.j), r6(q.k), r6(q.w)],
+            pose,
+        }
+    }
 }
 
 /// One trajectory point.
@@ -446,8 +483,13 @@ pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
     if with_times {
         stats["timings_ms"] = serde_json::to_value(plan.times).unwrap_or_default();
     }
+    let executed = robot
+        .arm
+        .fk(&plan.points[plan.grasp_index.min(plan.points.len().saturating_sub(1))]);
     PlanJson {
         joint_names: robot.joint_names.clone(),
+        executed_grasp: PoseJson::new(&executed),
+        velocity_limits: plan.velocity_limits.clone(),
         points,
         grasp: GraspJson::new(&plan.grasp, plan.object_id),
         pregrasp_index: plan.pregrasp_index,
