@@ -1,19 +1,24 @@
 //! Grasp robustness (beyond the paper): the friction a two-finger grasp needs to hold its
-//! primitive against gravity.
+//! primitive against gravity and against the squeeze of the fingers' own faces.
 //!
-//! The pads are flat, and span [`PAD_LENGTH`] back from the fingertips along the approach; they
-//! touch the primitive where its surface is tangent to them, so the closing line is the one of
-//! that span that meets the primitive most squarely (sampled every 5 mm). Where that line enters
-//! and leaves the primitive, the surface normals n₁, n₂ make angles θᵢ with the closing axis. Each pad pushes with the grip force F along the closing axis,
-//! so the contact carries a normal force F cos θᵢ and a tangential force F sin θᵢ that squeezes
-//! the object out; gravity adds m g / 2 per contact. The grasp holds when the friction cone
-//! contains both:
+//! Top and side grasps ([`finger_contacts`]): each finger's inner face ([`Gripper::inner_face`],
+//! a polyline in the closing plane) turns about its knuckle until it first meets the primitive's
+//! section in that plane. There the contact normal nᵢ (into the object) and the normal force
+//! Nᵢ = τ / lever follow from the geometry; the friction forces fᵢ, each in its contact's tangent
+//! plane, that balance Σ Nᵢ nᵢ + m g with the least total are solved for, and
 //!
-//! μ_required = maxᵢ (F sin θᵢ + m g / 2) / (F cos θᵢ)
+//! μ_required = maxᵢ |fᵢ| / Nᵢ.
 //!
-//! (the two tangential loads added in magnitude, the conservative case). A closing line that
-//! misses the primitive, or meets it at θ ≥ 80°, needs μ = ∞. The mass is the primitive's volume
-//! at [`DENSITY`]; the grip force is [`Gripper::grip_force`].
+//! A face that splays outward (the MICO's below about 1 rad) tilts the normals toward the
+//! fingertips and squeezes the object out of the hand, which this counts. A finger that meets
+//! the primitive fully open, or closes past it, gives μ = ∞.
+//!
+//! Pinch grasps close on a wall the primitive does not model; they keep the flat-pad estimate
+//! ([`flat_pad_mu`]): pads square to the closing axis over [`PAD_LENGTH`] back from the
+//! fingertips, where the surface normals make angles θᵢ with the closing axis, and
+//! μ = maxᵢ (F sin θᵢ + m g / 2) / (F cos θᵢ) with the grip force F ([`Gripper::grip_force`]).
+//!
+//! The mass is the primitive's volume at [`DENSITY`].
 
 use crate::{Grasp, Gripper};
 use nalgebra::{Point3, Vector3};
@@ -149,9 +154,9 @@ fn contact_mu(c: &[FingerContact; 2], grasp: &Grasp, volume: f64) -> f64 {
 }
 
 /// The section of the primitive by the closing plane (through `origin`, spanned by the unit
-/// vectors `x` and `z`), as a convex polygon of [x, z] points in that frame, counter-clockwise
-/// seen from +y... in angle order; and the primitive's volume. None when the plane misses it
-/// within the fingers' reach.
+/// vectors `x` and `z`), as a convex polygon of [x, z] points in that frame in order of angle
+/// about an interior point; and the primitive's volume. None when the plane misses it within
+/// the fingers' reach.
 fn section(
     p: &Primitive,
     grasp: &Grasp,
