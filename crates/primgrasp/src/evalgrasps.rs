@@ -251,6 +251,10 @@ fn plan_view(
                     .mu_required
                     .is_finite()
                     .then_some(plan.grasp.mu_required);
+                // The replay needs the start, robot and ground truth, not the scan: drop it, so
+                // that hundreds of waiting jobs do not each hold a cloud.
+                let mut setup = setup;
+                setup.input.cloud = primgrasp_cloud::Cloud::default();
                 return (v, Some(Job { setup, scene, plan }));
             }
             Err(err) => v.detail = format!("{err}"),
