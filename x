@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # primgrasp's entry point. On a fresh Debian machine with only the Rust toolchain:
 #   ./x demo     build, then run the main job: a pick on the default scene (scenes/pick/three_primitives.toml)
-#   ./x test     build, then run the whole test suite (what CI runs)
+#   ./x test     build, then run the whole test suite (what CI runs): the Rust tests, then the
+#                Python package built into a virtual environment (target/pyenv) and its pytest
 #   ./x bench    the benchmark tables of the README (prints medians; takes a few minutes)
 #   ./x pictures the README's pictures (docs/img; the real-scan ones only with ../shared)
 # Each installs the system packages it needs first (Debian, via apt-get): OMPL 1.5 and the
@@ -26,10 +27,25 @@ setup() {
   fi
 }
 
+# The Python package: a virtual environment in target/pyenv with maturin, numpy and pytest from
+# PyPI, `pip install ./python` (the release wheel maturin builds, as a user gets it), then pytest
+# against the CLI that `cargo test` built (target/debug/primgrasp).
+python_tests() {
+  command -v python3 >/dev/null || { echo "x: python3 not found: the Python tests need CPython >= 3.9" >&2; exit 1; }
+  local venv=target/pyenv
+  [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7"
+  PATH="$PWD/$venv/bin:$PATH" "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation ./python
+  cargo test -q --no-run -p primgrasp 2>/dev/null  # the CLI at target/debug/primgrasp, as cargo test builds it
+  PRIMGRASP_BIN="$PWD/target/debug/primgrasp" "$venv/bin/python" -m pytest -q python/tests "$@"
+}
+
 cmd="${1:-}"; [ $# -gt 0 ] && shift
 case "$cmd" in
   demo)  setup; cargo run --release -q -p primgrasp -- pick scenes/pick/three_primitives.toml --out plan.json --viz plan.png --html plan.html "$@" ;;
-  test)  setup "${test_packages[@]}"; cargo test --workspace "$@" ;;
+  test)  setup "${test_packages[@]}"; cargo test --workspace "$@"
+         python_tests ;;
+  python) setup; python_tests "$@" ;;
   bench) setup
          cargo run --release -q -p primgrasp -- bench segment "$@"
          cargo run --release -q -p primgrasp -- bench detect "$@"

@@ -7,6 +7,7 @@
 #include <ompl/base/goals/GoalSampleableRegion.h>
 #include <ompl/base/goals/GoalStates.h>
 #include <ompl/base/spaces/RealVectorStateSpace.h>
+#include <ompl/geometric/PathSimplifier.h>
 #include <ompl/geometric/SimpleSetup.h>
 #include <ompl/geometric/planners/rrt/RRTConnect.h>
 #include <ompl/util/Console.h>
@@ -64,6 +65,39 @@ class RustGoalRegion : public ob::GoalSampleableRegion {
   mutable std::vector<double> last_;
 };
 
+// OMPL's random generators draw their seeds from one process-wide sequence, so a planner's
+// result depends on every generator made before it. These three own a generator each (the
+// planner's, the uniform state sampler's, the simplifier's) and take a local seed instead: a
+// planner with the same seed and the same calls gives the same path in any thread and process.
+class SeededSampler : public ob::RealVectorStateSampler {
+ public:
+  SeededSampler(const ob::StateSpace *space, std::uint32_t seed) : ob::RealVectorStateSampler(space) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
+class SeededRrtConnect : public og::RRTConnect {
+ public:
+  using og::RRTConnect::RRTConnect;
+  void reseed(std::uint32_t seed) { rng_.setLocalSeed(seed); }
+};
+
+class SeededSimplifier : public og::PathSimplifier {
+ public:
+  SeededSimplifier(const ob::SpaceInformationPtr &si, const ob::GoalPtr &goal, std::uint32_t seed)
+      : og::PathSimplifier(si, goal) {
+    rng_.setLocalSeed(seed);
+  }
+};
+
+// SplitMix64's finaliser: well-spread 32-bit seeds from (seed, stream).
+std::uint32_t mix(std::uint64_t seed, std::uint64_t stream) {
+  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
+  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
+  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
+  return static_cast<std::uint32_t>((z ^ (z >> 31)) >> 32);
+}
+
 class RustLog : public ompl::msg::OutputHandler {
  public:
   void log(const std::string &text, ompl::msg::LogLevel level, const char *, int) override {
@@ -84,6 +118,10 @@ struct Planner::Impl {
       b.setHigh(i, upper[i]);
     }
     space->setBounds(b);
+    // Every sampler the planner allocates (one per solve) is seeded from the planner's seed.
+    space->setStateSamplerAllocator([this](const ob::StateSpace *s) -> ob::StateSamplerPtr {
+      return std::make_shared<SeededSampler>(s, mix(seed, 2 * (++samplers)));
+    });
     ss = std::make_shared<og::SimpleSetup>(space);
     const Callbacks *c = &*callbacks;
     std::size_t dim = n;
@@ -95,17 +133,20 @@ struct Planner::Impl {
     });
     // Resolution as a fraction of the space's extent (OMPL's convention).
     ss->getSpaceInformation()->setStateValidityCheckingResolution(resolution / space->getMaximumExtent());
-    rrt = std::make_shared<og::RRTConnect>(ss->getSpaceInformation());
+    rrt = std::make_shared<SeededRrtConnect>(ss->getSpaceInformation());
     ss->setPlanner(rrt);
   }
 
   std::size_t n;
   rust::Box<Callbacks> callbacks;
   std::shared_ptr<og::SimpleSetup> ss;
-  std::shared_ptr<og::RRTConnect> rrt;
+  std::shared_ptr<SeededRrtConnect> rrt;
   std::shared_ptr<ob::GoalStates> goals;
   std::atomic<std::uint64_t> checks{0};
   bool solved = false;
+  std::uint64_t seed = 1;
+  std::uint64_t samplers = 0;
+  std::uint64_t solves = 0;
 };
 
 Planner::Planner(std::unique_ptr<Impl> i) : impl(std::move(i)) {}
@@ -141,9 +182,16 @@ void set_goal_region(Planner &p, double threshold, std::uint32_t max_samples) {
 
 void set_range(Planner &p, double range) { p.impl->rrt->setRange(range); }
 
+void set_planner_seed(Planner &p, std::uint64_t seed) {
+  p.impl->seed = seed;
+  p.impl->samplers = 0;
+  p.impl->solves = 0;
+}
+
 Status solve(Planner &p, double seconds) {
   try {
     p.impl->ss->getPlanner()->clear();
+    p.impl->rrt->reseed(mix(p.impl->seed, 2 * (++p.impl->solves) + 1));
     ob::PlannerStatus st = p.impl->ss->solve(seconds);
     p.impl->solved = bool(st);
     switch (ob::PlannerStatus::StatusType(st)) {
@@ -165,7 +213,16 @@ Status solve(Planner &p, double seconds) {
 bool simplify(Planner &p, double seconds) {
   if (!p.impl->solved) return false;
   try {
-    p.impl->ss->simplifySolution(seconds);
+    // SimpleSetup's own simplifier draws from the process-wide sequence: use a seeded one, as
+    // SimpleSetup::simplifySolution does (a duration of 0 is simplifyMax).
+    og::PathGeometric &path = p.impl->ss->getSolutionPath();
+    SeededSimplifier psk(p.impl->ss->getSpaceInformation(), p.impl->ss->getProblemDefinition()->getGoal(),
+                         mix(p.impl->seed, 0x5EED + 2 * p.impl->solves));
+    if (seconds <= 0.0) {
+      psk.simplifyMax(path);
+    } else {
+      psk.simplify(path, seconds);
+    }
     return true;
   } catch (const std::exception &e) {
     ompl_log(3, rust::Str(e.what()));

@@ -24,6 +24,7 @@ void set_start(Planner &p, rust::Slice<const double> q);
 void add_goal_state(Planner &p, rust::Slice<const double> q);
 void set_goal_region(Planner &p, double threshold, std::uint32_t max_samples);
 void set_range(Planner &p, double range);
+void set_planner_seed(Planner &p, std::uint64_t seed);
 Status solve(Planner &p, double seconds);
 bool simplify(Planner &p, double seconds);
 rust::Vec<double> solution(const Planner &p);

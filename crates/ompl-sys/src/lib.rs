@@ -10,8 +10,14 @@
 //!   from Rust (how CBiRRT plans to TSR sets).
 //! - Outcomes are typed ([`Status`]), never a bool or a panic. No panic crosses the boundary:
 //!   every callback runs under `catch_unwind`, and a panic counts as "invalid" and is reported.
-//! - `ompl::RNG::setSeed` only works before OMPL's first random generator exists, and then holds
-//!   for the whole process: [`set_seed`] says whether it took effect.
+//! - Determinism: every planner has its own seed ([`RrtConnect::set_seed`], default 1). Its
+//!   RRT-Connect, its uniform state samplers and its path simplifier take local seeds derived
+//!   from it, so the same seed and the same calls give the same path in any thread and any
+//!   process, whatever other planners ran before (OMPL's own generators draw from one
+//!   process-wide sequence). A time-limited solve is deterministic when it ends by finding a
+//!   path; one cut off by its time limit depends on the machine's speed.
+//! - `ompl::RNG::setSeed` (the process-wide sequence, [`set_seed`]) now only affects OMPL's
+//!   internal generators that do not change results (the nearest-neighbour structure's pivots).
 #![allow(unsafe_code)]
 #![deny(missing_docs)]
 
@@ -61,6 +67,7 @@ mod ffi {
         fn add_goal_state(p: Pin<&mut Planner>, q: &[f64]);
         fn set_goal_region(p: Pin<&mut Planner>, threshold: f64, max_samples: u32);
         fn set_range(p: Pin<&mut Planner>, range: f64);
+        fn set_planner_seed(p: Pin<&mut Planner>, seed: u64);
         fn solve(p: Pin<&mut Planner>, seconds: f64) -> Status;
         fn simplify(p: Pin<&mut Planner>, seconds: f64) -> bool;
         fn solution(p: &Planner) -> Vec<f64>;
@@ -301,6 +308,12 @@ impl RrtConnect {
         ffi::set_goal_region(self.inner.pin_mut(), threshold, max_samples);
     }
 
+    /// The planner's seed: every later [`solve`](Self::solve) draws its samples and shortcuts
+    /// from it (and from how many solves came before on this planner).
+    pub fn set_seed(&mut self, seed: u64) {
+        ffi::set_planner_seed(self.inner.pin_mut(), seed);
+    }
+
     /// RRT-Connect's range (maximum edge length, rad; 0 lets OMPL choose).
     pub fn set_range(&mut self, range: f64) {
         ffi::set_range(self.inner.pin_mut(), range);
@@ -409,6 +422,37 @@ mod tests {
             s.status
         );
         assert!(s.status != Status::Exact);
+    }
+
+    fn plan_with_seed(seed: u64) -> Vec<Vec<f64>> {
+        let mut p = RrtConnect::new(&[0.0, 0.0], &[1.0, 1.0], 0.005, wall).unwrap();
+        p.set_seed(seed);
+        p.set_start(&[0.1, 0.1]).unwrap();
+        p.add_goal_state(&[0.9, 0.1]).unwrap();
+        let s = p.solve(5.0, f64::INFINITY);
+        assert_eq!(s.status, Status::Exact);
+        s.path
+    }
+
+    #[test]
+    fn a_planner_seed_gives_the_same_path_whatever_ran_before_and_in_any_thread() {
+        let first = plan_with_seed(7);
+        // Other planners draw from OMPL's process-wide sequence in between.
+        let _ = plan_with_seed(8);
+        let again = plan_with_seed(7);
+        assert_eq!(first, again, "same seed, same calls: the same path");
+        let threads: Vec<_> = (0..4)
+            .map(|_| std::thread::spawn(|| plan_with_seed(7)))
+            .collect();
+        for t in threads {
+            assert_eq!(t.join().unwrap(), first, "same seed in another thread");
+        }
+        // The seed is used: of several other seeds, at least one finds another path (the
+        // wall's gap can be entered at any x, so the vertices differ).
+        assert!(
+            (10..14).any(|s| plan_with_seed(s) != first),
+            "the seed has no effect"
+        );
     }
 
     #[test]

@@ -51,6 +51,10 @@ pub struct PickParams {
     /// tried first, nearest pre-grasp first; then the others, least friction needed first
     /// (beyond the paper); 0 ranks by joint distance alone.
     pub design_friction: f64,
+    /// Seed of RRT-Connect and its simplifier: grasp k of object `id` is planned with a planner
+    /// seeded from (seed, id, k), so the same seed gives the same plan in any thread and process
+    /// (the IK seeds are `FeasibilityParams::seed`).
+    pub seed: u64,
 }
 
 impl Default for PickParams {
@@ -69,6 +73,7 @@ impl Default for PickParams {
             knot_every: 20,
             velocity_scale: 1.0,
             design_friction: 0.3,
+            seed: 0,
         }
     }
 }
@@ -574,6 +579,7 @@ fn plan_one(
         validity(robot, &checker.collider, &checker.world),
     )
     .map_err(|e| format!("planner set-up: {e}"))?;
+    rrt.set_seed(params.seed ^ ((id as u64) << 32 | k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
     rrt.set_start(start).map_err(|e| e.to_string())?;
     for s in &ready {
         rrt.add_goal_state(&s.approach[0])

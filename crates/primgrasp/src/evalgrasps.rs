@@ -114,11 +114,12 @@ pub struct GraspEvalParams {
     pub ground_truth: bool,
 }
 
-/// Runs every view; deterministic in `p.seed` (OMPL's process seed is set once by the caller).
+/// Runs every view; deterministic in `p.seed`.
 ///
-/// Detection and planning run one view after another (OMPL's seed is per process); the physics
-/// replays then run on every core (rayon), each in its own rapier world, so the results do not
-/// depend on the number of threads.
+/// The placements and noise seeds are drawn first, in catalogue order; then every view is
+/// rendered, detected, planned and replayed on every core (rayon). Each planner has its own seed
+/// (`PickParams::seed`) and each replay its own rapier world, so the results do not depend on
+/// the number of threads or the order they run in.
 pub fn run_grasps(
     entries: &[Entry],
     robot: &Robot,
@@ -135,86 +136,90 @@ pub fn run_grasps(
     } else {
         &[GraspMode::Detected]
     };
-    let total: usize = entries
-        .iter()
-        .map(|e| poses(e).len() * p.runs)
-        .sum::<usize>()
-        * modes.len();
-    // Progress: a plan counts half a view, its simulation the other half.
-    let progress = std::sync::Mutex::new((progress, 0usize));
-    let tick = |n: usize| {
-        if let Ok(mut g) = progress.lock() {
-            g.1 += n;
-            let done = g.1;
-            (g.0)(done / 2, total);
-        }
-    };
-    let mut jobs: Vec<(GraspView, Option<Job>)> = Vec::with_capacity(total);
-    let mut cache = ShapeCache::default();
-    let start = robot.named("Home")?;
+    // One task per placement: (entry, pose, jitter, noise seed).
+    let mut tasks: Vec<(usize, Pose, [f64; 2], u64)> = Vec::new();
     for (ei, e) in entries.iter().enumerate() {
         for pose in poses(e) {
             for _ in 0..p.runs {
                 let jitter = [rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02)];
                 let noise_seed: u64 = rng.random();
-                let mut o = object(e, pose, [0.45 + jitter[0], jitter[1]], mesh_dir);
-                set_mass(&mut o, mass_kg(e.name));
-                let spec = primgrasp_synth::SceneSpec {
-                    objects: vec![o],
-                    ..Default::default()
-                };
-                let scan = primgrasp_synth::render(&spec, noise_seed)?;
-                for &mode in modes {
-                    let params = primgrasp_plan::PickParams {
-                        close_time: p.close_time,
-                        design_friction: p.design_friction,
-                        ..Default::default()
-                    };
-                    let input = PickInput {
-                        cloud: scan.cloud.clone(),
-                        camera: scan.base_from_camera,
-                        robot: robot.clone(),
-                        gripper: p.gripper,
-                        start: start.clone(),
-                        target: None,
-                        params,
-                        seed: noise_seed % 1000,
-                        name: format!(
-                            "{} (yaw {}°{})",
-                            e.name,
-                            pose.yaw_deg,
-                            if pose.lying { ", lying" } else { "" }
-                        ),
-                        grasp_source: match mode {
-                            GraspMode::Detected => GraspSource::Detected,
-                            GraspMode::GroundTruth => {
-                                GraspSource::GroundTruth(scan.truth.objects.clone())
-                            }
-                        },
-                    };
-                    let setup = SimSetup {
-                        spec: spec.clone(),
-                        input,
-                    };
-                    jobs.push(plan_view(ei, e, pose, mode, setup, &mut cache));
-                    tick(1);
-                }
+                tasks.push((ei, pose, jitter, noise_seed));
             }
         }
     }
-    Ok(jobs
+    let total = tasks.len() * modes.len();
+    let progress = std::sync::Mutex::new((progress, 0usize));
+    let tick = || {
+        if let Ok(mut g) = progress.lock() {
+            g.1 += 1;
+            let done = g.1;
+            (g.0)(done, total);
+        }
+    };
+    let cache = std::sync::Mutex::new(ShapeCache::default());
+    let start = robot.named("Home")?;
+    let views: Vec<anyhow::Result<Vec<GraspView>>> = tasks
         .into_par_iter()
-        .map(|(mut v, job)| {
-            if let Some(job) = job {
-                finish_view(&mut v, &job, hulls, &p.sim);
+        .map(|(ei, pose, jitter, noise_seed)| {
+            let e = &entries[ei];
+            let mut o = object(e, pose, [0.45 + jitter[0], jitter[1]], mesh_dir);
+            set_mass(&mut o, mass_kg(e.name));
+            let spec = primgrasp_synth::SceneSpec {
+                objects: vec![o],
+                ..Default::default()
+            };
+            let scan = primgrasp_synth::render(&spec, noise_seed)?;
+            let mut out = Vec::with_capacity(modes.len());
+            for &mode in modes {
+                let params = primgrasp_plan::PickParams {
+                    close_time: p.close_time,
+                    design_friction: p.design_friction,
+                    ..Default::default()
+                };
+                let input = PickInput {
+                    cloud: scan.cloud.clone(),
+                    camera: scan.base_from_camera,
+                    robot: robot.clone(),
+                    gripper: p.gripper,
+                    start: start.clone(),
+                    target: None,
+                    params,
+                    seed: noise_seed % 1000,
+                    name: format!(
+                        "{} (yaw {}°{})",
+                        e.name,
+                        pose.yaw_deg,
+                        if pose.lying { ", lying" } else { "" }
+                    ),
+                    grasp_source: match mode {
+                        GraspMode::Detected => GraspSource::Detected,
+                        GraspMode::GroundTruth => {
+                            GraspSource::GroundTruth(scan.truth.objects.clone())
+                        }
+                    },
+                };
+                let setup = SimSetup {
+                    spec: spec.clone(),
+                    input,
+                };
+                let (mut v, job) = plan_view(ei, e, pose, mode, setup, &cache);
+                if let Some(job) = job {
+                    finish_view(&mut v, &job, hulls, &p.sim);
+                }
+                tick();
+                out.push(v);
             }
-            tick(1);
-            v
+            Ok(out)
         })
-        .collect())
+        .collect();
+    let mut all = Vec::with_capacity(total);
+    for v in views {
+        all.extend(v?);
+    }
+    Ok(all)
 }
 
-/// A planned view waiting for its physics replay.
+/// A planned view ready for its physics replay.
 struct Job {
     setup: SimSetup,
     scene: SimScene,
@@ -227,7 +232,7 @@ fn plan_view(
     pose: Pose,
     mode: GraspMode,
     setup: SimSetup,
-    cache: &mut ShapeCache,
+    cache: &std::sync::Mutex<ShapeCache>,
 ) -> (GraspView, Option<Job>) {
     let mut v = GraspView {
         entry: ei,
@@ -243,7 +248,10 @@ fn plan_view(
     };
     let planned = run_pick(&setup.input, true).map(|out| out.plan);
     match planned {
-        Ok(Some(plan)) => match SimScene::new(&setup.spec, cache) {
+        Ok(Some(plan)) => match SimScene::new(
+            &setup.spec,
+            &mut cache.lock().unwrap_or_else(|e| e.into_inner()),
+        ) {
             Ok(scene) => {
                 v.label = plan.grasp.label.to_string();
                 v.mu_required = plan
@@ -251,10 +259,6 @@ fn plan_view(
                     .mu_required
                     .is_finite()
                     .then_some(plan.grasp.mu_required);
-                // The replay needs the start, robot and ground truth, not the scan: drop it, so
-                // that hundreds of waiting jobs do not each hold a cloud.
-                let mut setup = setup;
-                setup.input.cloud = primgrasp_cloud::Cloud::default();
                 return (v, Some(Job { setup, scene, plan }));
             }
             Err(err) => v.detail = format!("{err}"),

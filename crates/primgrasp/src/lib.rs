@@ -21,3 +21,25 @@ pub mod progress;
 pub mod report;
 pub mod robotcmd;
 pub mod simcmd;
+
+/// The one sentence the CLI prints after `error:` (and the Python package raises): the error
+/// and each cause it does not already contain, joined by `: `.
+pub fn error_sentence(e: &anyhow::Error) -> String {
+    let mut s = e.to_string();
+    for c in e.chain().skip(1) {
+        let t = c.to_string();
+        if !s.contains(&t) {
+            s += ": ";
+            s += &t;
+        }
+    }
+    s
+}
+
+/// Whether an error comes from the file system (a file that cannot be read or written), as
+/// opposed to bad content or bad values: the Python package raises `FileError` (an `OSError`)
+/// for these and `InputError` (a `ValueError`) for the others.
+pub fn is_io_error(e: &anyhow::Error) -> bool {
+    e.chain()
+        .any(|c| c.downcast_ref::<std::io::Error>().is_some())
+}

@@ -581,21 +581,9 @@ fn main() {
         Cmd::Bench(a) => primgrasp::bench::run(a, quiet),
     };
     if let Err(e) = r {
-        eprintln!("error: {}", chain(&e));
+        eprintln!("error: {}", primgrasp::error_sentence(&e));
         std::process::exit(1);
     }
-}
-
-fn chain(e: &anyhow::Error) -> String {
-    let mut s = e.to_string();
-    for c in e.chain().skip(1) {
-        let t = c.to_string();
-        if !s.contains(&t) {
-            s += ": ";
-            s += &t;
-        }
-    }
-    s
 }
 
 fn run_segment(a: SegmentArgs, quiet: bool) -> Result<()> {
@@ -659,15 +647,7 @@ fn run_detect(a: DetectArgs, quiet: bool) -> Result<()> {
         a.viz.write(&d, quiet || a.json)?;
     }
     if a.json {
-        let mut j = SegmentJson::new(&scene, a.indices, load_ms).with_detections(&det);
-        j.timings_ms.insert(
-            "detection".into(),
-            serde_json::json!((detect_ms * 1000.0).round() / 1000.0),
-        );
-        j.timings_ms.insert(
-            "total".into(),
-            serde_json::json!(((scene.timings.total + detect_ms) * 1000.0).round() / 1000.0),
-        );
+        let j = primgrasp::pipeline::detect_json(&scene, &det, a.indices, load_ms, detect_ms);
         println!("{}", serde_json::to_string(&j)?);
         return Ok(());
     }

@@ -659,7 +659,12 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
         quiet,
     );
     let candidates: Vec<usize> = cands.iter().map(|c| c.0).collect();
-    let (plan, attempts) = pick(&checker, &cands, &input.start, &input.params);
+    // One seed for the IK samples (feasibility) and the planners.
+    let params = PickParams {
+        seed: input.seed,
+        ..input.params
+    };
+    let (plan, attempts) = pick(&checker, &cands, &input.start, &params);
     spinner.finish();
     if !quiet {
         if let Some(p) = &plan {
@@ -864,6 +869,12 @@ pub fn parse_plan(text: &str, path: &Path, robot: &Robot) -> Result<PlanFile> {
 /// Validates a plan file against a scene's world.
 pub fn run_validate(input: &PickInput, plan_path: &Path) -> Result<Vec<String>> {
     let f = read_plan(plan_path, &input.robot)?;
+    validate_plan(input, &f)
+}
+
+/// Validates a plan read back against the world detected in `input`'s cloud: every problem
+/// found, one sentence each (empty: valid).
+pub fn validate_plan(input: &PickInput, f: &PlanFile) -> Result<Vec<String>> {
     let seg = primgrasp_segment::SegmentParams::default();
     let shape_params = primgrasp_shape::classify::ShapeParams::default();
     let (scene, _, _) = crate::pipeline::detect(

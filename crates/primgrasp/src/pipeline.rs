@@ -175,6 +175,27 @@ pub fn detect_scan(
     )
 }
 
+/// `detect --json`: the scene, every object's primitive and grasps, and the stage times
+/// (`load_ms` for reading the cloud, `detect_ms` for the shape analysis and grasps).
+pub fn detect_json(
+    scene: &TableScene,
+    det: &[Detection],
+    indices: bool,
+    load_ms: f64,
+    detect_ms: f64,
+) -> crate::report::SegmentJson {
+    let mut j = crate::report::SegmentJson::new(scene, indices, load_ms).with_detections(det);
+    j.timings_ms.insert(
+        "detection".into(),
+        serde_json::json!((detect_ms * 1000.0).round() / 1000.0),
+    );
+    j.timings_ms.insert(
+        "total".into(),
+        serde_json::json!(((scene.timings.total + detect_ms) * 1000.0).round() / 1000.0),
+    );
+    j
+}
+
 /// The gripper of a robot folder's `robot.toml` (`[gripper]`); the built-in MICO figures when
 /// `dir` is `None` and `robots/mico` is not in the working directory.
 pub fn load_gripper(dir: Option<&Path>) -> Result<Gripper> {

@@ -173,6 +173,95 @@ pub struct FeasibleOptions {
     pub seed: u64,
 }
 
+impl FeasibleOptions {
+    /// A positive budget and a pre-grasp offset in [0, 1) m.
+    pub fn check(&self) -> Result<()> {
+        if !(self.budget_ms.is_finite() && self.budget_ms > 0.0) {
+            bail!(
+                "--budget-ms = {}: need a positive number of milliseconds",
+                self.budget_ms
+            );
+        }
+        if !(self.pregrasp.is_finite() && (0.0..1.0).contains(&self.pregrasp)) {
+            bail!(
+                "--pregrasp = {}: need a distance in metres in [0, 1)",
+                self.pregrasp
+            );
+        }
+        Ok(())
+    }
+}
+
+/// Every grasp's feasibility verdict, per object in order: the collision world of `scene` (its
+/// table and object hulls), IK within the budget, the pre-grasp. Returns the verdicts, the
+/// robot's reach from its shoulder (m) and the time taken (ms); `name` names the cloud in
+/// messages.
+pub fn feasibility(
+    cloud: &primgrasp_cloud::Cloud,
+    scene: &primgrasp_segment::TableScene,
+    det: &[crate::report::Detection],
+    robot: &Robot,
+    gripper: primgrasp_grasp::Gripper,
+    opts: &FeasibleOptions,
+    name: &str,
+) -> Result<(Vec<Vec<Verdict>>, f64, f64)> {
+    opts.check()?;
+    let params = FeasibilityParams {
+        pregrasp: opts.pregrasp,
+        budget: Duration::from_secs_f64(opts.budget_ms / 1e3),
+        seed: opts.seed,
+        ..FeasibilityParams::default()
+    };
+    let world = scene_world(cloud, scene, params.table_thickness)
+        .map_err(|e| anyhow::anyhow!("{name}: collision world: {e}"))?;
+    let checker = Checker::new(robot, world, gripper, params);
+    let tf = Instant::now();
+    let mut verdicts = Vec::new();
+    for (o, d) in scene.objects.iter().zip(det) {
+        let mut v = Vec::new();
+        if let Ok((s, grasps)) = d {
+            for (k, g) in grasps.iter().enumerate() {
+                v.push(checker.check(o.id, g, s, k as u64));
+            }
+        }
+        verdicts.push(v);
+    }
+    Ok((verdicts, checker.reach, tf.elapsed().as_secs_f64() * 1e3))
+}
+
+/// `feasible --json`: `detect --json` with every grasp's verdict, the robot, and the stage times.
+pub fn feasible_json(
+    scene: &primgrasp_segment::TableScene,
+    det: &[crate::report::Detection],
+    verdicts: &[Vec<Verdict>],
+    robot: &Robot,
+    load_ms: f64,
+    detect_ms: f64,
+    feasible_ms: f64,
+) -> SegmentJson {
+    let mut j = SegmentJson::new(scene, false, load_ms).with_detections(det);
+    for (o, v) in j.objects.iter_mut().zip(verdicts) {
+        if let Some(gs) = o.grasps.as_mut() {
+            for (g, verdict) in gs.iter_mut().zip(v) {
+                g.feasibility = Some(FeasibilityJson::new(verdict));
+            }
+        }
+    }
+    j.robot = Some(RobotJson {
+        tip_link: robot.tip_link().to_string(),
+        joint_names: robot.joint_names.clone(),
+    });
+    j.timings_ms.insert(
+        "detection".into(),
+        serde_json::json!((detect_ms * 1000.0).round() / 1000.0),
+    );
+    j.timings_ms.insert(
+        "feasibility".into(),
+        serde_json::json!((feasible_ms * 1000.0).round() / 1000.0),
+    );
+    j
+}
+
 /// Runs `feasible`.
 #[allow(clippy::too_many_arguments)]
 pub fn run_feasible(
@@ -188,18 +277,7 @@ pub fn run_feasible(
     viz: &crate::pictures::VizArgs,
     quiet: bool,
 ) -> Result<()> {
-    if !(opts.budget_ms.is_finite() && opts.budget_ms > 0.0) {
-        bail!(
-            "--budget-ms = {}: need a positive number of milliseconds",
-            opts.budget_ms
-        );
-    }
-    if !(opts.pregrasp.is_finite() && (0.0..1.0).contains(&opts.pregrasp)) {
-        bail!(
-            "--pregrasp = {}: need a distance in metres in [0, 1)",
-            opts.pregrasp
-        );
-    }
+    opts.check()?;
     let robot = load_robot(robot_dir)?;
     let gripper = crate::pipeline::load_gripper(robot_dir)?;
     let t = Instant::now();
@@ -209,27 +287,15 @@ pub fn run_feasible(
     let (scene, det, detect_ms) =
         crate::pipeline::detect(&cloud, pose.as_ref(), seg, shape, &gripper)
             .with_context(|| cloud_path.display().to_string())?;
-    let params = FeasibilityParams {
-        pregrasp: opts.pregrasp,
-        budget: Duration::from_secs_f64(opts.budget_ms / 1e3),
-        seed: opts.seed,
-        ..FeasibilityParams::default()
-    };
-    let world = scene_world(&cloud, &scene, params.table_thickness)
-        .map_err(|e| anyhow::anyhow!("{}: collision world: {e}", cloud_path.display()))?;
-    let checker = Checker::new(&robot, world, gripper, params);
-    let tf = Instant::now();
-    let mut verdicts = Vec::new();
-    for (o, d) in scene.objects.iter().zip(&det) {
-        let mut v = Vec::new();
-        if let Ok((s, grasps)) = d {
-            for (k, g) in grasps.iter().enumerate() {
-                v.push(checker.check(o.id, g, s, k as u64));
-            }
-        }
-        verdicts.push(v);
-    }
-    let feasible_ms = tf.elapsed().as_secs_f64() * 1e3;
+    let (verdicts, reach, feasible_ms) = feasibility(
+        &cloud,
+        &scene,
+        &det,
+        &robot,
+        gripper,
+        &opts,
+        &cloud_path.display().to_string(),
+    )?;
     if viz.wanted() {
         let n_ok = verdicts
             .iter()
@@ -255,25 +321,14 @@ pub fn run_feasible(
         viz.write(&d, quiet || json)?;
     }
     if json {
-        let mut j = SegmentJson::new(&scene, false, load_ms).with_detections(&det);
-        for (o, v) in j.objects.iter_mut().zip(&verdicts) {
-            if let Some(gs) = o.grasps.as_mut() {
-                for (g, verdict) in gs.iter_mut().zip(v) {
-                    g.feasibility = Some(FeasibilityJson::new(verdict));
-                }
-            }
-        }
-        j.robot = Some(RobotJson {
-            tip_link: robot.tip_link().to_string(),
-            joint_names: robot.joint_names.clone(),
-        });
-        j.timings_ms.insert(
-            "detection".into(),
-            serde_json::json!((detect_ms * 1000.0).round() / 1000.0),
-        );
-        j.timings_ms.insert(
-            "feasibility".into(),
-            serde_json::json!((feasible_ms * 1000.0).round() / 1000.0),
+        let j = feasible_json(
+            &scene,
+            &det,
+            &verdicts,
+            &robot,
+            load_ms,
+            detect_ms,
+            feasible_ms,
         );
         println!("{}", serde_json::to_string(&j)?);
         return Ok(());
@@ -282,7 +337,7 @@ pub fn run_feasible(
         "{}: {} objects; reach {:.3} m from the shoulder; pre-grasp {:.2} m",
         cloud_path.display(),
         scene.objects.len(),
-        checker.reach,
+        reach,
         opts.pregrasp
     );
     for ((o, d), v) in scene.objects.iter().zip(&det).zip(&verdicts) {

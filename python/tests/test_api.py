@@ -1,0 +1,220 @@
+"""The Python API against the CLI, ground truth and itself."""
+
+from __future__ import annotations
+
+import concurrent.futures
+import json
+import math
+import time
+from pathlib import Path
+
+import numpy as np
+import pytest
+
+import primgrasp as pg
+from conftest import ROOT, run, strip_times
+
+
+def pose_arg(p):
+    return ",".join(repr(float(v)) for v in p)
+
+
+def test_detect_to_dict_equals_the_cli_json_on_synthetic_scenes(synthetic):
+    for name, pcd, pose in synthetic:
+        cli = json.loads(run("detect", str(pcd), "--camera-pose", pose_arg(pose), "--json", "--quiet").stdout)
+        scene = pg.detect(pg.load_cloud(str(pcd)), base_from_camera=pose)
+        assert strip_times(scene.to_dict()) == strip_times(cli), name
+        assert len(scene.objects) == len(cli["objects"]) >= 1
+
+
+def test_detect_to_dict_equals_the_cli_json_on_the_real_clouds(real_clouds):
+    for pcd in real_clouds:
+        cli = json.loads(run("detect", str(pcd), "--json", "--quiet").stdout)
+        scene = pg.detect(pg.load_cloud(str(pcd)))
+        assert strip_times(scene.to_dict()) == strip_times(cli), pcd.name
+
+
+def test_the_detected_primitives_match_the_synthetic_ground_truth(synthetic, tmp_path):
+    # four_objects.toml: its truth names each object's primitive; every one is detected with
+    # its class, and each grasp pose is a proper 4x4 rigid transform.
+    name, pcd, pose = synthetic[0]
+    truth = tmp_path / "t.json"
+    run("synth", str(ROOT / "scenes" / name), "--out", str(tmp_path / "x.pcd"), "--truth", str(truth), "--seed", "3", "--quiet")
+    want = sorted(o["primitive"] for o in json.loads(truth.read_text())["objects"])
+    scene = pg.detect(pg.load_cloud(str(pcd)), base_from_camera=pose)
+    assert sorted(o.primitive for o in scene.objects) == want
+    for o in scene.objects:
+        for g in o.grasps:
+            r = g.pose[:3, :3]
+            assert g.pose.shape == (4, 4)
+            assert np.allclose(r @ r.T, np.eye(3), atol=1e-6)
+            assert np.allclose(g.pose[3], [0, 0, 0, 1])
+            assert np.allclose(g.pose[:3, 3], g.position, atol=1e-9)
+
+
+def test_an_organized_numpy_cloud_detects_as_its_pcd_file(synthetic):
+    name, pcd, pose = synthetic[1]
+    from_file = pg.load_cloud(str(pcd))
+    xyz = from_file.xyz
+    assert xyz.shape == (from_file.height, from_file.width, 3) and xyz.dtype == np.float32
+    assert from_file.is_organized and np.isnan(xyz).any()
+    for arr in (xyz, xyz.astype(np.float64), np.ascontiguousarray(xyz[:, :, :])):
+        c = pg.Cloud.from_numpy(arr, rgb=from_file.rgb)
+        assert (c.width, c.height) == (from_file.width, from_file.height)
+        a = strip_times(pg.detect(c, base_from_camera=pose).to_dict())
+        b = strip_times(pg.detect(from_file, base_from_camera=pose).to_dict())
+        assert a == b, f"{name}: {arr.dtype}"
+    # (N, 3): unorganized, same points.
+    flat = pg.Cloud.from_numpy(xyz.reshape(-1, 3))
+    assert flat.height == 1 and len(flat) == xyz.shape[0] * xyz.shape[1]
+    assert flat.finite_count == from_file.finite_count
+
+
+def test_every_error_type_carries_the_cli_sentence(tmp_path):
+    missing = tmp_path / "missing.pcd"
+    with pytest.raises(pg.FileError) as e:
+        pg.load_cloud(str(missing))
+    assert isinstance(e.value, OSError) and isinstance(e.value, pg.Error)
+    cli = run("detect", str(missing), "--quiet", check=False)
+    assert cli.returncode != 0
+    assert cli.stderr.strip() == "error: " + str(e.value)
+
+    bad = tmp_path / "bad.pcd"
+    bad.write_text("VERSION 0.7\nFIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nCOUNT 1 1 1\nWIDTH 2\nHEIGHT 1\nPOINTS 2\nDATA ascii\n1 2 3\n")
+    with pytest.raises(pg.InputError) as e:
+        pg.load_cloud(str(bad))
+    assert isinstance(e.value, ValueError)
+    cli = run("detect", str(bad), "--quiet", check=False)
+    assert cli.stderr.strip() == "error: " + str(e.value)
+    assert "bad.pcd" in str(e.value)
+
+    with pytest.raises(pg.InputError, match=r"xyz: shape \[5, 2\]"):
+        pg.Cloud.from_numpy(np.zeros((5, 2)))
+    with pytest.raises(pg.InputError, match="float32 or float64"):
+        pg.Cloud.from_numpy(np.zeros((5, 3), dtype=np.int32))
+    with pytest.raises(pg.InputError, match="infinite"):
+        pg.Cloud.from_numpy(np.full((5, 3), np.inf))
+    with pytest.raises(pg.InputError, match="no points"):
+        pg.Cloud.from_numpy(np.zeros((0, 3)))
+    # All NaN: no table to find.
+    with pytest.raises(pg.InputError) as e:
+        pg.detect(pg.Cloud.from_numpy(np.full((100, 3), np.nan)))
+    assert str(e.value)
+    with pytest.raises(pg.InputError, match="base_from_camera"):
+        pg.detect(pg.Cloud.from_numpy(np.zeros((3, 3))), base_from_camera=[1, 2, 3])
+    with pytest.raises(pg.InputError, match="no named configuration|not a named|Nowhere"):
+        pg.Robot.load().named("Nowhere")
+    with pytest.raises(pg.FileError):
+        pg.Robot.load(str(tmp_path / "no_robot"))
+
+
+def test_planning_error_lists_every_grasp_tried(tmp_path):
+    # scenes/pick/out_of_reach.toml: the target, the can 1 m out, is beyond the MICO's reach.
+    scene = ROOT / "scenes" / "pick" / "out_of_reach.toml"
+    cli = run("pick", str(scene), "--quiet", check=False)
+    assert cli.returncode != 0 and "nothing can be picked" in cli.stderr
+    pcd, pose = _pick_scene_scan(scene, tmp_path)
+    with pytest.raises(pg.PlanningError) as e:
+        pg.pick(pg.load_cloud(str(pcd)), pose, seed=0, target=(1.0, -0.1))
+    assert isinstance(e.value, RuntimeError) and "nothing can be picked" in str(e.value)
+    assert e.value.attempts and all(len(a) == 4 for a in e.value.attempts)
+    assert all(a[3].startswith("out_of_reach") for a in e.value.attempts), e.value.attempts
+
+
+def _pick_scene_scan(scene: Path, tmp_path: Path):
+    """The synthetic scan a pick scene file names, rendered with its own seed."""
+    import tomllib  # Python >= 3.11; the tests run on the CI's 3.11
+
+    spec = tomllib.loads(scene.read_text())
+    synth = scene.parent / spec["cloud"]["synth"]
+    seed = spec.get("planner", {}).get("seed", spec.get("cloud", {}).get("seed", 0))
+    pcd, truth = tmp_path / (scene.stem + ".pcd"), tmp_path / (scene.stem + ".json")
+    run("synth", str(synth), "--out", str(pcd), "--truth", str(truth), "--seed", str(seed), "--quiet")
+    return pcd, json.loads(truth.read_text())["base_from_camera"]
+
+
+def test_the_same_seed_gives_the_same_plan_as_the_cli(synthetic, tmp_path):
+    name, pcd, pose = synthetic[1]
+    cloud = pg.load_cloud(str(pcd))
+    a = pg.pick(cloud, pose, start="Home", seed=5)
+    b = pg.pick(cloud, pose, start="Home", seed=5)
+    assert a.to_dict() == b.to_dict()
+    out = tmp_path / "plan.json"
+    run("pick", "--cloud", str(pcd), "--camera-pose", pose_arg(pose), "--seed", "5", "--out", str(out), "--quiet")
+    assert a.to_dict() == json.loads(out.read_text())
+    # The plan as numpy: rest at both ends, the start exactly, the grasp FK = executed_grasp.
+    robot = pg.Robot.load()
+    assert a.positions.shape == (len(a), 6) and a.times[0] == 0.0
+    assert np.array_equal(a.positions[0], robot.named("Home"))
+    assert np.allclose(a.velocities[0], 0) and np.allclose(a.velocities[-1], 0)
+    assert np.allclose(robot.fk(a.positions[a.grasp_index]), a.executed_grasp, atol=1e-5)
+    assert 0 < a.pregrasp_index < a.grasp_index < a.lift_index == len(a) - 1
+    # Validated, and a tampered copy is not.
+    assert pg.validate(a, cloud, pose).ok
+    bad = a.to_dict()
+    bad["points"][a.grasp_index // 2]["positions"][1] += 1.0
+    assert not pg.validate(bad, cloud, pose).ok
+    a.save(str(tmp_path / "saved.json"))
+    assert json.loads((tmp_path / "saved.json").read_text()) == a.to_dict()
+
+
+def test_feasible_to_dict_equals_the_cli_json(synthetic):
+    name, pcd, pose = synthetic[0]
+    cli = json.loads(run("feasible", str(pcd), "--camera-pose", pose_arg(pose), "--json", "--quiet").stdout)
+    scene = pg.detect(pg.load_cloud(str(pcd)), base_from_camera=pose)
+    f = pg.feasible(scene)
+    got = strip_times(f.to_dict())
+    want = strip_times(cli)
+    # IK times differ from run to run; everything else is equal.
+    for d in (got, want):
+        for o in d["objects"]:
+            for g in o.get("grasps", []):
+                g.get("feasibility", {}).pop("ms", None)
+    assert got == want
+    assert len(f) == sum(len(o.grasps) for o in scene.objects)
+    assert any(v.feasible for v in f)
+
+
+def test_four_threads_detect_identically_and_faster_than_serially(synthetic):
+    clouds = [(pg.load_cloud(str(p)), pose) for _, p, pose in synthetic]
+
+    def one(i):
+        c, pose = clouds[i % len(clouds)]
+        return strip_times(pg.detect(c, base_from_camera=pose).to_dict())
+
+    t = time.perf_counter()
+    serial = [one(i) for i in range(8)]
+    t_serial = time.perf_counter() - t
+    t = time.perf_counter()
+    with concurrent.futures.ThreadPoolExecutor(4) as ex:
+        parallel = list(ex.map(one, range(8)))
+    t_parallel = time.perf_counter() - t
+    assert parallel == serial
+    # The GIL is released during detection: on 2 or more cores 4 threads finish sooner.
+    import os
+
+    if (os.cpu_count() or 1) >= 2:
+        assert t_parallel < 0.9 * t_serial, (t_parallel, t_serial)
+
+
+def test_intent_tracker_is_confident_in_the_grasp_approached(synthetic):
+    name, pcd, pose = synthetic[0]
+    scene = pg.detect(pg.load_cloud(str(pcd)), base_from_camera=pose)
+    tracker = pg.IntentTracker(scene)
+    grasps = [g for o in scene.objects for g in o.grasps]
+    assert len(tracker.names) == len(grasps)
+    goal = grasps[-1]
+    start = np.array([0.2, 0.3, 0.5])
+    end = goal.position
+    p = None
+    for k in range(60):
+        s = k / 59
+        m = np.eye(4)
+        m[:3, :3] = goal.pose[:3, :3]
+        m[:3, 3] = start + (end - start) * (10 * s**3 - 15 * s**4 + 6 * s**5)
+        p = tracker.update(m, t=0.05 * k)
+    assert p.shape == (len(grasps),)
+    assert math.isclose(float(p.sum()), 1.0, rel_tol=1e-6)
+    assert tracker.best == len(grasps) - 1, (tracker.names, p)
+    with pytest.raises(pg.InputError, match="mode"):
+        pg.IntentTracker(scene, mode="psychic")
