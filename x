@@ -30,12 +30,17 @@ setup() {
 # The Python package: a virtual environment in target/pyenv with maturin, numpy and pytest from
 # PyPI, `pip install ./python` (the release wheel maturin builds, as a user gets it), then pytest
 # against the CLI that `cargo test` built (target/debug/primgrasp).
-python_tests() {
-  command -v python3 >/dev/null || { echo "x: python3 not found: the Python tests need CPython >= 3.9" >&2; exit 1; }
+python_env() {
+  command -v python3 >/dev/null || { echo "x: python3 not found: the Python package needs CPython >= 3.9" >&2; exit 1; }
   local venv=target/pyenv
   [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7"
   PATH="$PWD/$venv/bin:$PATH" "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation ./python
+}
+
+python_tests() {
+  local venv=target/pyenv
+  python_env
   cargo test -q --no-run -p primgrasp 2>/dev/null  # the CLI at target/debug/primgrasp, as cargo test builds it
   PRIMGRASP_BIN="$PWD/target/debug/primgrasp" "$venv/bin/python" -m pytest -q python/tests "$@"
 }
@@ -51,7 +56,9 @@ case "$cmd" in
          cargo run --release -q -p primgrasp -- bench detect "$@"
          cargo run --release -q -p primgrasp -- bench ik
          cargo run --release -q -p primgrasp -- bench pick
-         cargo run --release -q -p primgrasp -- bench render ;;
+         cargo run --release -q -p primgrasp -- bench render
+         python_env
+         target/pyenv/bin/python python/bench/detect.py ;;
   pictures) setup
          cargo build --release -q -p primgrasp
          pg=target/release/primgrasp

@@ -93,8 +93,10 @@ impl Cloud {
                         xyz_shape(xyz)?
                     )));
                 }
-                let s = c.as_array();
-                let flat: Vec<u8> = s.iter().copied().collect();
+                let flat: Vec<u8> = match c.as_slice() {
+                    Ok(s) => s.to_vec(),
+                    Err(_) => c.as_array().iter().copied().collect(),
+                };
                 Some(
                     flat.chunks_exact(3)
                         .map(|p| {
@@ -329,17 +331,23 @@ fn matrix<'py>(py: Python<'py>, p: &nalgebra::Isometry3<f64>) -> Bound<'py, PyAr
     PyArray2::from_vec2(py, &rows).expect("4 rows of 4")
 }
 
+/// The default robot, loaded once per process (./robots/mico as the working directory was then,
+/// else the built-in MICO).
+static DEFAULT_ROBOT: std::sync::OnceLock<(Arc<primgrasp_robot::Robot>, primgrasp_grasp::Gripper)> =
+    std::sync::OnceLock::new();
+
 fn robot_or_default(
     py: Python<'_>,
     robot: Option<&Robot>,
 ) -> R<(Arc<primgrasp_robot::Robot>, primgrasp_grasp::Gripper)> {
-    match robot {
-        Some(r) => Ok((r.inner.clone(), r.gripper)),
-        None => {
-            let r = Robot::load(py, None)?;
-            Ok((r.inner, r.gripper))
-        }
+    if let Some(r) = robot {
+        return Ok((r.inner.clone(), r.gripper));
     }
+    if let Some(d) = DEFAULT_ROBOT.get() {
+        return Ok(d.clone());
+    }
+    let r = Robot::load(py, None)?;
+    Ok(DEFAULT_ROBOT.get_or_init(|| (r.inner, r.gripper)).clone())
 }
 
 /// base_from_camera as [x, y, z, qx, qy, qz, qw] or a 4×4 matrix.

@@ -180,6 +180,26 @@ struct PickArgs {
     viz: VizArgs,
 }
 
+/// The simulator's contact model (README, "The contact model matters").
+#[derive(Args, Clone, Copy)]
+struct ContactArgs {
+    /// Contact stiffness: the natural frequency of rapier's soft contacts, Hz (30: rapier's
+    /// default: fingers sink 6-8 mm into a gripped object; 120 with --substeps 32: 1-2 mm).
+    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    contact_hz: f64,
+    /// Solver substeps per physics step.
+    #[arg(long, default_value_t = 8)]
+    substeps: usize,
+}
+
+impl ContactArgs {
+    fn apply(self, p: &mut primgrasp_sim::SimParams) -> Result<()> {
+        p.contact_hz = self.contact_hz;
+        p.solver_iterations = self.substeps;
+        p.check().map_err(|e| anyhow::anyhow!("{e}"))
+    }
+}
+
 #[derive(Args)]
 struct SimulateArgs {
     /// A pick scene with [cloud] synth = …, or a synthetic scene (scenes/*.toml).
@@ -192,6 +212,8 @@ struct SimulateArgs {
     /// Factor on every object's mass.
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     mass_scale: f64,
+    #[command(flatten)]
+    contact: ContactArgs,
     /// Seed of the scan's noise and of planning (default: the scene's, else 0).
     #[arg(long)]
     seed: Option<u64>,
@@ -475,6 +497,8 @@ enum EvalCmd {
         /// Factor on every object's mass.
         #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
         mass_scale: f64,
+        #[command(flatten)]
+        contact: ContactArgs,
         /// How deep the fingertips close past the grasped surface.
         #[arg(long, value_enum, default_value_t = GraspDepth::Widest)]
         grasp_depth: GraspDepth,
@@ -797,7 +821,8 @@ fn run_simulate(a: SimulateArgs, quiet: bool) -> Result<()> {
         }
         setup.input.params.close_time = Some(t);
     }
-    let params = simcmd::sim_params(&setup.input, a.friction, a.mass_scale)?;
+    let mut params = simcmd::sim_params(&setup.input, a.friction, a.mass_scale)?;
+    a.contact.apply(&mut params)?;
     let hulls =
         primgrasp_sim::LinkHulls::load(&setup.input.robot).map_err(|e| anyhow::anyhow!("{e}"))?;
     let (plan, plan_name) = match &a.plan {
@@ -854,20 +879,23 @@ fn run_simulate(a: SimulateArgs, quiet: bool) -> Result<()> {
         report.detail
     );
     println!(
-        "  target: object {} ({:.3} kg), {} grasp; lift height {:.1} mm; grip at the lift start {:.1} N and {:.1} N; slip {:.1} mm",
+        "  target: object {} ({:.3} kg), {} grasp; lift height {:.1} mm; grip at the lift start {:.1} N and {:.1} N (fingers {:.1} mm deep); slip {:.1} mm",
         report.target,
         simcmd::target_mass(&scene, report.target, &params),
         plan.label,
         report.lift_height_m * 1e3,
         report.grip_force_n[0],
         report.grip_force_n[1],
+        report.finger_penetration_m * 1e3,
         report.slip_m * 1e3
     );
     if !quiet {
         println!(
-            "  μ = {}, masses × {}, finger torque {} N·m at {} rad/s; {:.1} s simulated in {sim_ms:.0} ms",
+            "  μ = {}, masses × {}, contacts {} Hz with {} substeps, finger torque {} N·m at {} rad/s; {:.1} s simulated in {sim_ms:.0} ms",
             params.friction,
             params.mass_scale,
+            params.contact_hz,
+            params.solver_iterations,
             params.finger_torque_nm,
             params.finger_speed_rad_s,
             report.duration_s
@@ -931,6 +959,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
             seed,
             friction,
             mass_scale,
+            contact,
             grasp_depth,
             close_time,
             rank,
@@ -965,7 +994,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
             gripper.depth_rule = grasp_depth.rule();
             let hulls =
                 primgrasp_sim::LinkHulls::load(&robot).map_err(|e| anyhow::anyhow!("{e}"))?;
-            let sim = primgrasp_sim::SimParams {
+            let mut sim = primgrasp_sim::SimParams {
                 friction,
                 mass_scale,
                 finger_torque_nm: gripper.finger_torque,
@@ -973,7 +1002,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
                 frame_every_s: 0.0,
                 ..Default::default()
             };
-            sim.check().map_err(|e| anyhow::anyhow!("{e}"))?;
+            contact.apply(&mut sim)?;
             seed_ompl(seed);
             let p = evalgrasps::GraspEvalParams {
                 runs,

@@ -79,8 +79,13 @@ pub struct SimParams {
     pub friction: f64,
     /// Physics time step, s (default 1/240).
     pub dt_s: f64,
-    /// Solver iterations per step (default 8).
+    /// Solver iterations (rapier's substeps) per step (default 8).
     pub solver_iterations: usize,
+    /// Contact stiffness as the natural frequency of rapier's soft contact constraint, Hz
+    /// (default 30, rapier's own; damping ratio 10). At 30 Hz the fingers sink about 8 mm into a
+    /// gripped 0.1 kg bar; 120 Hz keeps it under 1 mm but needs `solver_iterations` = 32 to
+    /// converge on the kinematic hand (README, "The contact model matters").
+    pub contact_hz: f64,
     /// Time held still after the plan's last sample before the outcome is judged, s (default 1).
     pub hold_s: f64,
     /// Factor on every object's mass (default 1; 2 for the "masses doubled" table).
@@ -105,6 +110,7 @@ impl Default for SimParams {
             friction: 0.6,
             dt_s: 1.0 / 240.0,
             solver_iterations: 8,
+            contact_hz: 30.0,
             hold_s: 1.0,
             mass_scale: 1.0,
             finger_torque_nm: 1.0,
@@ -131,6 +137,13 @@ impl SimParams {
         }
         if self.solver_iterations == 0 {
             return bad("solver_iterations", 0.0, "need at least 1");
+        }
+        if !(self.contact_hz.is_finite() && self.contact_hz > 0.0 && self.contact_hz <= 1000.0) {
+            return bad(
+                "contact_hz",
+                self.contact_hz,
+                "need a contact natural frequency in (0, 1000] Hz",
+            );
         }
         if !(self.hold_s.is_finite() && (0.0..=60.0).contains(&self.hold_s)) {
             return bad("hold_s", self.hold_s, "need seconds in [0, 60]");
@@ -267,6 +280,9 @@ pub struct SimReport {
     pub grip_force_n: [f64; 2],
     /// The finger joints when the lift starts, rad.
     pub grip_angle_rad: [f64; 2],
+    /// How deep the fingers reach into the target when the lift starts, m (the deepest contact
+    /// point of either finger; 0 without contact): the contact model's compliance.
+    pub finger_penetration_m: f64,
     /// How far the target moved relative to the tool from the lift start to the end, m.
     pub slip_m: f64,
     /// When the lift starts, s.

@@ -257,6 +257,7 @@ pub fn integration_parameters(params: &SimParams) -> IntegrationParameters {
         num_internal_pgs_iterations: 4,
         // One Coulomb cone per contact point (rapier's default solves one per four).
         friction_model: FrictionModel::Coulomb,
+        contact_softness: rapier3d_f64::dynamics::SpringCoefficients::new(params.contact_hz, 10.0),
         ..IntegrationParameters::default()
     }
 }
@@ -565,6 +566,19 @@ impl<'a> SimWorld<'a> {
         net.norm() / dt
     }
 
+    /// The deepest penetration of finger `k` (both phalanges) into object `target`, m (0 without
+    /// contact).
+    fn finger_depth(&self, k: usize, target: usize) -> f64 {
+        let oc = self.object_colliders[target];
+        self.fingers[k]
+            .colliders
+            .iter()
+            .filter_map(|&c| self.world.narrow_phase.contact_pair(c, oc))
+            .filter(|p| p.has_any_active_contact())
+            .filter_map(|p| p.find_deepest_contact().map(|(_, c)| -c.dist))
+            .fold(0.0, f64::max)
+    }
+
     /// The first push, before the close, of an arm part on the table or a non-target object
     /// (or of a non-finger link on the target).
     fn push(&self, target: usize, dt: f64) -> Option<String> {
@@ -677,6 +691,7 @@ impl<'a> SimWorld<'a> {
         let mut knocked: Option<String> = None;
         let mut closed = false;
         let mut grip: Option<([f64; 2], [f64; 2])> = None;
+        let mut penetration = 0.0;
         let mut lost_since: [Option<f64>; 2] = [None, None];
         let mut lost: Option<(f64, usize)> = None;
         let mut tool_from_target_at_lift: Option<Isometry3<f64>> = None;
@@ -721,6 +736,9 @@ impl<'a> SimWorld<'a> {
                     self.fingers.get(1).map_or(0.0, |f| self.finger_angle(f)),
                 ];
                 grip = Some((forces, angles));
+                penetration = self
+                    .finger_depth(0, target)
+                    .max(self.finger_depth(1, target));
                 let tool = self.poses[self.robot.tip];
                 tool_from_target_at_lift = Some(tool.inverse() * self.object_pose(target));
             } else if grip.is_some() && lost.is_none() {
@@ -827,6 +845,7 @@ impl<'a> SimWorld<'a> {
             lift_height_m: lift_height,
             grip_force_n: grip_force,
             grip_angle_rad: grip_angle,
+            finger_penetration_m: penetration,
             slip_m: slip,
             lift_start_s: lift_start,
             duration_s: steps as f64 * dt,

@@ -149,6 +149,46 @@ fn the_nominal_side_grasp_of_a_can_holds_and_misses_when_moved() {
 }
 
 #[test]
+fn stiff_converged_contacts_hold_the_can_with_the_fingers_sinking_about_a_millimetre() {
+    // A can does not let a finger sink in: with the contact stiffness at 120 Hz and 32
+    // substeps, the nominal side grasp still holds and the deepest contact at the lift stays
+    // within 1.5 mm (measured 1.1 mm: about a rubber pad's compliance under 15-20 N). rapier's
+    // default softness (30 Hz) lets the same grip sink several times deeper.
+    let (robot, hulls) = robot();
+    let s = scene(CAN);
+    let (_, p) = side_grasp(
+        &robot,
+        Point3::new(0.45, 0.0, 0.045),
+        0.033,
+        Vector3::zeros(),
+    );
+    let stiff = SimParams {
+        contact_hz: 120.0,
+        solver_iterations: 32,
+        ..SimParams::default()
+    };
+    let rep = run(&robot, &hulls, &s, &p, &stiff);
+    assert_eq!(rep.outcome, Outcome::Held, "{}", rep.detail);
+    assert!(
+        rep.finger_penetration_m > 0.0 && rep.finger_penetration_m < 0.0015,
+        "{} m",
+        rep.finger_penetration_m
+    );
+    let soft = run(&robot, &hulls, &s, &p, &SimParams::default());
+    eprintln!(
+        "finger penetration: {:.2} mm at 30 Hz, {:.2} mm at 120 Hz",
+        soft.finger_penetration_m * 1e3,
+        rep.finger_penetration_m * 1e3
+    );
+    assert!(
+        soft.finger_penetration_m > 2.0 * rep.finger_penetration_m,
+        "default {} m vs stiff {} m",
+        soft.finger_penetration_m,
+        rep.finger_penetration_m
+    );
+}
+
+#[test]
 fn a_heavy_bottle_slips_at_low_friction() {
     let (robot, hulls) = robot();
     let s = scene("[[objects]]\nkind = \"cylinder\"\nposition = [0.45, 0.0]\nradius = 0.033\nheight = 0.19\nmass = 0.6\n");
