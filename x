@@ -28,20 +28,26 @@ setup() {
 }
 
 # The Python package: a virtual environment in target/pyenv with maturin, numpy and pytest from
-# PyPI, `pip install ./python` (the release wheel maturin builds, as a user gets it), then pytest
-# against the CLI that `cargo test` built (target/debug/primgrasp).
+# PyPI, then `pip install ./python`, the wheel maturin builds, as a user gets it. $1 is its Cargo
+# profile: `release` (what a user's `pip install ./python` builds) for the benchmarks; `test` for
+# the tests, which then reuse every crate `cargo test --workspace` compiled (python/Cargo.toml
+# asks for the same dependency features) instead of compiling the tree again in release: the
+# wheel takes about 2 min of CI instead of 7. The pytest run then checks it against the CLI that
+# `cargo test` built (target/debug/primgrasp), of the same profile.
 python_env() {
+  local profile="${1:-release}"
   command -v python3 >/dev/null || { echo "x: python3 not found: the Python package needs CPython >= 3.9" >&2; exit 1; }
   local venv=target/pyenv
   [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
   "$venv/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7"
-  PATH="$PWD/$venv/bin:$PATH" "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation ./python
+  PATH="$PWD/$venv/bin:$PATH" MATURIN_PEP517_ARGS="--profile $profile" \
+    "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation ./python
 }
 
 python_tests() {
   local venv=target/pyenv
-  python_env
-  cargo test -q --no-run -p primgrasp 2>/dev/null  # the CLI at target/debug/primgrasp, as cargo test builds it
+  python_env test
+  cargo test -q --no-run --workspace 2>/dev/null  # the CLI at target/debug/primgrasp, as cargo test builds it
   PRIMGRASP_BIN="$PWD/target/debug/primgrasp" "$venv/bin/python" -m pytest -q python/tests "$@"
 }
 
