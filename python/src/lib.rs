@@ -573,7 +573,7 @@ fn pick(
                 a.object_id,
                 a.grasp_index,
                 a.label.to_string(),
-                a.outcome.clone(),
+                a.outcome.to_string(),
             )
         })
         .collect();

@@ -82,7 +82,7 @@ fn every_pick_scene_gives_its_expected_outcome_and_valid_plans() {
                         expect
                             .reasons
                             .iter()
-                            .any(|r| a.outcome.starts_with(r.as_str())),
+                            .any(|r| a.outcome.code() == r.as_str()),
                         "{what}: {} not among {:?}",
                         a.outcome,
                         expect.reasons
@@ -476,5 +476,62 @@ fn velocity_scale_times_the_plan_to_the_scaled_limits_and_the_executed_grasp_is_
         let err = String::from_utf8_lossy(&o.stderr);
         assert!(err.contains("--velocity-scale"), "{bad}: {err}");
         assert!(!g.exists(), "{bad}: a file was written");
+    }
+}
+
+#[test]
+fn attempt_outcomes_are_typed_the_picked_grasp_last_and_a_bad_start_fails_every_grasp_at_start() {
+    use primgrasp_plan::{AttemptOutcome, PlanStage};
+    let scene = pick_scenes()
+        .into_iter()
+        .find(|p| p.ends_with("three_primitives.toml"))
+        .expect("scenes/pick/three_primitives.toml");
+    let (mut input, _) = scene_input(&scene, None).unwrap();
+    let out = run_pick(&input, true).unwrap();
+    let plan = out.plan.expect("three_primitives is picked");
+    let last = out.attempts.last().unwrap();
+    assert_eq!(last.outcome, AttemptOutcome::Planned);
+    assert_eq!(last.outcome.to_string(), "planned");
+    assert_eq!(
+        (last.object_id, last.grasp_index),
+        (plan.object_id, plan.grasp_index_in_object)
+    );
+    assert_eq!(
+        out.attempts
+            .iter()
+            .filter(|a| a.outcome.is_planned())
+            .count(),
+        1
+    );
+    for a in &out.attempts[..out.attempts.len() - 1] {
+        if let AttemptOutcome::Rejected { reason, detail } = &a.outcome {
+            assert_eq!(
+                a.outcome.to_string(),
+                format!("{}: {detail}", reason.code())
+            );
+        }
+    }
+    // Joint 2 past its upper limit: no grasp can be planned, each fails at the start.
+    let j = 1;
+    input.start[j] = input.robot.arm.upper[j] + 0.1;
+    let out = run_pick(&input, true).unwrap();
+    assert!(out.plan.is_none());
+    let failed: Vec<_> = out
+        .attempts
+        .iter()
+        .filter(|a| !matches!(a.outcome, AttemptOutcome::Rejected { .. }))
+        .collect();
+    assert!(
+        !failed.is_empty(),
+        "some grasp is feasible and reaches planning"
+    );
+    for a in failed {
+        assert!(
+            matches!(&a.outcome, AttemptOutcome::Failed { stage: PlanStage::Start, detail }
+                if detail.starts_with("start configuration")),
+            "{:?}",
+            a.outcome
+        );
+        assert_eq!(a.outcome.code(), "start");
     }
 }

@@ -12,4 +12,4 @@ pub mod smooth;
 pub mod traj;
 
 pub use feasible::{scene_world, Checker, FeasibilityParams, Reason, Verdict};
-pub use pick::{pick, validate, Attempt, PickParams, Plan};
+pub use pick::{pick, validate, Attempt, AttemptOutcome, PickParams, Plan, PlanStage};

@@ -2,7 +2,7 @@
 //! the gripper closing, and a straight lift with the object attached; smoothed by a Clarabel QP,
 //! timed to the joint limits, and re-validated densely.
 
-use crate::feasible::{Checker, Verdict};
+use crate::feasible::{Checker, Reason, Verdict};
 use crate::smooth::smooth;
 use crate::traj::{time_path, time_segments, within_limits};
 use nalgebra::{Isometry3, Translation3, Vector3};
@@ -87,9 +87,90 @@ pub struct Attempt {
     pub grasp_index: usize,
     /// The grasp's label.
     pub label: &'static str,
-    /// `planned`, or why it was not.
-    pub outcome: String,
+    /// Planned, or why it was not.
+    pub outcome: AttemptOutcome,
 }
+
+/// The stage at which a feasible grasp found no plan.
+#[derive(Debug, Clone, Copy, PartialEq, Eq, Hash)]
+#[non_exhaustive]
+pub enum PlanStage {
+    /// The start configuration is in collision or outside the joint limits.
+    Start,
+    /// The straight approach to the grasp or the lift after it (IK, a wrist flip, a
+    /// continuous joint wrapping, a collision), or no pre-grasp configuration at all.
+    Cartesian,
+    /// RRT-Connect from the start to the pre-grasp (set-up or search).
+    Transit,
+    /// Timing within the joint limits, smoothing, or the dense re-validation.
+    Timing,
+}
+
+impl PlanStage {
+    /// The stage's code, as the JSON and the scene files' `expect.reasons` name it.
+    pub fn code(self) -> &'static str {
+        match self {
+            PlanStage::Start => "start",
+            PlanStage::Cartesian => "cartesian",
+            PlanStage::Transit => "transit",
+            PlanStage::Timing => "timing",
+        }
+    }
+}
+
+/// What became of one grasp in [`pick`].
+#[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
+pub enum AttemptOutcome {
+    /// Planned: the plan returned is this grasp's.
+    Planned,
+    /// Rejected by the feasibility checks before planning.
+    Rejected {
+        /// The reason.
+        reason: Reason,
+        /// The sentence that goes with it.
+        detail: String,
+    },
+    /// Feasible, but planning failed.
+    Failed {
+        /// Where.
+        stage: PlanStage,
+        /// Why, in one sentence.
+        detail: String,
+    },
+}
+
+impl AttemptOutcome {
+    /// Whether this grasp was planned.
+    pub fn is_planned(&self) -> bool {
+        matches!(self, AttemptOutcome::Planned)
+    }
+
+    /// The outcome's code: `planned`, a feasibility reason's (`out_of_reach`, …) or a planning
+    /// stage's (`start`, `cartesian`, `transit`, `timing`).
+    pub fn code(&self) -> &'static str {
+        match self {
+            AttemptOutcome::Planned => "planned",
+            AttemptOutcome::Rejected { reason, .. } => reason.code(),
+            AttemptOutcome::Failed { stage, .. } => stage.code(),
+        }
+    }
+}
+
+/// The text the CLI prints and its JSON carries: `planned`, `code: detail` for a rejection,
+/// the failure's sentence otherwise.
+impl std::fmt::Display for AttemptOutcome {
+    fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
+        match self {
+            AttemptOutcome::Planned => f.write_str("planned"),
+            AttemptOutcome::Rejected { reason, detail } => write!(f, "{}: {detail}", reason.code()),
+            AttemptOutcome::Failed { detail, .. } => f.write_str(detail),
+        }
+    }
+}
+
+/// A planning failure at a stage.
+type Failure = (PlanStage, String);
 
 /// Time per stage, ms.
 #[derive(Debug, Clone, Copy, Default, PartialEq, serde::Serialize)]
@@ -183,7 +264,10 @@ pub fn pick(
                     object_id: *id,
                     grasp_index: k,
                     label: g.label,
-                    outcome: format!("{}: {detail}", reason.code()),
+                    outcome: AttemptOutcome::Rejected {
+                        reason: *reason,
+                        detail: detail.clone(),
+                    },
                 }),
             }
         }
@@ -209,7 +293,10 @@ pub fn pick(
                 object_id: *id,
                 grasp_index: *k,
                 label: g.label,
-                outcome: why.clone(),
+                outcome: AttemptOutcome::Failed {
+                    stage: PlanStage::Start,
+                    detail: why.clone(),
+                },
             });
         }
         return (None, attempts);
@@ -221,16 +308,16 @@ pub fn pick(
                     object_id: id,
                     grasp_index: k,
                     label: g.label,
-                    outcome: "planned".into(),
+                    outcome: AttemptOutcome::Planned,
                 });
                 plan.times = times;
                 return (Some(plan), attempts);
             }
-            Err(why) => attempts.push(Attempt {
+            Err((stage, detail)) => attempts.push(Attempt {
                 object_id: id,
                 grasp_index: k,
                 label: g.label,
-                outcome: why,
+                outcome: AttemptOutcome::Failed { stage, detail },
             }),
         }
     }
@@ -515,7 +602,7 @@ fn plan_one(
     start: &[f64],
     params: &PickParams,
     times: &mut PickTimes,
-) -> Result<Plan, String> {
+) -> Result<Plan, Failure> {
     let robot = checker.robot;
     let arm = &robot.arm;
     // Goal states: this grasp's pre-grasp configurations from several IK seeds.
@@ -564,7 +651,7 @@ fn plan_one(
     }
     times.cartesian_ms += t.elapsed().as_secs_f64() * 1e3;
     if ready.is_empty() {
-        return Err(why);
+        return Err((PlanStage::Cartesian, why));
     }
 
     // The planning bounds: a continuous joint may turn up to one full turn either way from the
@@ -578,12 +665,12 @@ fn plan_one(
         params.resolution,
         validity(robot, &checker.collider, &checker.world),
     )
-    .map_err(|e| format!("planner set-up: {e}"))?;
+    .map_err(|e| (PlanStage::Transit, format!("planner set-up: {e}")))?;
     rrt.set_seed(params.seed ^ ((id as u64) << 32 | k as u64).wrapping_mul(0x9E37_79B9_7F4A_7C15));
-    rrt.set_start(start).map_err(|e| e.to_string())?;
+    let transit = |e: primgrasp_ompl_sys::SetupError| (PlanStage::Transit, e.to_string());
+    rrt.set_start(start).map_err(transit)?;
     for s in &ready {
-        rrt.add_goal_state(&s.approach[0])
-            .map_err(|e| e.to_string())?;
+        rrt.add_goal_state(&s.approach[0]).map_err(transit)?;
     }
     if params.range > 0.0 {
         rrt.set_range(params.range);
@@ -591,10 +678,13 @@ fn plan_one(
     let sol = rrt.solve(params.plan_time, params.simplify_time);
     times.rrt_ms += t.elapsed().as_secs_f64() * 1e3;
     if sol.status != Status::Exact {
-        return Err(format!(
-            "RRT-Connect to the pre-grasp: {:?} after {:.0} ms",
-            sol.status,
-            params.plan_time * 1e3
+        return Err((
+            PlanStage::Transit,
+            format!(
+                "RRT-Connect to the pre-grasp: {:?} after {:.0} ms",
+                sol.status,
+                params.plan_time * 1e3
+            ),
         ));
     }
     let path = sol.path;
@@ -609,7 +699,7 @@ fn plan_one(
             crate::traj::dist(&a.approach[0], &end)
                 .total_cmp(&crate::traj::dist(&b.approach[0], &end))
         })
-        .ok_or("no goal state")?;
+        .ok_or((PlanStage::Transit, "no goal state".to_string()))?;
 
     // Timing and smoothing of the transit; re-validation.
     let t = Instant::now();
@@ -617,16 +707,21 @@ fn plan_one(
     let scale = if params.velocity_scale > 0.0 && params.velocity_scale <= 1.0 {
         params.velocity_scale
     } else {
-        return Err(format!(
-            "velocity_scale = {}: need a factor in (0, 1]",
-            params.velocity_scale
+        return Err((
+            PlanStage::Timing,
+            format!(
+                "velocity_scale = {}: need a factor in (0, 1]",
+                params.velocity_scale
+            ),
         ));
     };
     let scaled: Vec<f64> = robot.velocity_limits.iter().map(|v| v * scale).collect();
     let v = &scaled;
     let a = &robot.acceleration_limits;
-    let reference = time_segments(&path, dt, v, a)
-        .ok_or("the planned path: no timing within the joint limits")?;
+    let reference = time_segments(&path, dt, v, a).ok_or((
+        PlanStage::Timing,
+        "the planned path: no timing within the joint limits".to_string(),
+    ))?;
     let mut delta = params.trust_region;
     let mut transit = None;
     for _ in 0..4 {
@@ -660,13 +755,21 @@ fn plan_one(
         Some(x) => x,
         None => {
             if let Some(c) = pc.path_contact(&reference, Phase::Transit, &grasp_tool, params) {
-                return Err(format!("the planned path fails dense re-validation: {c}"));
+                return Err((
+                    PlanStage::Timing,
+                    format!("the planned path fails dense re-validation: {c}"),
+                ));
             }
             reference
         }
     };
     let timed = |p: &[Vec<f64>], what: &str| {
-        time_path(p, dt, v, a).ok_or_else(|| format!("{what}: no timing within the joint limits"))
+        time_path(p, dt, v, a).ok_or_else(|| {
+            (
+                PlanStage::Timing,
+                format!("{what}: no timing within the joint limits"),
+            )
+        })
     };
     let approach_t = timed(&approach, "approach")?;
     let lift_t = timed(&lift, "lift")?;
@@ -674,9 +777,12 @@ fn plan_one(
     // The plan starts exactly where the robot is, in its own joint values.
     if let Some(p0) = points.first_mut() {
         if crate::traj::dist(p0, start) > 1e-6 {
-            return Err(format!(
-                "the smoothed path starts {:.2e} rad from the start",
-                crate::traj::dist(p0, start)
+            return Err((
+                PlanStage::Timing,
+                format!(
+                    "the smoothed path starts {:.2e} rad from the start",
+                    crate::traj::dist(p0, start)
+                ),
             ));
         }
         p0.copy_from_slice(start);
@@ -706,7 +812,7 @@ fn plan_one(
         grasp_index_in_object: k,
         grasp: grasp.clone(),
         tsr: primgrasp_tsr::grasp_tsr(grasp, shape, &checker.params.tsr)
-            .map_err(|e| e.to_string())?,
+            .map_err(|e| (PlanStage::Cartesian, e.to_string()))?,
         smoothed,
         trust_region: if smoothed { delta } else { 0.0 },
         rrt_waypoints: path.len(),

@@ -196,10 +196,11 @@ pub fn add_detections(
 }
 
 /// The code of an attempt's outcome (`out_of_reach: …` → `out_of_reach`), or its first words.
-fn short_reason(s: &str) -> String {
-    match s.split_once(':') {
-        Some((code, _)) if !code.contains(' ') => code.to_string(),
-        _ => s.chars().take(32).collect(),
+fn short_reason(o: &primgrasp_plan::AttemptOutcome) -> String {
+    use primgrasp_plan::AttemptOutcome;
+    match o {
+        AttemptOutcome::Failed { detail, .. } => detail.chars().take(32).collect(),
+        other => other.code().to_string(),
     }
 }
 
