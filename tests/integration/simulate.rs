@@ -187,3 +187,39 @@ fn bad_input_gets_one_sentence_and_no_file() {
         "objects[0].mass: -0.2 is not a mass in kg",
     );
 }
+
+#[test]
+fn eval_grasps_saves_each_miss_as_a_scene_and_plan_that_replay_to_the_same_outcome() {
+    let dir = temp_dir("eval-misses");
+    // At μ = 0.02 with ten times the mass no grasp of the tennis ball can hold.
+    let args = ["--friction", "0.02", "--mass-scale", "10"];
+    let views = run_json(
+        bin()
+            .args(["eval", "grasps", "--only", "Tennis ball", "--runs", "1"])
+            .args(["--no-ground-truth", "--json", "--quiet", "--save-misses"])
+            .arg(&dir)
+            .args(args),
+    );
+    let v = &views[0];
+    assert_eq!(v["outcome"], "slipped", "{v}");
+    let stem = dir.join("tennis_ball-yaw0-detected");
+    let (scene, plan) = (stem.with_extension("toml"), stem.with_extension("plan.json"));
+    let mut files: Vec<_> = std::fs::read_dir(&dir)
+        .unwrap()
+        .flatten()
+        .map(|e| e.file_name().into_string().unwrap())
+        .collect();
+    files.sort();
+    assert_eq!(
+        files,
+        ["tennis_ball-yaw0-detected.plan.json", "tennis_ball-yaw0-detected.toml"]
+    );
+    let text = std::fs::read_to_string(&scene).unwrap();
+    assert!(text.starts_with("# eval grasps: Tennis ball (yaw 0°"), "{text}");
+    let rep = run_json(bin().arg("simulate").arg(&scene).arg(&plan).arg("--json").args(args));
+    assert_eq!(rep["outcome"], v["outcome"], "{rep}");
+    assert_eq!(rep["detail"], v["detail"], "{rep}");
+    // At the default μ and masses the same plan holds the ball.
+    let rep = run_json(bin().arg("simulate").arg(&scene).arg(&plan).arg("--json"));
+    assert_eq!(rep["outcome"], "held", "{rep}");
+}

@@ -97,7 +97,7 @@ pub struct GraspView {
 
 /// Settings of `eval grasps`.
 #[derive(Debug, Clone, Copy)]
-pub struct GraspEvalParams {
+pub struct GraspEvalParams<'a> {
     /// Views per pose configuration.
     pub runs: usize,
     /// Seed of the placement, noise and planning.
@@ -112,6 +112,9 @@ pub struct GraspEvalParams {
     pub design_friction: f64,
     /// Also plan every view with the ground-truth primitive's grasps.
     pub ground_truth: bool,
+    /// Write every view that is planned but not held here, as a scene file and its plan, so
+    /// that `primgrasp simulate DIR/X.toml DIR/X.plan.json --html X.html` replays it.
+    pub save_misses: Option<&'a Path>,
 }
 
 /// Runs every view; deterministic in `p.seed`.
@@ -124,7 +127,7 @@ pub fn run_grasps(
     entries: &[Entry],
     robot: &Robot,
     hulls: &LinkHulls,
-    p: &GraspEvalParams,
+    p: &GraspEvalParams<'_>,
     mesh_dir: &Path,
     progress: impl FnMut(usize, usize) + Send,
 ) -> anyhow::Result<Vec<GraspView>> {
@@ -205,6 +208,11 @@ pub fn run_grasps(
                 let (mut v, job) = plan_view(ei, e, pose, mode, setup, &cache);
                 if let Some(job) = job {
                     finish_view(&mut v, &job, hulls, &p.sim);
+                    if let (Some(dir), Some(o)) = (p.save_misses, v.outcome) {
+                        if o != Outcome::Held {
+                            save_miss(dir, &v, &job, robot)?;
+                        }
+                    }
                 }
                 tick();
                 out.push(v);
@@ -288,6 +296,66 @@ fn finish_view(v: &mut GraspView, job: &Job, hulls: &LinkHulls, sim: &SimParams)
             v.detail = format!("{err:#}");
         }
     }
+}
+
+/// The file stem of a saved miss: `soup_can-yaw45-lying-detected`.
+pub fn miss_stem(v: &GraspView) -> String {
+    let name: String = v
+        .name
+        .chars()
+        .map(|c| {
+            if c.is_ascii_alphanumeric() {
+                c.to_ascii_lowercase()
+            } else {
+                '_'
+            }
+        })
+        .collect();
+    format!(
+        "{}-yaw{}{}-{}",
+        name.trim_matches('_'),
+        v.yaw_deg,
+        if v.lying { "-lying" } else { "" },
+        match v.mode {
+            GraspMode::Detected => "detected",
+            GraspMode::GroundTruth => "ground_truth",
+        }
+    )
+}
+
+/// Writes a view's scene (its ground truth, as a synthetic scene file) and plan.
+fn save_miss(dir: &Path, v: &GraspView, job: &Job, robot: &Robot) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--save-misses {}: cannot create the folder", dir.display()))?;
+    let stem = miss_stem(v);
+    let scene = dir.join(format!("{stem}.toml"));
+    let header = format!(
+        "# eval grasps: {} (yaw {}°{}, {:?} grasps), not held: {}\n# replay: primgrasp simulate {} {}\n",
+        v.name,
+        v.yaw_deg,
+        if v.lying { ", lying" } else { "" },
+        v.mode,
+        v.detail,
+        scene.display(),
+        dir.join(format!("{stem}.plan.json")).display()
+    );
+    // Mesh paths are relative to the scene file: written absolute, the file replays anywhere.
+    let mut spec = job.setup.spec.clone();
+    for o in &mut spec.objects {
+        if let primgrasp_synth::ObjectSpec::Mesh { path, .. } = o {
+            if let Ok(abs) = std::fs::canonicalize(&*path) {
+                *path = abs;
+            }
+        }
+    }
+    let text = toml::to_string(&spec)
+        .with_context(|| format!("{}: cannot write the scene as TOML", scene.display()))?;
+    primgrasp_cloud::io::write_atomic(&scene, format!("{header}{text}").as_bytes())?;
+    let plan = crate::pickcmd::plan_json(robot, &job.plan, false);
+    let path = dir.join(format!("{stem}.plan.json"));
+    primgrasp_cloud::io::write_atomic(&path, serde_json::to_string_pretty(&plan)?.as_bytes())?;
+    Ok(())
 }
 
 fn set_mass(o: &mut primgrasp_synth::ObjectSpec, m: f64) {

@@ -514,6 +514,10 @@ enum EvalCmd {
         /// Only the catalogue entries whose name contains this.
         #[arg(long)]
         only: Option<String>,
+        /// Write every planned view that is not held into this folder as a scene file and
+        /// its plan (replay one with `primgrasp simulate DIR/X.toml DIR/X.plan.json`).
+        #[arg(long, value_name = "DIR")]
+        save_misses: Option<PathBuf>,
         /// Print JSON (every view).
         #[arg(long)]
         json: bool,
@@ -965,6 +969,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
             rank,
             no_ground_truth,
             only,
+            save_misses,
             json,
         } => {
             use primgrasp::evalgrasps::{self, GraspMode};
@@ -1012,6 +1017,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
                 close_time,
                 design_friction: rank.design_friction(),
                 ground_truth: !no_ground_truth,
+                save_misses: save_misses.as_deref(),
             };
             let t = Instant::now();
             let mut bar: Option<primgrasp::progress::Progress> = None;
