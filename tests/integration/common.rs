@@ -9,12 +9,23 @@ pub fn shared_dir() -> Option<PathBuf> {
     p.join("data/clouds").is_dir().then_some(p)
 }
 
-/// A real cloud from `../shared/data/clouds`, or `None` after printing why the test skips.
+/// Skips a test that needs `../shared`: says so on stderr, and fails it under `CI=true`, where
+/// `../shared` must be present (CI has it beside the clone).
+pub fn skip_without_shared(what: &str) {
+    let msg = format!("../shared/data/clouds is absent, so {what} does not run");
+    if std::env::var("CI").is_ok_and(|v| v == "true") {
+        panic!("CI=true requires ../shared (or $PRIMGRASP_SHARED): {msg}");
+    }
+    eprintln!("SKIP: {msg}");
+}
+
+/// A real cloud from `../shared/data/clouds`, or `None` after saying why the test skips
+/// ([`skip_without_shared`]: a failure under `CI=true`).
 pub fn shared_cloud(name: &str) -> Option<PathBuf> {
     match shared_dir() {
         Some(d) => Some(d.join("data/clouds").join(name)),
         None => {
-            eprintln!("SKIP: ../shared/data/clouds is absent, so the real-cloud check on {name} does not run");
+            skip_without_shared(&format!("the real-cloud check on {name}"));
             None
         }
     }

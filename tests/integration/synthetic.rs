@@ -173,7 +173,7 @@ fn objects_near_and_far_and_lying() {
 #[test]
 fn ycb_meshes_from_shared_segment_as_single_objects() {
     let Some(shared) = shared_dir() else {
-        eprintln!("SKIP: ../shared is absent, so the YCB mesh scans do not run");
+        crate::common::skip_without_shared("the YCB mesh scans");
         return;
     };
     let m = shared.join("data/meshes");
