@@ -175,6 +175,66 @@ fn the_side_grasp_of_a_mug_is_opposite_its_handle() {
 }
 
 #[test]
+fn a_bowl_is_fitted_standing_and_pinched_just_below_its_rim() {
+    // A bowl's curved wall fits a wide cylinder tilted ~55° as well as a standing one; the
+    // resting-pose prior stands it up, so the pinch closes on the rim nearest the robot (it
+    // closed 5 cm above the rim, on air, before).
+    let (radius, height) = (0.08, 0.06);
+    for (seed, x, y) in [(1, 0.46, -0.02), (2, 0.44, 0.05), (3, 0.50, -0.06)] {
+        let spec = SceneSpec {
+            objects: vec![ObjectSpec::Bowl {
+                position: [x, y],
+                elevation: 0.0,
+                mass: None,
+                radius,
+                height,
+            }],
+            ..SceneSpec::default()
+        };
+        let scan = render(&spec, seed).unwrap();
+        let (_, det, _) = detect(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &SegmentParams::default(),
+            &ShapeParams::default(),
+            &Gripper::MICO,
+        )
+        .unwrap();
+        let (shape, grasps) = det[0].as_ref().unwrap();
+        let Primitive::Cylinder {
+            cylinder, upright, ..
+        } = &shape.primitive
+        else {
+            panic!("seed {seed}: the bowl is a {:?}", shape.kind)
+        };
+        assert!(
+            *upright && cylinder.axis.z > 0.999,
+            "seed {seed}: axis {:?}",
+            cylinder.axis
+        );
+        assert!(
+            (cylinder.radius - radius).abs() < 0.01,
+            "seed {seed}: radius {:.3}",
+            cylinder.radius
+        );
+        let pinch = grasps.iter().find(|g| g.label == "pinch-rim").unwrap();
+        // On the rim: 8 cm from the bowl's axis, toward the robot, within 1 cm; the fingertips
+        // 0-2.5 cm below the rim's top.
+        let from_axis = (pinch.g_p.xy().coords - nalgebra::Vector2::new(x, y)).norm();
+        assert!(
+            (from_axis - radius).abs() < 0.01,
+            "seed {seed}: {from_axis:.3} m from the axis"
+        );
+        let below = height - pinch.g_p_prime.z;
+        assert!(
+            (0.0..0.025).contains(&below),
+            "seed {seed}: fingertips {:.1} mm below the rim",
+            below * 1e3
+        );
+    }
+}
+
+#[test]
 fn grasp_geometry_follows_tables_two_to_four() {
     let spec = SceneSpec::builtin("default").unwrap();
     let scan = render(&spec, 1).unwrap();

@@ -10,8 +10,8 @@
 //!   reaches at best 74 % at any neighbourhood (README, "Δ calibration").
 
 use crate::fit::{
-    finite_cylinder_score, fit_cylinder, fit_sphere, peel_planes, planes_score, Cylinder,
-    FitParams, PlanePatch, Score, Sphere,
+    finite_cylinder_score, fit_cylinder, fit_sphere, fit_upright_cylinder, peel_planes,
+    planes_score, Cylinder, FitParams, PlanePatch, Score, Sphere,
 };
 use crate::variation::{
     delta, normals, surface_variation_at, toward, Neighbourhood, PrimitiveKind, TableOne,
@@ -50,6 +50,13 @@ pub struct ShapeParams {
     pub rho: f64,
     /// A cylinder counts as upright when its axis is within this of base z, degrees (45).
     pub upright_deg: f64,
+    /// Resting-pose prior: a cylinder fit whose axis is more than `tilted_deg` from base z and
+    /// more than `lying_deg` from the table plane neither stands nor lies, and is refitted
+    /// upright, degrees (defaults 25 and 10: a lying can's axis fits within a few degrees of
+    /// the table; a bowl's wall fits a wide cylinder tilted 55–70°).
+    pub tilted_deg: f64,
+    /// See `tilted_deg`.
+    pub lying_deg: f64,
     /// Protrusion: points farther than this outside the cylinder's surface, m (default 0.008).
     pub protrusion_band: f64,
     /// Protrusion: smallest cluster, as a fraction of the object's points (default 0.04).
@@ -82,6 +89,8 @@ impl Default for ShapeParams {
             tie: 0.25,
             rho: 0.10,
             upright_deg: 45.0,
+            tilted_deg: 25.0,
+            lying_deg: 10.0,
             protrusion_band: 0.008,
             protrusion_min_fraction: 0.04,
             min_points: 30,
@@ -305,6 +314,15 @@ pub fn analyse_with_normals(
             let (mut c, _) = cylinder.ok_or(Unclassifiable::NoFit("cylinder"))?;
             if c.axis.dot(&up) < 0.0 {
                 c.axis = -c.axis;
+            }
+            // Resting-pose prior: a cylinder on a table stands or lies. A free fit tilted
+            // between the two (a bowl's curved wall fits a wide cylinder at 55–70°) is refitted
+            // upright; the class and its score stay the free fit's.
+            let tilt = c.axis.angle(&up).to_degrees();
+            if (params.tilted_deg..90.0 - params.lying_deg).contains(&tilt) {
+                if let Some((u, _)) = fit_upright_cylinder(points, &nrm, &up, &params.fit) {
+                    c = u;
+                }
             }
             let eps = 2.0 * params.fit.distance;
             let inl: Vec<&Point3<f64>> = points

@@ -357,6 +357,81 @@ pub fn fit_cylinder(
     Some((c, sc))
 }
 
+/// An upright cylinder (axis `up`) by RANSAC: circles through three points whose normals are
+/// within 30° of horizontal ([`Cylinder::from_three_across`]), ranked as finite cylinders with
+/// their caps; then a least-squares circle (Kåsa's) through the inliers' projections. The
+/// resting-pose prior of [`crate::classify`]: a cylinder standing on a table is upright.
+pub fn fit_upright_cylinder(
+    points: &[Point3<f64>],
+    normals: &[Vector3<f64>],
+    up: &Vector3<f64>,
+    params: &FitParams,
+) -> Option<(Cylinder, Score)> {
+    if points.len() < 6 || normals.len() != points.len() {
+        return None;
+    }
+    let up = up.try_normalize(1e-12)?;
+    let mut rng = Pcg64::seed_from_u64(params.seed ^ 0x5eed_u64);
+    let side: Vec<usize> = (0..points.len())
+        .filter(|&k| normals[k].dot(&up).abs() < 0.5 && normals[k].norm() > 0.5)
+        .collect();
+    if side.len() < 3 {
+        return None;
+    }
+    let mut rs = Ransac::new(points.len(), params, &mut rng);
+    let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
+    let mut best: Option<(Cylinder, f64)> = None;
+    let m = side.len();
+    for it in 0..params.iterations {
+        if rs.done(it) {
+            break;
+        }
+        let [a, b, c] = [0; 3].map(|_| points[side[rng.random_range(0..m)]]);
+        let Some(cyl) = Cylinder::from_three_across(&a, &b, &c, &up) else {
+            continue;
+        };
+        if cyl.radius > params.max_radius || cyl.radius < 0.003 {
+            continue;
+        }
+        let (sc, _, _) = finite_cylinder_score(&sample, &cyl, params.distance, false);
+        if best.is_none_or(|b| sc.msac < b.1) {
+            best = Some((cyl, sc.msac));
+            rs.improved(sc.inlier_ratio, 3, params);
+        }
+    }
+    let (mut c, _) = best?;
+    // Kåsa: x² + y² = 2 a x + 2 b y + k over the inliers' projections across the axis.
+    let u = any_perpendicular(&up);
+    let v = up.cross(&u);
+    let inl: Vec<(f64, f64)> = points
+        .iter()
+        .filter(|p| c.distance(p).abs() <= 1.5 * params.distance)
+        .map(|p| (p.coords.dot(&u), p.coords.dot(&v)))
+        .collect();
+    if inl.len() >= 6 {
+        let mut ata = nalgebra::Matrix3::<f64>::zeros();
+        let mut atb = Vector3::<f64>::zeros();
+        for &(x, y) in &inl {
+            let row = Vector3::new(2.0 * x, 2.0 * y, 1.0);
+            ata += row * row.transpose();
+            atb += row * (x * x + y * y);
+        }
+        if let Some(sol) = ata.lu().solve(&atb) {
+            let r2 = sol.z + sol.x * sol.x + sol.y * sol.y;
+            if r2 > 0.0 && r2.sqrt() <= params.max_radius {
+                let along = c.point.coords.dot(&up);
+                c = Cylinder {
+                    point: Point3::from(u * sol.x + v * sol.y + up * along),
+                    axis: up,
+                    radius: r2.sqrt(),
+                };
+            }
+        }
+    }
+    let sc = score(points.iter().map(|p| c.distance(p)), params.distance);
+    Some((c, sc))
+}
+
 /// Levenberg–Marquardt on the geometric distance of the points within 3ε of `c`, over
 /// (point, axis, radius); the axis is renormalised and the point moved to the foot of the
 /// points' centroid after each step (the two gauge freedoms).
