@@ -188,12 +188,7 @@ pub fn run_grasps(
                     target: None,
                     params,
                     seed: noise_seed % 1000,
-                    name: format!(
-                        "{} (yaw {}°{})",
-                        e.name,
-                        pose.yaw_deg,
-                        if pose.lying { ", lying" } else { "" }
-                    ),
+                    name: view_title(e.name, pose.yaw_deg, pose.lying),
                     grasp_source: match mode {
                         GraspMode::Detected => GraspSource::Detected,
                         GraspMode::GroundTruth => {
@@ -298,6 +293,14 @@ fn finish_view(v: &mut GraspView, job: &Job, hulls: &LinkHulls, sim: &SimParams)
     }
 }
 
+/// A view's name as the tables and files give it: `Soup can (yaw 45°, lying)`.
+pub fn view_title(name: &str, yaw_deg: f64, lying: bool) -> String {
+    format!(
+        "{name} (yaw {yaw_deg}°{})",
+        if lying { ", lying" } else { "" }
+    )
+}
+
 /// The file stem of a saved miss: `soup_can-yaw45-lying-detected`.
 pub fn miss_stem(v: &GraspView) -> String {
     let name: String = v
@@ -331,10 +334,8 @@ fn save_miss(dir: &Path, v: &GraspView, job: &Job, robot: &Robot) -> anyhow::Res
     let stem = miss_stem(v);
     let scene = dir.join(format!("{stem}.toml"));
     let header = format!(
-        "# eval grasps: {} (yaw {}°{}, {:?} grasps), not held: {}\n# replay: primgrasp simulate {} {}\n",
-        v.name,
-        v.yaw_deg,
-        if v.lying { ", lying" } else { "" },
+        "# eval grasps: {}, {:?} grasps, not held: {}\n# replay: primgrasp simulate {} {}\n",
+        view_title(v.name, v.yaw_deg, v.lying),
         v.mode,
         v.detail,
         scene.display(),
@@ -441,10 +442,8 @@ pub fn misses(views: &[GraspView], mode: GraspMode) -> String {
             Some(o) => {
                 let _ = writeln!(
                     s,
-                    "- {} (yaw {}°{}), {} grasp: {}: {}",
-                    v.name,
-                    v.yaw_deg,
-                    if v.lying { ", lying" } else { "" },
+                    "- {}, {} grasp: {}: {}",
+                    view_title(v.name, v.yaw_deg, v.lying),
                     v.label,
                     o.name(),
                     v.detail
@@ -453,10 +452,8 @@ pub fn misses(views: &[GraspView], mode: GraspMode) -> String {
             None => {
                 let _ = writeln!(
                     s,
-                    "- {} (yaw {}°{}): not planned: {}",
-                    v.name,
-                    v.yaw_deg,
-                    if v.lying { ", lying" } else { "" },
+                    "- {}: not planned: {}",
+                    view_title(v.name, v.yaw_deg, v.lying),
                     v.detail
                 );
             }
