@@ -203,7 +203,10 @@ fn eval_grasps_saves_each_miss_as_a_scene_and_plan_that_replay_to_the_same_outco
     let v = &views[0];
     assert_eq!(v["outcome"], "slipped", "{v}");
     let stem = dir.join("tennis_ball-yaw0-detected");
-    let (scene, plan) = (stem.with_extension("toml"), stem.with_extension("plan.json"));
+    let (scene, plan) = (
+        stem.with_extension("toml"),
+        stem.with_extension("plan.json"),
+    );
     let mut files: Vec<_> = std::fs::read_dir(&dir)
         .unwrap()
         .flatten()
@@ -212,11 +215,24 @@ fn eval_grasps_saves_each_miss_as_a_scene_and_plan_that_replay_to_the_same_outco
     files.sort();
     assert_eq!(
         files,
-        ["tennis_ball-yaw0-detected.plan.json", "tennis_ball-yaw0-detected.toml"]
+        [
+            "tennis_ball-yaw0-detected.plan.json",
+            "tennis_ball-yaw0-detected.toml"
+        ]
     );
     let text = std::fs::read_to_string(&scene).unwrap();
-    assert!(text.starts_with("# eval grasps: Tennis ball (yaw 0°"), "{text}");
-    let rep = run_json(bin().arg("simulate").arg(&scene).arg(&plan).arg("--json").args(args));
+    assert!(
+        text.starts_with("# eval grasps: Tennis ball (yaw 0°"),
+        "{text}"
+    );
+    let rep = run_json(
+        bin()
+            .arg("simulate")
+            .arg(&scene)
+            .arg(&plan)
+            .arg("--json")
+            .args(args),
+    );
     assert_eq!(rep["outcome"], v["outcome"], "{rep}");
     assert_eq!(rep["detail"], v["detail"], "{rep}");
     // At the default μ and masses the same plan holds the ball.
