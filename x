@@ -29,11 +29,12 @@ setup() {
 
 # The Python package: a virtual environment in target/pyenv with maturin, numpy and pytest from
 # PyPI, then `pip install ./python`, the wheel maturin builds, as a user gets it. $1 is its Cargo
-# profile: `release` (what a user's `pip install ./python` builds) for the benchmarks; `test` for
-# the tests, which then reuse every crate `cargo test --workspace` compiled (python/Cargo.toml
-# asks for the same dependency features) instead of compiling the tree again in release: the
-# wheel takes about 2 min of CI instead of 7. The pytest run then checks it against the CLI that
-# `cargo test` built (target/debug/primgrasp), of the same profile.
+# profile: `release` (what a user's `pip install ./python` builds) for the benchmarks; `dev` for
+# the tests, whose settings are the test profile's (Cargo.toml), so the wheel reuses every crate
+# `cargo test --workspace` compiled (python/Cargo.toml asks for the same dependency features)
+# instead of compiling the tree again in release: about 1 min of CI instead of 7. (Not `test`:
+# cargo builds a library in the test profile as a test harness, which Python cannot load.) The
+# pytest run then checks it against the CLI that `cargo test` built (target/debug/primgrasp).
 python_env() {
   local profile="${1:-release}"
   command -v python3 >/dev/null || { echo "x: python3 not found: the Python package needs CPython >= 3.9" >&2; exit 1; }
@@ -46,7 +47,7 @@ python_env() {
 
 python_tests() {
   local venv=target/pyenv
-  python_env test
+  python_env dev
   cargo test -q --no-run --workspace 2>/dev/null  # the CLI at target/debug/primgrasp, as cargo test builds it
   PRIMGRASP_BIN="$PWD/target/debug/primgrasp" "$venv/bin/python" -m pytest -q python/tests "$@"
 }
