@@ -91,11 +91,30 @@ fn the_papers_half_second_close_lifts_before_the_fingers_arrive() {
             ])
             .arg(scene("three_primitives.toml")),
     );
-    assert_eq!(j["outcome"], "missed", "{}", j["detail"]);
-    // At 1 rad/s the fingers have turned 0.5 rad of the ≥ 0.8 they need.
+    // At 1 rad/s the fingers have turned 0.5 rad of the ≥ 0.8 they need when the lift starts,
+    // and neither touches the target. (Whether the still-closing fingers then catch it a few
+    // millimetres up depends on the contacts: at rapier's soft 30 Hz it is `missed`, at the
+    // default 120 Hz they can scoop it, which `held` as the issue defines it counts.)
     for a in j["grip_angle_rad"].as_array().unwrap() {
         assert!(a.as_f64().unwrap() < 0.55, "{j}");
     }
+    for f in j["grip_force_n"].as_array().unwrap() {
+        assert!(f.as_f64().unwrap() < 0.5, "{j}");
+    }
+    let soft = run_json(
+        bin()
+            .args(["simulate", "--json", "--quiet", "--close-time", "0.5"])
+            .args([
+                "--grasp-depth",
+                "paper",
+                "--contact-hz",
+                "30",
+                "--grip-substeps",
+                "8",
+            ])
+            .arg(scene("three_primitives.toml")),
+    );
+    assert_eq!(soft["outcome"], "missed", "{}", soft["detail"]);
 }
 
 #[test]

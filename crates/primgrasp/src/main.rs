@@ -183,19 +183,23 @@ struct PickArgs {
 /// The simulator's contact model (README, "The contact model matters").
 #[derive(Args, Clone, Copy)]
 struct ContactArgs {
-    /// Contact stiffness: the natural frequency of rapier's soft contacts, Hz (30: rapier's
-    /// default: fingers sink 6-8 mm into a gripped object; 120 with --substeps 32: 1-2 mm).
-    #[arg(long, default_value_t = 30.0, allow_hyphen_values = true)]
+    /// Contact stiffness: the natural frequency of rapier's soft contacts, Hz (120: the fingers
+    /// sink about 1 mm into a gripped object; 30, rapier's default: 6-8 mm).
+    #[arg(long, default_value_t = 120.0, allow_hyphen_values = true)]
     contact_hz: f64,
-    /// Solver substeps per physics step.
+    /// Solver substeps per physics step until the close.
     #[arg(long, default_value_t = 8)]
     substeps: usize,
+    /// Solver substeps per physics step from the close on (the grip converges with 32).
+    #[arg(long, default_value_t = 32)]
+    grip_substeps: usize,
 }
 
 impl ContactArgs {
     fn apply(self, p: &mut primgrasp_sim::SimParams) -> Result<()> {
         p.contact_hz = self.contact_hz;
         p.solver_iterations = self.substeps;
+        p.grip_solver_iterations = self.grip_substeps;
         p.check().map_err(|e| anyhow::anyhow!("{e}"))
     }
 }
@@ -895,11 +899,12 @@ fn run_simulate(a: SimulateArgs, quiet: bool) -> Result<()> {
     );
     if !quiet {
         println!(
-            "  μ = {}, masses × {}, contacts {} Hz with {} substeps, finger torque {} N·m at {} rad/s; {:.1} s simulated in {sim_ms:.0} ms",
+            "  μ = {}, masses × {}, contacts {} Hz with {} substeps ({} from the close), finger torque {} N·m at {} rad/s; {:.1} s simulated in {sim_ms:.0} ms",
             params.friction,
             params.mass_scale,
             params.contact_hz,
             params.solver_iterations,
+            params.grip_solver_iterations,
             params.finger_torque_nm,
             params.finger_speed_rad_s,
             report.duration_s

@@ -79,12 +79,17 @@ pub struct SimParams {
     pub friction: f64,
     /// Physics time step, s (default 1/240).
     pub dt_s: f64,
-    /// Solver iterations (rapier's substeps) per step (default 8).
+    /// Solver iterations (rapier's substeps) per step until the close is commanded (default
+    /// 8: enough for objects at rest and an arm striking them).
     pub solver_iterations: usize,
+    /// Solver iterations per step from the close command on (default 32): a grip squeezed
+    /// between two motor-driven fingers on the kinematic hand converges at 120 Hz contacts only
+    /// with about 32 (at 8 or 16 the sanity tests' can and bottle slip).
+    pub grip_solver_iterations: usize,
     /// Contact stiffness as the natural frequency of rapier's soft contact constraint, Hz
-    /// (default 30, rapier's own; damping ratio 10). At 30 Hz the fingers sink about 8 mm into a
-    /// gripped 0.1 kg bar; 120 Hz keeps it under 1 mm but needs `solver_iterations` = 32 to
-    /// converge on the kinematic hand (README, "The contact model matters").
+    /// (default 120; damping ratio 10). At rapier's own 30 Hz the fingers sink 6-8 mm into a
+    /// gripped can or bar, through a bowl's wall; at 120 Hz about 1 mm, a rubber pad's give
+    /// under 15-20 N (README, "The contact model").
     pub contact_hz: f64,
     /// Time held still after the plan's last sample before the outcome is judged, s (default 1).
     pub hold_s: f64,
@@ -110,7 +115,8 @@ impl Default for SimParams {
             friction: 0.6,
             dt_s: 1.0 / 240.0,
             solver_iterations: 8,
-            contact_hz: 30.0,
+            grip_solver_iterations: 32,
+            contact_hz: 120.0,
             hold_s: 1.0,
             mass_scale: 1.0,
             finger_torque_nm: 1.0,
@@ -135,8 +141,19 @@ impl SimParams {
         if !(self.dt_s.is_finite() && self.dt_s > 0.0 && self.dt_s <= 0.02) {
             return bad("dt_s", self.dt_s, "need a time step in (0, 0.02] s");
         }
-        if self.solver_iterations == 0 {
-            return bad("solver_iterations", 0.0, "need at least 1");
+        if !(1..=256).contains(&self.solver_iterations) {
+            return bad(
+                "solver_iterations",
+                self.solver_iterations as f64,
+                "need 1 to 256 substeps",
+            );
+        }
+        if !(1..=256).contains(&self.grip_solver_iterations) {
+            return bad(
+                "grip_solver_iterations",
+                self.grip_solver_iterations as f64,
+                "need 1 to 256 substeps",
+            );
         }
         if !(self.contact_hz.is_finite() && self.contact_hz > 0.0 && self.contact_hz <= 1000.0) {
             return bad(

@@ -239,8 +239,9 @@ pub fn triangles(shape: &SharedShape) -> Vec<[Point3<f64>; 3]> {
     }
 }
 
-/// The solver settings of every simulation with `params` (for harnesses that build their own
-/// rapier world, such as the friction sanity test).
+/// The solver settings of every simulation with `params` until the close (for harnesses that
+/// build their own rapier world, such as the friction sanity test; a grip takes
+/// `grip_solver_iterations` for `num_solver_iterations` from the close on).
 pub fn integration_parameters(params: &SimParams) -> IntegrationParameters {
     IntegrationParameters {
         dt: params.dt_s,
@@ -703,6 +704,9 @@ impl<'a> SimWorld<'a> {
             let t0 = t - dt;
             if !closed && t0 >= traj.close_time_s - 1e-9 {
                 closed = true;
+                // The grip needs the converged solver; the approach does not.
+                self.world.integration_parameters.num_solver_iterations =
+                    params.grip_solver_iterations;
             }
             let q = q_at(t);
             self.set_arm(&q);

@@ -19,6 +19,8 @@ fn pinch_holds_shape(mu: f64, m: f64, f: f64, shape: SharedShape) -> bool {
     let mut w = PhysicsWorld::new();
     w.gravity = Vector::new(0.0, 0.0, -9.81);
     w.integration_parameters = integration_parameters(&params);
+    // A held grip: the simulator's solver setting from the close on.
+    w.integration_parameters.num_solver_iterations = params.grip_solver_iterations;
     let c = |s: SharedShape| ColliderBuilder::new(s).friction(mu).restitution(0.0);
     let ground = w.bodies.insert(RigidBodyBuilder::fixed());
     let obj = w

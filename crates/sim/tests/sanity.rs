@@ -149,11 +149,11 @@ fn the_nominal_side_grasp_of_a_can_holds_and_misses_when_moved() {
 }
 
 #[test]
-fn stiff_converged_contacts_hold_the_can_with_the_fingers_sinking_about_a_millimetre() {
-    // A can does not let a finger sink in: with the contact stiffness at 120 Hz and 32
-    // substeps, the nominal side grasp still holds and the deepest contact at the lift stays
-    // within 1.5 mm (measured 1.1 mm: about a rubber pad's compliance under 15-20 N). rapier's
-    // default softness (30 Hz) lets the same grip sink several times deeper.
+fn the_default_contacts_hold_the_can_with_the_fingers_sinking_about_a_millimetre() {
+    // A can does not let a finger sink in: at the default contact stiffness (120 Hz, the grip
+    // solved with 32 substeps) the nominal side grasp holds and the deepest contact at the lift
+    // stays within 1.5 mm (measured 1.1 mm: about a rubber pad's compliance under 15-20 N).
+    // rapier's own softness (30 Hz) lets the same grip sink several times deeper.
     let (robot, hulls) = robot();
     let s = scene(CAN);
     let (_, p) = side_grasp(
@@ -162,19 +162,18 @@ fn stiff_converged_contacts_hold_the_can_with_the_fingers_sinking_about_a_millim
         0.033,
         Vector3::zeros(),
     );
-    let stiff = SimParams {
-        contact_hz: 120.0,
-        solver_iterations: 32,
-        ..SimParams::default()
-    };
-    let rep = run(&robot, &hulls, &s, &p, &stiff);
+    let rep = run(&robot, &hulls, &s, &p, &SimParams::default());
     assert_eq!(rep.outcome, Outcome::Held, "{}", rep.detail);
     assert!(
         rep.finger_penetration_m > 0.0 && rep.finger_penetration_m < 0.0015,
         "{} m",
         rep.finger_penetration_m
     );
-    let soft = run(&robot, &hulls, &s, &p, &SimParams::default());
+    let soft = SimParams {
+        contact_hz: 30.0,
+        ..SimParams::default()
+    };
+    let soft = run(&robot, &hulls, &s, &p, &soft);
     eprintln!(
         "finger penetration: {:.2} mm at 30 Hz, {:.2} mm at 120 Hz",
         soft.finger_penetration_m * 1e3,
@@ -182,7 +181,7 @@ fn stiff_converged_contacts_hold_the_can_with_the_fingers_sinking_about_a_millim
     );
     assert!(
         soft.finger_penetration_m > 2.0 * rep.finger_penetration_m,
-        "default {} m vs stiff {} m",
+        "30 Hz {} m vs default {} m",
         soft.finger_penetration_m,
         rep.finger_penetration_m
     );
