@@ -256,12 +256,15 @@ fn grasp_geometry_follows_tables_two_to_four() {
             // g1, g2 are Ω apart along the closing axis, centred on g'_p.
             assert!(((gr.g1 - gr.g2).norm() - g.opening).abs() < 1e-9);
             assert!((gr.g1 - gr.g2).normalize().dot(&x) > 0.999999);
-            // The tool origin is pad_depth behind g'_p along the approach.
+            // The tool origin is as far behind g'_p along the approach as the fingertips stand
+            // when they meet an object this wide (pad_depth, less for splayed fingers).
             assert!(
-                (gr.base_from_tool.translation.vector + z * g.pad_depth - gr.g_p_prime.coords)
+                (gr.base_from_tool.translation.vector + z * g.tip_depth(gr.width)
+                    - gr.g_p_prime.coords)
                     .norm()
                     < 1e-9
             );
+            assert!(g.tip_depth(gr.width) <= g.pad_depth);
             match gr.kind {
                 GraspKind::Top | GraspKind::Pinch => {
                     assert!(z.z < -0.999, "{:?} approaches from above", gr.kind)

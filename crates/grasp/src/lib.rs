@@ -13,8 +13,10 @@
 //!   grasps, −ĉ_pr opposite a handle, −n into a box face.
 //! - g'_p = g_p + approach · depth, by the gripper's [`DepthRule`]: the paper's min(half the
 //!   object's depth along the approach, `max_depth`), or (default) to the widest section.
-//! - The tool frame's origin is `pad_depth` behind g'_p along the approach, so the fingertips
-//!   close at g'_p.
+//! - The tool frame's origin is [`Gripper::tip_depth`] behind g'_p along the approach, so the
+//!   fingertips close at g'_p: `pad_depth`, or less for an object so wide that the fingers meet
+//!   it still splayed, their tips short of `pad_depth` (the MICO's are 18 mm out at 0.24 rad, a
+//!   10 cm box; 40 mm from about 0.75 rad).
 //! - ĉ_pr points from the protrusion toward the axis (horizontal), so Table III's
 //!   g_p = c_c + c_r·ĉ_pr is on the side opposite the handle, and ĉ⊥pr = ĉ_pr × ĉ_a.
 //! - For boxes, v1 is the major and v0 the minor principal axis of the points' horizontal
@@ -206,9 +208,27 @@ impl Gripper {
     }
 
     /// The deepest the fingertips may go past the grasped surface before the palm comes within
-    /// [`PALM_CLEARANCE`] of it, m.
+    /// [`PALM_CLEARANCE`] of it, m (with the fingers closed to `pad_depth`).
     pub fn reach(&self) -> f64 {
         (self.pad_depth + self.palm_depth - PALM_CLEARANCE).max(0.0)
+    }
+
+    /// [`Gripper::reach`] for an object `width` wide: the fingertips stand [`Gripper::tip_depth`]
+    /// in front of the tool frame's origin when they meet it.
+    pub fn reach_at(&self, width: f64) -> f64 {
+        (self.tip_depth(width) + self.palm_depth - PALM_CLEARANCE).max(0.0)
+    }
+
+    /// How far along the approach, from the tool frame's origin, the fingertips stand when the
+    /// fingers close on an object `width` wide, m: the tip of the inner face
+    /// ([`Gripper::inner_face`]) turned to [`Gripper::angle_at_gap`], at most `pad_depth`.
+    /// Splayed fingers (wide objects) reach less far forward.
+    pub fn tip_depth(&self, width: f64) -> f64 {
+        let q = self.angle_at_gap(width);
+        let tip = robustness::face_at(self, 1.0, q)
+            .last()
+            .map_or(self.pad_depth, |p| p[1]);
+        tip.min(self.pad_depth)
     }
 }
 
@@ -284,7 +304,7 @@ fn make(
     let y = z.cross(&x);
     let g_p_prime = g_p + z * depth.max(0.0);
     let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
-    let origin = g_p_prime - z * g.pad_depth;
+    let origin = g_p_prime - z * g.tip_depth(width);
     let pose = Isometry3::from_parts(
         Translation3::from(origin.coords),
         UnitQuaternion::from_rotation_matrix(&r),
@@ -305,11 +325,12 @@ fn make(
 
 /// How deep g'_p lies past g_p under the gripper's [`DepthRule`]: `paper` is the paper's depth
 /// (before its cap), `widest` the depth of the widest section plus the margin, `room` what the
-/// table leaves (fingertips [`TABLE_CLEARANCE`] above the object's bottom).
-fn depth(g: &Gripper, paper: f64, widest: f64, room: f64) -> f64 {
+/// table leaves (fingertips [`TABLE_CLEARANCE`] above the object's bottom), `width` what the
+/// fingers close on (the palm's reach, [`Gripper::reach_at`]).
+fn depth(g: &Gripper, paper: f64, widest: f64, room: f64, width: f64) -> f64 {
     match g.depth_rule {
         DepthRule::Paper => paper.clamp(0.0, g.max_depth),
-        DepthRule::Widest => widest.min(g.reach()).min(room).max(0.0),
+        DepthRule::Widest => widest.min(g.reach_at(width)).min(room).max(0.0),
     }
 }
 
@@ -336,7 +357,13 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                 s.center + y * s.radius,
                 -y,
                 x,
-                depth(g, s.radius, s.radius + g.depth_margin, f64::INFINITY),
+                depth(
+                    g,
+                    s.radius,
+                    s.radius + g.depth_margin,
+                    f64::INFINITY,
+                    2.0 * s.radius,
+                ),
                 2.0 * s.radius,
                 g,
             ));
@@ -351,6 +378,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     s.radius,
                     s.radius + g.depth_margin,
                     2.0 * s.radius - TABLE_CLEARANCE,
+                    2.0 * s.radius,
                 ),
                 2.0 * s.radius,
                 g,
@@ -374,7 +402,13 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + y * r + z * (h / 2.0),
                     -z,
                     y,
-                    depth(g, h / 2.0, (h / 2.0).min(PINCH_DEPTH), h - TABLE_CLEARANCE),
+                    depth(
+                        g,
+                        h / 2.0,
+                        (h / 2.0).min(PINCH_DEPTH),
+                        h - TABLE_CLEARANCE,
+                        PINCH_WALL,
+                    ),
                     PINCH_WALL,
                     g,
                 ));
@@ -386,7 +420,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + z * r,
                     -z,
                     perp,
-                    depth(g, r, r + g.depth_margin, 2.0 * r - TABLE_CLEARANCE),
+                    depth(g, r, r + g.depth_margin, 2.0 * r - TABLE_CLEARANCE, 2.0 * r),
                     2.0 * r,
                     g,
                 ));
@@ -401,7 +435,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                             c + cpr * r,
                             -cpr,
                             perp,
-                            depth(g, r, r + g.depth_margin, f64::INFINITY),
+                            depth(g, r, r + g.depth_margin, f64::INFINITY, 2.0 * r),
                             2.0 * r,
                             g,
                         ));
@@ -412,7 +446,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                         c + y * r,
                         -y,
                         x,
-                        depth(g, r, r + g.depth_margin, f64::INFINITY),
+                        depth(g, r, r + g.depth_margin, f64::INFINITY, 2.0 * r),
                         2.0 * r,
                         g,
                     )),
@@ -423,7 +457,13 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + z * (h / 2.0),
                     -z,
                     x,
-                    depth(g, h / 2.0, g.finger_length / 2.0, h - TABLE_CLEARANCE),
+                    depth(
+                        g,
+                        h / 2.0,
+                        g.finger_length / 2.0,
+                        h - TABLE_CLEARANCE,
+                        2.0 * r,
+                    ),
                     2.0 * r,
                     g,
                 ));
@@ -451,6 +491,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                             extents.z / 2.0,
                             extents.z / 2.0,
                             extents.z - TABLE_CLEARANCE,
+                            extents.x,
                         ),
                         extents.x,
                         g,
@@ -463,7 +504,13 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                         pl.centroid,
                         a,
                         *v0,
-                        depth(g, extents.y / 2.0, extents.y / 2.0, f64::INFINITY),
+                        depth(
+                            g,
+                            extents.y / 2.0,
+                            extents.y / 2.0,
+                            f64::INFINITY,
+                            extents.x,
+                        ),
                         extents.x,
                         g,
                     ));

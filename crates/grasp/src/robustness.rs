@@ -192,7 +192,7 @@ struct Touch {
 }
 
 /// The +x finger (`side` = 1) or its mirror (−1): its inner face at joint angle `q`.
-fn face_at(g: &Gripper, side: f64, q: f64) -> [[f64; 2]; 8] {
+pub(crate) fn face_at(g: &Gripper, side: f64, q: f64) -> [[f64; 2]; 8] {
     let (s, c) = (q - g.inner_face_angle).sin_cos();
     let (kx, kz) = (g.knuckle[0], g.knuckle[1]);
     g.inner_face.map(|[px, pz]| {

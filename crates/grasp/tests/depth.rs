@@ -110,12 +110,19 @@ fn an_upright_cans_side_grasp_closes_on_its_axis_line() {
         // and on the closing plane through g'_p (no offset across the fingers).
         let off = (c - x.g_p_prime) - a * along;
         assert!(off.dot(&(x.base_from_tool.rotation * Vector3::y())).abs() < 1e-9);
-        // The tips pass the axis by the gripper's margin.
-        assert!((-along - g.depth_margin).abs() < 1e-9);
+        // The tips pass the axis by the gripper's margin, or as far as the palm lets them: a
+        // 9 cm can meets the fingers splayed, their tips 32 mm out instead of 40, so the palm's
+        // clearance stops them 17 mm past the axis.
+        let past = g.depth_margin.min(g.reach_at(2.0 * r) - r);
+        assert!((-along - past).abs() < 1e-9, "r {r}: {} past", -along);
+        assert!(past > 0.015, "r {r}: {past}");
         // Pads square to the closing axis would meet the surface at θ = 0 there, so all their
-        // friction would carry the weight.
+        // friction would carry the weight. (The 9 cm can: its axis now lies 17 mm behind the
+        // tips, between the estimate's 5 mm samples of the pads, which see θ ≈ 4°: μ 0.147
+        // against m g / 2F = 0.099 at θ = 0.)
         let flat = primgrasp_grasp::robustness::flat_pad_mu(&x, &s, &g);
-        assert!(flat < 0.1, "{flat}");
+        let bound = if past < g.depth_margin { 0.15 } else { 0.1 };
+        assert!(flat < bound, "r {r}: {flat}");
     }
 }
 
@@ -206,4 +213,33 @@ fn a_pinch_grasp_closes_on_the_wall_just_under_the_rim() {
     };
     let p = labelled(&s, &paper, "pinch-rim");
     assert!((p.g_p_prime.z - 0.03).abs() < 1e-9, "{}", p.g_p_prime.z);
+}
+
+#[test]
+fn the_tool_stands_back_only_as_far_as_the_splayed_fingertips_reach() {
+    // MICO_KINEMATICS.md §4: the fingertips stand +2, +16, +25, +32, +39 mm along the approach
+    // at 0, 0.2, 0.35, 0.5, 0.7 rad; the fingers meet a 10 cm object at about 0.38 rad.
+    let g = Gripper::MICO;
+    for (q, sheet) in [
+        (0.0, 0.002),
+        (0.2, 0.016),
+        (0.35, 0.025),
+        (0.5, 0.032),
+        (0.7, 0.039),
+    ] {
+        let width = g.gap_by_angle.iter().find(|r| r[0] == q).unwrap()[1];
+        let tip = g.tip_depth(width);
+        assert!(
+            (tip - sheet).abs() < 0.003,
+            "q {q}: tips {tip} m out, sheet {sheet}"
+        );
+    }
+    assert_eq!(g.tip_depth(0.04), g.pad_depth);
+    for r in [0.02, 0.045] {
+        let s = cylinder(false, r, 0.16);
+        let x = labelled(&s, &g, "top-lateral");
+        let back =
+            (x.g_p_prime - Point3::from(x.base_from_tool.translation.vector)).dot(&approach(&x));
+        assert!((back - g.tip_depth(2.0 * r)).abs() < 1e-9, "r {r}: {back}");
+    }
 }
