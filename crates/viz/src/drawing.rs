@@ -323,12 +323,13 @@ impl Drawing {
 }
 
 /// The glyph's segments, base frame: the palm (across the closing axis x, Ω wide), the two
-/// fingers (along the approach z to where the pads close), and the wrist (6 cm back).
+/// fingers (along the approach z to where the fingertips close, g'_p's depth:
+/// [`Gripper::tip_depth`], shorter for wide grasps), and the wrist (6 cm back).
 pub fn grasp_glyph(g: &Grasp, gripper: &Gripper) -> [(Point3<f64>, Point3<f64>); 4] {
     let t = &g.base_from_tool;
     let half = gripper.opening / 2.0;
     let palm = -gripper.palm_depth.min(gripper.pad_depth) * 0.5;
-    let tip = gripper.pad_depth;
+    let tip = gripper.tip_depth(g.width);
     let p = |x: f64, z: f64| t * Point3::new(x, 0.0, z);
     [
         (p(-half, palm), p(half, palm)),
