@@ -172,6 +172,7 @@ pub fn seed() -> u32 {
 
 /// Errors in setting a planner up.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum SetupError {
     /// Bounds of different lengths, empty, non-finite, or lower ≥ upper.
     Bounds(String),

@@ -72,6 +72,7 @@ impl Obstacle {
 
 /// Errors in building the world.
 #[derive(Debug, Clone, PartialEq)]
+#[non_exhaustive]
 pub enum WorldError {
     /// Too few or degenerate points for a hull.
     Degenerate(String),
