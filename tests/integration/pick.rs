@@ -192,6 +192,45 @@ fn a_tampered_plan_fails_validation() {
 }
 
 #[test]
+fn the_plan_file_reads_back_as_the_type_pick_writes_and_older_files_still_read() {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/three_primitives.toml");
+    let (input, _) = scene_input(&p, None).unwrap();
+    let plan = run_pick(&input, true).unwrap().plan.expect("picked");
+    let written = primgrasp::pickcmd::plan_json(&input.robot, &plan, true);
+    let text = serde_json::to_string_pretty(&written).unwrap();
+    let f = primgrasp::pickcmd::parse_plan(&text, Path::new("plan.json"), &input.robot).unwrap();
+    // One type both ways: every field back as written, and the trajectory as planned.
+    assert_eq!(f.json, written);
+    assert_eq!(f.points, plan.points);
+    assert_eq!(
+        (f.pregrasp_index, f.grasp_index, f.object_id),
+        (plan.pregrasp_index, plan.grasp_index, plan.object_id)
+    );
+    assert_eq!(f.json.grasp.label, plan.grasp.label);
+    assert_eq!(f.json.gripper[1].command, "close");
+    // A file from before `executed_grasp` and `velocity_limits` existed still reads.
+    let mut old = serde_json::to_value(&written).unwrap();
+    let o = old.as_object_mut().unwrap();
+    o.remove("executed_grasp");
+    o.remove("velocity_limits");
+    let f = primgrasp::pickcmd::parse_plan(&old.to_string(), Path::new("old.json"), &input.robot)
+        .unwrap();
+    assert!(f.json.velocity_limits.is_empty());
+    assert_eq!(f.points, plan.points);
+    // A field of the wrong type is named.
+    let mut bad = serde_json::to_value(&written).unwrap();
+    bad["gripper"][1]["command"] = serde_json::json!(7);
+    let err = primgrasp::pickcmd::parse_plan(&bad.to_string(), Path::new("bad.json"), &input.robot)
+        .err()
+        .expect("a number is not a gripper command")
+        .to_string();
+    assert!(
+        err.contains("bad.json: not a plan file") && err.contains("invalid type"),
+        "{err}"
+    );
+}
+
+#[test]
 fn success_statistics_over_many_runs() {
     // OMPL's own test style: repeated runs in one process (OMPL's generator, seeded once per
     // process, gives every run its own samples). Every returned plan must validate.

@@ -363,8 +363,10 @@ pub enum GraspSource {
     GroundTruth(Vec<primgrasp_synth::ObjectTruth>),
 }
 
-/// `plan.json`, shaped like trajectory_msgs/JointTrajectory.
-#[derive(Debug, Serialize)]
+/// `plan.json`, shaped like trajectory_msgs/JointTrajectory: the one type `pick` writes and
+/// `validate`, `simulate` and the Python package read back ([`parse_plan`]). Fields added since
+/// the first plan files (`executed_grasp`, `velocity_limits`) read as empty when absent.
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PlanJson {
     /// Planning joints.
     pub joint_names: Vec<String>,
@@ -382,16 +384,19 @@ pub struct PlanJson {
     pub gripper: Vec<GripperJson>,
     /// The tool pose the trajectory reaches at `grasp_index` (FK of that point): the grasp as
     /// executed, somewhere in the grasp's TSR (`grasp` is the nominal one).
+    #[serde(default)]
     pub executed_grasp: PoseJson,
     /// The joint velocity limits the trajectory is timed to, rad/s, in `joint_names` order (the
     /// URDF's × `--velocity-scale`).
+    #[serde(default)]
     pub velocity_limits: Vec<f64>,
     /// Figures.
+    #[serde(default)]
     pub stats: serde_json::Value,
 }
 
 /// A pose in the base frame: position (m), quaternion x y z w, and the 4×4 matrix.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, Default, PartialEq, Serialize, Deserialize)]
 pub struct PoseJson {
     /// m.
     pub position: [f64; 3],
@@ -422,7 +427,7 @@ impl PoseJson {
 }
 
 /// One trajectory point.
-#[derive(Debug, Serialize, Deserialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct PointJson {
     /// rad.
     pub positions: Vec<f64>,
@@ -435,18 +440,18 @@ pub struct PointJson {
 }
 
 /// A gripper command.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GripperJson {
     /// s.
     pub time_from_start: f64,
     /// `open` or `close`.
-    pub command: &'static str,
+    pub command: std::borrow::Cow<'static, str>,
     /// `close` only: how long the arm holds still for the close, s (the finger travel to the
     /// object's width at the finger speed, plus the settle time of robot.toml's `[gripper]`).
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub close_duration_s: Option<f64>,
     /// `close` only: when the grip is expected to be established and the lift starts, s.
-    #[serde(skip_serializing_if = "Option::is_none")]
+    #[serde(default, skip_serializing_if = "Option::is_none")]
     pub grip_established_s: Option<f64>,
 }
 
@@ -498,13 +503,13 @@ pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
         gripper: vec![
             GripperJson {
                 time_from_start: 0.0,
-                command: "open",
+                command: "open".into(),
                 close_duration_s: None,
                 grip_established_s: None,
             },
             GripperJson {
                 time_from_start: r6(plan.grasp_index as f64 * plan.dt),
-                command: "close",
+                command: "close".into(),
                 close_duration_s: Some(r6(plan.close_duration_s)),
                 grip_established_s: Some(r6(
                     plan.grasp_index as f64 * plan.dt + plan.close_duration_s
@@ -782,8 +787,11 @@ pub fn print_attempts(out: &PickOutcome) {
     }
 }
 
-/// A plan file read back.
+/// A plan file read back: the file itself ([`PlanJson`], the type `pick` writes), and what
+/// `validate` and `simulate` take from it.
 pub struct PlanFile {
+    /// The whole file.
+    pub json: PlanJson,
     /// Positions, rad.
     pub points: Vec<Vec<f64>>,
     /// Sample period, s.
@@ -857,12 +865,17 @@ pub fn parse_plan(text: &str, path: &Path, robot: &Robot) -> Result<PlanFile> {
         .as_u64()
         .with_context(|| format!("{}: grasp.object_id: expected an object id", path.display()))?
         as usize;
+    let (pregrasp_index, grasp_index) = (idx("pregrasp_index")?, idx("grasp_index")?);
+    idx("lift_index")?;
+    let json: PlanJson = serde_json::from_value(v)
+        .map_err(|e| anyhow::anyhow!("{}: not a plan file: {e}", path.display()))?;
     Ok(PlanFile {
         points: pts.into_iter().map(|p| p.positions).collect(),
         dt,
-        pregrasp_index: idx("pregrasp_index")?,
-        grasp_index: idx("grasp_index")?,
+        pregrasp_index,
+        grasp_index,
         object_id: object,
+        json,
     })
 }
 

@@ -3,7 +3,8 @@
 
 use primgrasp_cloud::frames::pose_to_xyz_xyzw;
 use primgrasp_segment::TableScene;
-use serde::Serialize;
+use serde::{Deserialize, Serialize};
+use std::borrow::Cow;
 
 /// The support plane, base frame: `normal · p + offset = 0`, normal up.
 #[derive(Debug, Serialize)]
@@ -62,12 +63,12 @@ pub struct ObjectJson {
 }
 
 /// One grasp, base frame.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct GraspJson {
     /// top, side or pinch.
-    pub kind: &'static str,
+    pub kind: Cow<'static, str>,
     /// Semantic label.
-    pub label: &'static str,
+    pub label: Cow<'static, str>,
     /// The object's id.
     pub object_id: usize,
     /// Tool-frame origin, m.
@@ -85,9 +86,11 @@ pub struct GraspJson {
     /// See `g_p`.
     pub g2: [f64; 3],
     /// The object's width across the closing axis at g'_p, m (what the fingers close on).
+    #[serde(default)]
     pub width: f64,
     /// The friction coefficient this grasp needs to hold the primitive against gravity
     /// (`robustness::mu_required`; null: it cannot hold).
+    #[serde(default)]
     pub mu_required: Option<f64>,
     /// `feasible`'s verdict.
     #[serde(skip_serializing_if = "Option::is_none")]
@@ -95,19 +98,19 @@ pub struct GraspJson {
 }
 
 /// `feasible`'s verdict on one grasp.
-#[derive(Debug, Serialize)]
+#[derive(Debug, Clone, PartialEq, Serialize, Deserialize)]
 pub struct FeasibilityJson {
     /// `feasible` or `rejected`.
-    pub verdict: &'static str,
+    pub verdict: Cow<'static, str>,
     /// Rejection code: too_wide, out_of_reach, ik_failed, collision_at_grasp, collision_at_pregrasp.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub reason: Option<&'static str>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub reason: Option<Cow<'static, str>>,
     /// Figures or what touched what.
     #[serde(skip_serializing_if = "Option::is_none")]
     pub detail: Option<String>,
     /// For collisions: table, object, target or self.
-    #[serde(skip_serializing_if = "Option::is_none")]
-    pub with: Option<&'static str>,
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub with: Option<Cow<'static, str>>,
     /// The grasp configuration (rad, `robot.joint_names` order).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub q: Option<Vec<f64>>,
@@ -118,6 +121,7 @@ pub struct FeasibilityJson {
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tool_pose: Option<[f64; 7]>,
     /// Time spent on this grasp, ms.
+    #[serde(default)]
     pub ms: f64,
 }
 
@@ -132,7 +136,7 @@ impl FeasibilityJson {
                 tool,
                 ms,
             } => FeasibilityJson {
-                verdict: "feasible",
+                verdict: "feasible".into(),
                 reason: None,
                 detail: None,
                 with: None,
@@ -147,10 +151,10 @@ impl FeasibilityJson {
                 with,
                 ms,
             } => FeasibilityJson {
-                verdict: "rejected",
-                reason: Some(reason.code()),
+                verdict: "rejected".into(),
+                reason: Some(reason.code().into()),
                 detail: Some(detail.clone()),
-                with: *with,
+                with: with.map(Cow::Borrowed),
                 q: None,
                 pregrasp_q: None,
                 tool_pose: None,
@@ -178,8 +182,8 @@ impl GraspJson {
     pub fn new(g: &primgrasp_grasp::Grasp, object_id: usize) -> Self {
         let x = primgrasp_cloud::frames::pose_to_xyz_xyzw(&g.base_from_tool);
         GraspJson {
-            kind: g.kind.name(),
-            label: g.label,
+            kind: g.kind.name().into(),
+            label: g.label.into(),
             object_id,
             position: [x[0], x[1], x[2]],
             orientation_xyzw: [x[3], x[4], x[5], x[6]],

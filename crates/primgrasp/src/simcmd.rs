@@ -107,32 +107,30 @@ impl SimPlan {
         let text = std::fs::read_to_string(path)
             .with_context(|| format!("{}: cannot read the plan", path.display()))?;
         let f = crate::pickcmd::parse_plan(&text, path, robot)?;
-        let v: serde_json::Value = serde_json::from_str(&text)
-            .map_err(|e| anyhow::anyhow!("{}: not JSON: {e}", path.display()))?;
-        let close = v["gripper"]
-            .as_array()
-            .and_then(|a| a.iter().find(|g| g["command"] == "close"))
+        let close = f
+            .json
+            .gripper
+            .iter()
+            .find(|g| g.command == "close")
             .with_context(|| format!("{}: gripper: no \"close\" command", path.display()))?;
-        let close_time_s = close["time_from_start"].as_f64().with_context(|| {
-            format!(
-                "{}: gripper close: time_from_start: expected seconds",
+        let close_time_s = close.time_from_start;
+        if !(close_time_s.is_finite() && close_time_s >= 0.0) {
+            bail!(
+                "{}: gripper close: time_from_start = {close_time_s}: expected seconds >= 0",
                 path.display()
-            )
-        })?;
-        let g = &v["grasp"]["g_p_prime"];
-        let xyz: Vec<f64> = serde_json::from_value(g.clone()).map_err(|_| {
-            anyhow::anyhow!("{}: grasp.g_p_prime: expected [x, y, z]", path.display())
-        })?;
-        if xyz.len() != 3 || xyz.iter().any(|x| !x.is_finite()) {
+            );
+        }
+        let xyz = f.json.grasp.g_p_prime;
+        if xyz.iter().any(|x| !x.is_finite()) {
             bail!("{}: grasp.g_p_prime: expected [x, y, z]", path.display());
         }
         Ok(SimPlan {
-            points: f.points,
-            dt: f.dt,
             close_time_s,
             g_p_prime: Point3::new(xyz[0], xyz[1], xyz[2]),
-            label: v["grasp"]["label"].as_str().unwrap_or("").to_string(),
-            close_duration_s: close["close_duration_s"].as_f64().unwrap_or(f64::NAN),
+            label: f.json.grasp.label.to_string(),
+            close_duration_s: close.close_duration_s.unwrap_or(f64::NAN),
+            points: f.points,
+            dt: f.dt,
             planned_here: false,
         })
     }
