@@ -93,6 +93,13 @@ pub struct GraspView {
     pub lift_height_m: f64,
     /// The planned grasp's `mu_required` (null: not planned, or it cannot hold).
     pub mu_required: Option<f64>,
+    /// Candidate grasps of the view's objects (detected, or the ground truth's).
+    pub grasps: usize,
+    /// Of those, the ones feasibility let through (reach, IK, no collision at the grasp or
+    /// pre-grasp): what a deeper grasp rule can cost.
+    pub feasible: usize,
+    /// The pick's wall time (detection, feasibility and planning), ms.
+    pub pick_ms: f64,
 }
 
 /// Settings of `eval grasps`.
@@ -248,8 +255,22 @@ fn plan_view(
         detail: String::new(),
         lift_height_m: 0.0,
         mu_required: None,
+        grasps: 0,
+        feasible: 0,
+        pick_ms: 0.0,
     };
-    let planned = run_pick(&setup.input, true).map(|out| out.plan);
+    let planned = run_pick(&setup.input, true).map(|out| {
+        use primgrasp_plan::AttemptOutcome;
+        let rejected = out
+            .attempts
+            .iter()
+            .filter(|a| matches!(a.outcome, AttemptOutcome::Rejected { .. }))
+            .count();
+        v.grasps = out.candidate_grasps;
+        v.feasible = v.grasps.saturating_sub(rejected);
+        v.pick_ms = out.total_ms;
+        out.plan
+    });
     match planned {
         Ok(Some(plan)) => match SimScene::new(
             &setup.spec,
@@ -381,12 +402,13 @@ pub fn table(entries: &[Entry], views: &[GraspView], mode: GraspMode) -> (String
     for c in causes {
         let _ = write!(s, " {} |", c.name());
     }
-    s.push_str("\n|---|---:|---:|---:|---:|");
+    s.push_str(" feasible / grasps |\n|---|---:|---:|---:|---:|");
     for _ in causes {
         s.push_str("---:|");
     }
-    s.push('\n');
+    s.push_str("---:|\n");
     let (mut n_all, mut p_all, mut h_all) = (0, 0, 0);
+    let (mut f_all, mut g_all) = (0, 0);
     let mut c_all = vec![0usize; causes.len()];
     for (ei, e) in entries.iter().enumerate() {
         let v: Vec<&GraspView> = views
@@ -415,7 +437,12 @@ pub fn table(entries: &[Entry], views: &[GraspView], mode: GraspMode) -> (String
             c_all[k] += n;
             let _ = write!(s, " {} |", n);
         }
-        s.push('\n');
+        let (f, g) = v
+            .iter()
+            .fold((0, 0), |(f, g), v| (f + v.feasible, g + v.grasps));
+        let _ = writeln!(s, " {f} / {g} |");
+        f_all += f;
+        g_all += g;
         n_all += v.len();
         p_all += planned;
         h_all += held;
@@ -428,7 +455,7 @@ pub fn table(entries: &[Entry], views: &[GraspView], mode: GraspMode) -> (String
     for c in &c_all {
         let _ = write!(s, " {c} |");
     }
-    s.push('\n');
+    let _ = writeln!(s, " {f_all} / {g_all} |");
     (s, rate)
 }
 

@@ -538,6 +538,9 @@ pub struct PickOutcome {
     pub detections: Vec<crate::report::Detection>,
     /// The objects whose grasps were candidates (all, or the `[target]` one).
     pub candidates: Vec<usize>,
+    /// How many candidate grasps those objects have (the feasible ones are this less the
+    /// `Rejected` attempts).
+    pub candidate_grasps: usize,
 }
 
 /// The picture of a pick: the cloud by role, the primitives, every grasp coloured by its
@@ -664,6 +667,7 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
         quiet,
     );
     let candidates: Vec<usize> = cands.iter().map(|c| c.0).collect();
+    let candidate_grasps = cands.iter().map(|c| c.2.len()).sum();
     // One seed for the IK samples (feasibility) and the planners.
     let params = PickParams {
         seed: input.seed,
@@ -700,6 +704,7 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
         scene,
         detections: det,
         candidates,
+        candidate_grasps,
     })
 }
 
