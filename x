@@ -55,8 +55,17 @@ python_tests() {
 cmd="${1:-}"; [ $# -gt 0 ] && shift
 case "$cmd" in
   demo)  setup; cargo run --release -q -p primgrasp -- pick scenes/pick/three_primitives.toml --out plan.json --viz plan.png --html plan.html "$@" ;;
-  test)  setup "${test_packages[@]}"; cargo test --workspace "$@"
-         python_tests ;;
+  test)  setup "${test_packages[@]}"
+         skips=target/tmp/skipped-tests.txt; mkdir -p target/tmp; rm -f "$skips"
+         cargo test --workspace "$@"
+         python_tests -rs
+         # The last line: how many Rust checks skipped and why (pytest's own summary, above,
+         # lists its skips with -rs). Under CI=true a missing ../shared or Chromium fails instead.
+         if [ -s "$skips" ]; then
+           echo "x test: $(wc -l < "$skips") Rust checks skipped: $(sort "$skips" | uniq -c | sed 's/^ *//' | paste -sd ';' -)"
+         else
+           echo "x test: 0 Rust checks skipped"
+         fi ;;
   python) setup; python_tests "$@" ;;
   bench) setup
          cargo run --release -q -p primgrasp -- bench segment "$@"

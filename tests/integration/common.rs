@@ -16,7 +16,22 @@ pub fn skip_without_shared(what: &str) {
     if std::env::var("CI").is_ok_and(|v| v == "true") {
         panic!("CI=true requires ../shared (or $PRIMGRASP_SHARED): {msg}");
     }
+    record_skip(&msg);
+}
+
+/// Says on stderr that a check does not run and why, and adds the reason to
+/// `target/tmp/skipped-tests.txt`, which `./x test` counts in its last line.
+pub fn record_skip(msg: &str) {
+    use std::io::Write;
     eprintln!("SKIP: {msg}");
+    let log = PathBuf::from(env!("CARGO_TARGET_TMPDIR")).join("skipped-tests.txt");
+    if let Ok(mut f) = std::fs::OpenOptions::new()
+        .create(true)
+        .append(true)
+        .open(log)
+    {
+        let _ = writeln!(f, "{msg}");
+    }
 }
 
 /// A real cloud from `../shared/data/clouds`, or `None` after saying why the test skips

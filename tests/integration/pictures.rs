@@ -245,7 +245,9 @@ fn headless_chromium(html: &Path, dir: &Path) {
         if std::env::var("CI").is_ok_and(|v| v == "true") {
             panic!("CI: chromium is missing (./x setup installs Debian's chromium)");
         }
-        eprintln!("SKIP: no chromium (apt-get install chromium, or ./x setup); the HTML view is not loaded");
+        crate::common::record_skip(
+            "no chromium (apt-get install chromium, or ./x setup): the HTML view is not loaded",
+        );
         return;
     };
     let url = format!("file://{}", html.canonicalize().unwrap().display());
