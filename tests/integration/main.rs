@@ -13,3 +13,4 @@ mod pictures;
 mod real_clouds;
 mod simulate;
 mod synthetic;
+mod validate;

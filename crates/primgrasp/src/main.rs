@@ -243,6 +243,13 @@ struct ValidateArgs {
     source: PickSource,
     /// The plan file (`validate SCENE.toml plan.json`, or `validate --cloud … plan.json`).
     plan: Option<PathBuf>,
+    /// Safety margin, m: every link keeps at least this from the table and the objects along
+    /// the whole motion (the continuous-time bound between samples included).
+    #[arg(long, default_value_t = primgrasp::validate::DEFAULT_MARGIN_M, allow_hyphen_values = true)]
+    margin: f64,
+    /// Print the report as JSON.
+    #[arg(long)]
+    json: bool,
 }
 
 #[derive(Args)]
@@ -919,19 +926,48 @@ fn run_validate(mut a: ValidateArgs) -> Result<()> {
         (None, Some(_)) => a.source.scene.take().context("give the plan file")?,
         (None, None) => anyhow::bail!("usage: primgrasp validate SCENE.toml plan.json"),
     };
-    let input = pick_input(&a.source)?;
-    let problems = primgrasp::pickcmd::run_validate(&input, &plan)?;
-    if problems.is_empty() {
-        println!(
-            "{}: valid (limits, velocities, accelerations, collisions at 0.005 rad / 2.5 mm)",
-            plan.display()
+    if !(a.margin.is_finite() && (0.0..1.0).contains(&a.margin)) {
+        anyhow::bail!(
+            "--margin {}: need a safety margin in metres in [0, 1)",
+            a.margin
         );
+    }
+    let input = pick_input(&a.source)?;
+    let f = primgrasp::pickcmd::read_plan(&plan, &input.robot)?;
+    let r = primgrasp::validate::validate_file(&input, &f, a.margin)?;
+    if a.json {
+        println!("{}", serde_json::to_string_pretty(&r)?);
+    }
+    let clearance = match (&r.min_clearance, r.guaranteed_clearance_m) {
+        (Some(c), Some(g)) => format!(
+            "least clearance {:.1} mm at points[{}] ({} to the {}), at least {:.1} mm along the whole motion",
+            c.distance_m * 1e3,
+            c.index,
+            c.link,
+            c.obstacle,
+            g.max(0.0) * 1e3
+        ),
+        _ => "no obstacle to measure against".to_string(),
+    };
+    if r.problems.is_empty() {
+        if !a.json {
+            println!(
+                "{}: valid (URDF limits, velocities, accelerations; {clearance}; margin {:.1} mm; {} distance queries)",
+                plan.display(),
+                a.margin * 1e3,
+                r.queries
+            );
+        }
         return Ok(());
     }
-    for p in &problems {
+    for p in &r.problems {
         eprintln!("  {p}");
     }
-    anyhow::bail!("{}: {} problems", plan.display(), problems.len())
+    anyhow::bail!(
+        "{}: {} problems ({clearance})",
+        plan.display(),
+        r.problems.len()
+    )
 }
 
 fn run_feasible(a: FeasibleArgs, quiet: bool) -> Result<()> {

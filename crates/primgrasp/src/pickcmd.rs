@@ -890,9 +890,16 @@ pub fn run_validate(input: &PickInput, plan_path: &Path) -> Result<Vec<String>> 
     validate_plan(input, &f)
 }
 
-/// Validates a plan read back against the world detected in `input`'s cloud: every problem
-/// found, one sentence each (empty: valid).
+/// Validates a plan read back against the world detected in `input`'s cloud with the
+/// independent validator ([`crate::validate`], at its default margin): every problem found, one
+/// sentence each (empty: valid).
 pub fn validate_plan(input: &PickInput, f: &PlanFile) -> Result<Vec<String>> {
+    Ok(crate::validate::validate_file(input, f, crate::validate::DEFAULT_MARGIN_M)?.problems)
+}
+
+/// The planner's own check of a plan read back (its `PlanChecker`, at 0.005 rad / 2.5 mm): what
+/// `validate` did before it became independent, kept to compare the two.
+pub fn planner_check(input: &PickInput, f: &PlanFile, resolution: f64) -> Result<Vec<String>> {
     let seg = primgrasp_segment::SegmentParams::default();
     let shape_params = primgrasp_shape::classify::ShapeParams::default();
     let (scene, _, _) = crate::pipeline::detect(
@@ -909,7 +916,6 @@ pub fn validate_plan(input: &PickInput, f: &PlanFile) -> Result<Vec<String>> {
     let world = scene_world(&input.cloud, &scene, fparams.table_thickness)
         .map_err(|e| anyhow::anyhow!("collision world: {e}"))?;
     let checker = Checker::new(&input.robot, world, input.gripper, fparams);
-    // Validation is finer than planning: 1° (0.0175 rad) is the requirement; check at 0.005 rad.
     Ok(validate(
         &checker,
         f.object_id,
@@ -917,7 +923,7 @@ pub fn validate_plan(input: &PickInput, f: &PlanFile) -> Result<Vec<String>> {
         f.dt,
         f.pregrasp_index,
         f.grasp_index,
-        0.005,
+        resolution,
         0.0025,
     ))
 }

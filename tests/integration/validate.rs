@@ -1,0 +1,209 @@
+//! The independent validator (`primgrasp validate`, `primgrasp::validate`): it catches what the
+//! planner's checker misses between samples, and its continuous-time bound is sound.
+
+use nalgebra::{Isometry3, Point3};
+use parry3d_f64::shape::SharedShape;
+use primgrasp::pickcmd::{run_pick, scene_input};
+use primgrasp::validate::Validator;
+use primgrasp_world::convert::pose_to_parry;
+use primgrasp_world::{Obstacle, ObstacleKind, World};
+use std::path::Path;
+
+fn planned(name: &str) -> (primgrasp::pickcmd::PickInput, primgrasp_plan::Plan) {
+    let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes/pick")
+        .join(name);
+    let (input, _) = scene_input(&p, None).unwrap();
+    let plan = run_pick(&input, true).unwrap().plan.expect("picked");
+    (input, plan)
+}
+
+/// Every `k`-th sample (the last kept), at `k` times the period: the same velocities, and
+/// k times the motion between samples.
+fn decimate(points: &[Vec<f64>], k: usize) -> Vec<Vec<f64>> {
+    let mut out: Vec<Vec<f64>> = points.iter().step_by(k).cloned().collect();
+    if (points.len() - 1) % k != 0 {
+        out.push(points[points.len() - 1].clone());
+    }
+    out
+}
+
+#[test]
+fn the_validator_catches_an_obstacle_between_samples_that_the_planners_checker_misses() {
+    let (input, plan) = planned("three_primitives.toml");
+    let robot = &input.robot;
+    let hand = robot
+        .tree
+        .index("m1n6s200_link_6")
+        .expect("the MICO's hand link");
+    let mut poses = Vec::new();
+    let v = Validator::new(robot).unwrap();
+    // The transit kept every k-th sample, k growing until some segment sweeps the hand far
+    // enough: a 1 cm ball inside the hand's hull halfway along it, and more than 3 cm from the
+    // hand at both of its samples.
+    let mut found = None;
+    for k in [40, 80, 120, 200, 300] {
+        let coarse = decimate(&plan.points[..=plan.pregrasp_index], k);
+        for s in 0..coarse.len() - 1 {
+            let mid: Vec<f64> = coarse[s]
+                .iter()
+                .zip(&coarse[s + 1])
+                .map(|(a, b)| (a + b) / 2.0)
+                .collect();
+            robot.tree.link_poses(&mid, &mut poses);
+            let ball = poses[hand] * Point3::new(0.0, 0.0, -0.06);
+            let mut world = World::default();
+            world.obstacles.push(Obstacle::new(
+                ObstacleKind::Object(7),
+                SharedShape::ball(0.01),
+                pose_to_parry(&Isometry3::translation(ball.x, ball.y, ball.z)),
+            ));
+            let ends = [&coarse[s], &coarse[s + 1]].map(|q| {
+                v.check(&world, 0, &[q.clone(), q.clone()], 1.0, 1, 1, 0.0)
+                    .unwrap()
+                    .min_clearance
+                    .map_or(0.0, |c| c.distance_m)
+            });
+            if ends.iter().all(|d| *d > 0.03) {
+                found = Some((s, world, coarse.clone(), plan.dt * k as f64));
+                break;
+            }
+        }
+        if found.is_some() {
+            break;
+        }
+    }
+    let (s, world, coarse, dt) =
+        found.expect("a transit segment that sweeps the hand more than 6 cm");
+    let n = coarse.len();
+    // The planner's own check, made to look only at the samples (a 10 rad resolution): clean.
+    let fparams = primgrasp_plan::FeasibilityParams::default();
+    let checker = primgrasp_plan::Checker::new(robot, world.clone(), input.gripper, fparams);
+    let planner = primgrasp_plan::validate(&checker, 0, &coarse, dt, n - 1, n - 1, 10.0, 10.0);
+    assert!(
+        !planner.iter().any(|p| p.contains("object 7")),
+        "the sample-only check should miss the ball: {planner:?}"
+    );
+    // The independent one bounds the motion between the samples and finds it.
+    let r = v
+        .check(&world, 0, &coarse, dt, n - 1, n - 1, 0.005)
+        .unwrap();
+    let hit = format!("points[{s}..{}]", s + 1);
+    assert!(
+        r.problems
+            .iter()
+            .any(|p| p.starts_with(&hit) && p.contains("object 7")),
+        "{hit} should come within the margin of object 7: {:?}",
+        r.problems
+    );
+    assert!(r.guaranteed_clearance_m.unwrap() < 0.005);
+}
+
+#[test]
+fn the_continuous_time_bound_never_exceeds_the_clearance_anywhere_along_the_motion() {
+    for name in ["three_primitives.toml", "tall_obstacle.toml"] {
+        let (input, plan) = planned(name);
+        let robot = &input.robot;
+        let seg = primgrasp_segment::SegmentParams::default();
+        let shape = primgrasp_shape::classify::ShapeParams::default();
+        let (scene, _, _) = primgrasp::pipeline::detect(
+            &input.cloud,
+            Some(&input.camera),
+            &seg,
+            &shape,
+            &input.gripper,
+        )
+        .unwrap();
+        let world = primgrasp_plan::scene_world(&input.cloud, &scene, 0.04).unwrap();
+        let v = Validator::new(robot).unwrap();
+        let k = 25;
+        let coarse = decimate(&plan.points[..=plan.pregrasp_index], k);
+        let n = coarse.len();
+        let r = v
+            .check(
+                &world,
+                plan.object_id,
+                &coarse,
+                plan.dt * k as f64,
+                n - 1,
+                n - 1,
+                0.0,
+            )
+            .unwrap();
+        let bound = r.guaranteed_clearance_m.unwrap();
+        let sampled = r.min_clearance.as_ref().unwrap().distance_m;
+        assert!(bound <= sampled + 1e-12, "{name}: {bound} > {sampled}");
+        // The same straight-line motion sampled 50 times finer: no point comes nearer than the
+        // bound promised.
+        let mut dense = Vec::new();
+        for w in coarse.windows(2) {
+            for j in 0..50 {
+                let s = j as f64 / 50.0;
+                dense.push(
+                    w[0].iter()
+                        .zip(&w[1])
+                        .map(|(a, b)| a + (b - a) * s)
+                        .collect(),
+                );
+            }
+        }
+        dense.push(coarse[n - 1].clone());
+        let m = dense.len();
+        let d = v
+            .check(&world, plan.object_id, &dense, plan.dt, m - 1, m - 1, 0.0)
+            .unwrap();
+        let finest = d.min_clearance.unwrap().distance_m;
+        assert!(
+            finest >= bound - 1e-9,
+            "{name}: the motion comes to {finest} m, under the bound {bound} m"
+        );
+        assert!(
+            bound > 0.0,
+            "{name}: a collision-free plan keeps a positive bound"
+        );
+    }
+}
+
+#[test]
+fn validate_prints_the_least_clearance_and_where_and_rejects_a_bad_margin() {
+    let (input, plan) = planned("three_primitives.toml");
+    let dir = crate::common::temp_dir("validate-indep");
+    let f = dir.join("plan.json");
+    std::fs::write(
+        &f,
+        serde_json::to_string(&primgrasp::pickcmd::plan_json(&input.robot, &plan, false)).unwrap(),
+    )
+    .unwrap();
+    let scene =
+        Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/three_primitives.toml");
+    let out = crate::common::run_ok(
+        crate::common::bin()
+            .arg("validate")
+            .arg(&scene)
+            .arg(&f)
+            .arg("--json"),
+    );
+    let j: serde_json::Value = serde_json::from_slice(&out.stdout).unwrap();
+    assert_eq!(j["problems"].as_array().unwrap().len(), 0);
+    assert_eq!(j["margin_m"], 0.005);
+    let c = &j["min_clearance"];
+    assert!(c["distance_m"].as_f64().unwrap() >= 0.005, "{c}");
+    assert!(
+        c["link"].as_str().unwrap().starts_with("m1n6s200_link"),
+        "{c}"
+    );
+    assert!(j["guaranteed_clearance_m"].as_f64().unwrap() <= c["distance_m"].as_f64().unwrap());
+    let bad = crate::common::bin()
+        .arg("validate")
+        .arg(&scene)
+        .arg(&f)
+        .args(["--margin", "-1"])
+        .output()
+        .unwrap();
+    assert!(!bad.status.success());
+    let err = String::from_utf8_lossy(&bad.stderr);
+    assert!(
+        err.contains("--margin -1: need a safety margin in metres"),
+        "{err}"
+    );
+}
