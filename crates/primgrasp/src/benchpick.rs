@@ -96,8 +96,8 @@ pub fn run(seeds: usize, quiet: bool) -> Result<()> {
     primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
     primgrasp_ompl_sys::set_seed(1);
     println!("pick, medians over {seeds} seeds per scene, 1 thread (ms; scene rendering excluded)");
-    println!("| scene | planned | detect | feasibility | RRT-Connect | approach + lift | smoothing | pick total |");
-    println!("|---|---:|---:|---:|---:|---:|---:|---:|");
+    println!("| scene | planned | invalid | detect | feasibility | RRT-Connect | approach + lift | smoothing | pick total |");
+    println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     let mut all_rrt = Vec::new();
     let mut all_smooth = Vec::new();
     let mut all_total = Vec::new();
@@ -111,12 +111,26 @@ pub fn run(seeds: usize, quiet: bool) -> Result<()> {
         }
         let (mut det, mut fe, mut rrt, mut cart, mut sm, mut tot) =
             (vec![], vec![], vec![], vec![], vec![], vec![]);
-        let mut ok = 0;
+        let (mut ok, mut invalid) = (0, 0);
         for seed in 0..seeds as u64 {
             let mut inp = scene_input(f, Some(seed))?.0;
             inp.seed = seed;
             let out = run_pick(&inp, true)?;
             if let Some(p) = &out.plan {
+                // Every plan goes through the independent validator (outside the timings); an
+                // invalid one is not counted as planned.
+                let r = crate::validate::validate_plan(&inp, p, crate::validate::DEFAULT_MARGIN_M)?;
+                if !r.problems.is_empty() {
+                    invalid += 1;
+                    if !quiet {
+                        eprintln!(
+                            "{}: seed {seed}: invalid plan: {}",
+                            f.display(),
+                            r.problems[0]
+                        );
+                    }
+                    continue;
+                }
                 ok += 1;
                 det.push(out.detect_ms);
                 fe.push(p.times.feasibility_ms);
@@ -134,7 +148,7 @@ pub fn run(seeds: usize, quiet: bool) -> Result<()> {
             .map(|s| s.to_string_lossy().into_owned())
             .unwrap_or_default();
         println!(
-            "| {name} | {ok}/{seeds} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | **{:.1}** |",
+            "| {name} | {ok}/{seeds} | {invalid} | {:.1} | {:.1} | {:.2} | {:.2} | {:.1} | **{:.1}** |",
             median(&mut det),
             median(&mut fe),
             median(&mut rrt),

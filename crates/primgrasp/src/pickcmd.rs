@@ -44,9 +44,7 @@ use primgrasp_cloud::frames::pose_from_xyz_xyzw;
 use primgrasp_cloud::frames::Pose;
 use primgrasp_cloud::Cloud;
 use primgrasp_grasp::{Grasp, Gripper};
-use primgrasp_plan::{
-    pick, scene_world, validate, Attempt, Checker, FeasibilityParams, PickParams, Plan,
-};
+use primgrasp_plan::{pick, scene_world, Attempt, Checker, FeasibilityParams, PickParams, Plan};
 use primgrasp_robot::Robot;
 use primgrasp_shape::classify::Shape;
 use serde::{Deserialize, Serialize};
@@ -895,35 +893,4 @@ pub fn run_validate(input: &PickInput, plan_path: &Path) -> Result<Vec<String>> 
 /// sentence each (empty: valid).
 pub fn validate_plan(input: &PickInput, f: &PlanFile) -> Result<Vec<String>> {
     Ok(crate::validate::validate_file(input, f, crate::validate::DEFAULT_MARGIN_M)?.problems)
-}
-
-/// The planner's own check of a plan read back (its `PlanChecker`, at 0.005 rad / 2.5 mm): what
-/// `validate` did before it became independent, kept to compare the two.
-pub fn planner_check(input: &PickInput, f: &PlanFile, resolution: f64) -> Result<Vec<String>> {
-    let seg = primgrasp_segment::SegmentParams::default();
-    let shape_params = primgrasp_shape::classify::ShapeParams::default();
-    let (scene, _, _) = crate::pipeline::detect(
-        &input.cloud,
-        Some(&input.camera),
-        &seg,
-        &shape_params,
-        &input.gripper,
-    )?;
-    let fparams = FeasibilityParams {
-        seed: input.seed,
-        ..FeasibilityParams::default()
-    };
-    let world = scene_world(&input.cloud, &scene, fparams.table_thickness)
-        .map_err(|e| anyhow::anyhow!("collision world: {e}"))?;
-    let checker = Checker::new(&input.robot, world, input.gripper, fparams);
-    Ok(validate(
-        &checker,
-        f.object_id,
-        &f.points,
-        f.dt,
-        f.pregrasp_index,
-        f.grasp_index,
-        resolution,
-        0.0025,
-    ))
 }
