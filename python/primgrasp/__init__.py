@@ -318,19 +318,38 @@ def pick(
 
 @dataclass(frozen=True)
 class ValidationReport:
-    """What ``validate`` found: ``ok`` when ``problems`` is empty."""
+    """What ``validate`` found: ``ok`` when ``problems`` is empty. ``min_clearance_m`` is the
+    least distance of any moving link to an obstacle at a sample (``min_clearance``: where, as
+    ``{"distance_m", "index", "link", "obstacle"}``), ``guaranteed_clearance_m`` the least one
+    guaranteed between the samples too; ``margin_m`` the margin checked."""
 
     problems: List[str]
+    margin_m: float = 0.005
+    min_clearance: Optional[Dict[str, Any]] = None
+    guaranteed_clearance_m: Optional[float] = None
+    queries: int = 0
 
     @property
     def ok(self) -> bool:
         return not self.problems
 
+    @property
+    def min_clearance_m(self) -> Optional[float]:
+        return None if self.min_clearance is None else float(self.min_clearance["distance_m"])
+
     def __bool__(self) -> bool:
         return self.ok
 
     def to_dict(self) -> Dict[str, Any]:
-        return {"valid": self.ok, "problems": list(self.problems)}
+        """``primgrasp validate --json``'s report, and ``valid``."""
+        return {
+            "valid": self.ok,
+            "problems": list(self.problems),
+            "margin_m": self.margin_m,
+            "min_clearance": self.min_clearance,
+            "guaranteed_clearance_m": self.guaranteed_clearance_m,
+            "queries": self.queries,
+        }
 
 
 def validate(
@@ -339,17 +358,29 @@ def validate(
     base_from_camera: PoseLike,
     robot: Optional[Robot] = None,
     seed: int = 0,
+    margin_m: float = 0.005,
 ) -> ValidationReport:
-    """Checks a plan against the world detected in ``cloud``: joint names, limits, velocity
-    and acceleration limits, and collisions densely along the motion, as ``primgrasp validate``.
-    ``plan``: a Plan, plan.json's text or its dict. Releases the GIL."""
+    """Checks a plan against the world detected in ``cloud`` with the independent validator, as
+    ``primgrasp validate``: joint names, URDF limits, velocity and acceleration limits, and every
+    moving link at least ``margin_m`` from the table and the objects along the whole motion
+    (between the samples too). ``plan``: a Plan, plan.json's text or its dict. Releases the
+    GIL."""
     if isinstance(plan, Plan):
         text = plan.to_json()
     elif isinstance(plan, dict):
         text = _json.dumps(plan)
     else:
         text = str(plan)
-    return ValidationReport(_core.validate(text, cloud, _pose_arg(base_from_camera), robot, seed))
+    r = _json.loads(
+        _core.validate(text, cloud, _pose_arg(base_from_camera), robot, seed, float(margin_m))
+    )
+    return ValidationReport(
+        problems=list(r["problems"]),
+        margin_m=float(r["margin_m"]),
+        min_clearance=r.get("min_clearance"),
+        guaranteed_clearance_m=r.get("guaranteed_clearance_m"),
+        queries=int(r.get("queries", 0)),
+    )
 
 
 class IntentTracker:

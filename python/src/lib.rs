@@ -597,11 +597,12 @@ fn pick(
     }
 }
 
-/// Checks a plan (plan.json's text) against the world detected in `cloud`: joint names and
-/// limits, velocity and acceleration limits, collisions along the whole motion. Returns every
-/// problem, one sentence each (empty: valid).
+/// Checks a plan (plan.json's text) against the world detected in `cloud` with the independent
+/// validator (`primgrasp validate`): joint names, URDF limits, velocity and acceleration limits,
+/// and clearance >= `margin_m` along the whole motion. Returns `validate --json`'s report, as
+/// JSON text.
 #[pyfunction]
-#[pyo3(signature = (plan_json, cloud, base_from_camera, robot=None, seed=0))]
+#[pyo3(signature = (plan_json, cloud, base_from_camera, robot=None, seed=0, margin_m=0.005))]
 fn validate(
     py: Python<'_>,
     plan_json: &str,
@@ -609,12 +610,19 @@ fn validate(
     base_from_camera: Option<&Bound<'_, PyAny>>,
     robot: Option<&Robot>,
     seed: u64,
-) -> R<Vec<String>> {
+    margin_m: f64,
+) -> R<String> {
+    if !(margin_m.is_finite() && (0.0..1.0).contains(&margin_m)) {
+        return Err(input_err(format!(
+            "margin_m = {margin_m}: need a safety margin in metres in [0, 1)"
+        )));
+    }
     let input = pick_input(py, cloud, base_from_camera, robot, None, seed)?;
-    py.detach(|| -> anyhow::Result<Vec<String>> {
+    py.detach(|| -> anyhow::Result<String> {
         let f =
             primgrasp::pickcmd::parse_plan(plan_json, std::path::Path::new("plan"), &input.robot)?;
-        primgrasp::pickcmd::validate_plan(&input, &f)
+        let r = primgrasp::validate::validate_file(&input, &f, margin_m)?;
+        Ok(serde_json::to_string(&r)?)
     })
     .map_err(py_err)
 }

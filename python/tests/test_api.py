@@ -150,7 +150,17 @@ def test_the_same_seed_gives_the_same_plan_as_the_cli(synthetic, tmp_path):
     assert np.allclose(robot.fk(a.positions[a.grasp_index]), a.executed_grasp, atol=1e-5)
     assert 0 < a.pregrasp_index < a.grasp_index < a.lift_index == len(a) - 1
     # Validated, and a tampered copy is not.
-    assert pg.validate(a, cloud, pose).ok
+    report = pg.validate(a, cloud, pose)
+    assert report.ok and report.margin_m == 0.005
+    # Every moving link keeps the margin along the whole motion; the bound between samples is
+    # never above the least clearance at a sample; the same report as `validate --json`.
+    assert report.guaranteed_clearance_m >= 0.005
+    assert report.guaranteed_clearance_m <= report.min_clearance_m
+    assert report.min_clearance["link"].startswith("m1n6s200_link")
+    cli = json.loads(run("validate", "--cloud", str(pcd), "--camera-pose", pose_arg(pose), str(out), "--json").stdout)
+    assert {k: v for k, v in report.to_dict().items() if k != "valid"} == cli
+    with pytest.raises(pg.InputError, match="margin_m = -1"):
+        pg.validate(a, cloud, pose, margin_m=-1.0)
     bad = a.to_dict()
     bad["points"][a.grasp_index // 2]["positions"][1] += 1.0
     assert not pg.validate(bad, cloud, pose).ok
