@@ -23,8 +23,8 @@
 
 use nalgebra::Isometry3;
 use parry3d_f64::shape::SharedShape;
-use primgrasp_robot::{LinkGeometry, Robot};
-use primgrasp_world::convert::{point_to_parry, pose_to_parry};
+use primgrasp_robot::Robot;
+use primgrasp_world::convert::pose_to_parry;
 use primgrasp_world::{ObstacleKind, World};
 use serde::Serialize;
 
@@ -103,40 +103,7 @@ impl<'a> Validator<'a> {
         };
         let mut bodies = Vec::new();
         for (i, l) in tree.links.iter().enumerate() {
-            let mut shapes: Vec<(Isometry3<f64>, SharedShape)> = Vec::new();
-            if let Some(v) = hulls.by_link.get(&i) {
-                let pts: Vec<_> = v.iter().map(point_to_parry).collect();
-                if let Some(s) = SharedShape::convex_hull(&pts) {
-                    shapes.push((Isometry3::identity(), s));
-                }
-            } else {
-                for s in robot.shapes.iter().filter(|s| s.link == i) {
-                    let shape = match s.geometry {
-                        LinkGeometry::Cuboid { half } => {
-                            SharedShape::cuboid(half.x, half.y, half.z)
-                        }
-                        // URDF cylinders run along z, parry's along y.
-                        LinkGeometry::Cylinder {
-                            radius,
-                            half_length,
-                        } => SharedShape::cylinder(half_length, radius),
-                        LinkGeometry::Capsule {
-                            radius,
-                            half_length,
-                        } => SharedShape::capsule_y(half_length, radius),
-                        LinkGeometry::Sphere { radius } => SharedShape::ball(radius),
-                    };
-                    let turn = match s.geometry {
-                        LinkGeometry::Cylinder { .. } | LinkGeometry::Capsule { .. } => {
-                            Isometry3::rotation(
-                                nalgebra::Vector3::x() * std::f64::consts::FRAC_PI_2,
-                            )
-                        }
-                        _ => Isometry3::identity(),
-                    };
-                    shapes.push((s.origin * turn, shape));
-                }
-            }
+            let shapes = primgrasp_sim::link_shapes(robot, &hulls, i);
             for (origin, shape) in shapes {
                 let radius = {
                     let aabb = shape.compute_aabb(&pose_to_parry(&origin));

@@ -24,7 +24,8 @@ mod world;
 pub use hulls::{LinkHulls, BUILTIN_MICO_HULLS};
 pub use script::{scripted_pick, ScriptedPick};
 pub use world::{
-    fingers, integration_parameters, link_poses, triangles, ObjectBody, ShapeCache, SimScene,
+    fingers, integration_parameters, link_poses, link_shapes, triangles, ObjectBody, ShapeCache,
+    SimScene,
 };
 
 use nalgebra::{Isometry3, UnitQuaternion, Vector3};

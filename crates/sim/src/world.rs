@@ -275,7 +275,9 @@ fn x_to_z() -> Isometry3<f64> {
     )
 }
 
-fn link_shapes(
+/// The collision shapes of tree link `link`, link frame: its hull from `hulls`, or else its
+/// URDF collision primitives (cylinders and capsules turned from URDF's z to parry's y).
+pub fn link_shapes(
     robot: &Robot,
     hulls: &LinkHulls,
     link: usize,
