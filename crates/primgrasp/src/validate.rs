@@ -325,11 +325,22 @@ impl<'a> Validator<'a> {
                 guaranteed = guaranteed.min(g);
                 if g < margin_m {
                     let what = da[k].1.clone().or(db[k].1.clone()).unwrap_or_default();
+                    let sampled = da[k].0.min(db[k].0);
+                    // A sample already inside the margin is a measured distance; otherwise the
+                    // bound between the samples (after bisection) is what falls short.
+                    let how = if sampled < margin_m {
+                        format!("comes within {:.1} mm", sampled.max(0.0) * 1e3)
+                    } else {
+                        format!(
+                            "may come within {:.1} mm between the samples",
+                            g.max(0.0) * 1e3
+                        )
+                    };
                     report.problems.push(format!(
-                        "points[{i}..{}]: {} may come within {:.1} mm of the {what} (margin {:.1} mm)",
+                        "points[{i}..{}] ({}): {} {how} of the {what} (margin {:.1} mm)",
                         i + 1,
+                        ["transit", "approach", "lift"][ph as usize],
                         self.bodies[k].name,
-                        g.max(0.0) * 1e3,
                         margin_m * 1e3
                     ));
                 }
