@@ -5,6 +5,7 @@
 #                Python package built into a virtual environment (target/pyenv) and its pytest
 #   ./x bench    the benchmark tables of the README (prints medians; takes a few minutes)
 #   ./x pictures the README's pictures (docs/img; the real-scan ones only with ../shared)
+#   ./x soak     1000 random pick scenes, every plan through the independent validator (~4 min)
 # Each installs the system packages it needs first (Debian, via apt-get): OMPL 1.5 and the
 # Boost libraries it links; `test` also Chromium, for the HTML view's headless test.
 set -euo pipefail
@@ -90,6 +91,7 @@ case "$cmd" in
          else
            echo "x: $shared not found: the real mOSD pictures are not made" >&2
          fi ;;
+  soak)  setup; cargo run --release -q -p primgrasp -- eval soak --scenes 1000 "$@" ;;
   setup) setup "${test_packages[@]}" ;;
-  *) sed -n '2,9p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
+  *) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
 esac

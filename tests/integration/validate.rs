@@ -207,3 +207,41 @@ fn validate_prints_the_least_clearance_and_where_and_rejects_a_bad_margin() {
         "{err}"
     );
 }
+
+#[test]
+fn fifty_random_pick_scenes_give_no_invalid_plan() {
+    // The CI size of `./x soak` (1000): random objects, poses, table heights and start states,
+    // a third of them with the continuous joints a whole turn past Home; every plan through the
+    // independent validator at its 5 mm margin. A regression guard: these 50 seeds give no
+    // invalid plan today, while the 1000-scene soak has 17 within the margin (2.7-5 mm, none in
+    // contact; README, "Soak").
+    let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
+    let meshes = Path::new("../../../shared/data/meshes");
+    let scenes = primgrasp::soak::run(&robot, 50, 1, 0.005, meshes, || {}).unwrap();
+    assert_eq!(scenes.len(), 50);
+    let invalid: Vec<_> = scenes
+        .iter()
+        .filter(|s| matches!(s.outcome, primgrasp::soak::SoakOutcome::Invalid { .. }))
+        .collect();
+    assert!(invalid.is_empty(), "{invalid:?}");
+    let planned = scenes
+        .iter()
+        .filter(|s| matches!(s.outcome, primgrasp::soak::SoakOutcome::Valid { .. }))
+        .count();
+    // Not a figure to meet, a sign the soak plans at all: most scenes hold a graspable object.
+    assert!(planned >= 35, "{planned} of 50 planned");
+    assert!(scenes.iter().any(|s| s.turned) && scenes.iter().any(|s| !s.turned));
+    // Starts as the robot reports them: within 0.6 rad of Home, or a whole turn past it on
+    // every continuous joint.
+    let home = robot.named("Home").unwrap();
+    for s in &scenes {
+        for (j, (q, h)) in s.start.iter().zip(&home).enumerate() {
+            let d = (q - h).abs();
+            if robot.arm.continuous[j] && s.turned {
+                assert!((d - std::f64::consts::TAU).abs() <= 0.6, "{j}: {q} vs {h}");
+            } else {
+                assert!(d <= 0.6, "{j}: {q} vs {h}");
+            }
+        }
+    }
+}

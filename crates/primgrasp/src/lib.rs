@@ -21,6 +21,7 @@ pub mod progress;
 pub mod report;
 pub mod robotcmd;
 pub mod simcmd;
+pub mod soak;
 pub mod validate;
 
 /// The one sentence the CLI prints after `error:` (and the Python package raises): the error

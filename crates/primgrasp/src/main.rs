@@ -533,6 +533,23 @@ enum EvalCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Random pick scenes (1-4 catalogue objects, table heights, start states, continuous joints
+    /// beyond ±π), every plan checked by the independent validator: planned, invalid (the target
+    /// is 0) and each cause of no plan. `./x soak` runs 1000.
+    Soak {
+        /// Scenes.
+        #[arg(long, default_value_t = 50)]
+        scenes: usize,
+        /// Seed of the first scene (scene k uses seed + k).
+        #[arg(long, default_value_t = 1)]
+        seed: u64,
+        /// The validator's safety margin, m.
+        #[arg(long, default_value_t = primgrasp::validate::DEFAULT_MARGIN_M, allow_hyphen_values = true)]
+        margin: f64,
+        /// Print JSON (every scene).
+        #[arg(long)]
+        json: bool,
+    },
     /// Shared-control intent against a simulated joystick operator (paper §V, Table VI).
     Intent {
         /// Seeds per built-in scene.
@@ -995,6 +1012,45 @@ fn run_feasible(a: FeasibleArgs, quiet: bool) -> Result<()> {
 
 fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
     match what {
+        EvalCmd::Soak {
+            scenes,
+            seed,
+            margin,
+            json,
+        } => {
+            anyhow::ensure!(scenes >= 1, "--scenes must be at least 1");
+            anyhow::ensure!(
+                margin.is_finite() && (0.0..1.0).contains(&margin),
+                "--margin {margin}: need a safety margin in metres in [0, 1)"
+            );
+            let robot = primgrasp::robotcmd::load_robot(None)?;
+            primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
+            let bar = std::sync::Mutex::new(primgrasp::progress::Progress::new(
+                "eval soak",
+                "scenes",
+                scenes as u64,
+                quiet,
+            ));
+            let mesh_dir = PathBuf::from("../shared/data/meshes");
+            let out = primgrasp::soak::run(&robot, scenes, seed, margin, &mesh_dir, || {
+                bar.lock().unwrap_or_else(|e| e.into_inner()).inc();
+            })?;
+            bar.into_inner().unwrap_or_else(|e| e.into_inner()).finish();
+            if json {
+                println!("{}", serde_json::to_string_pretty(&out)?);
+            } else {
+                print!("{}", primgrasp::soak::table(&out));
+            }
+            let invalid = out
+                .iter()
+                .filter(|s| matches!(s.outcome, primgrasp::soak::SoakOutcome::Invalid { .. }))
+                .count();
+            anyhow::ensure!(
+                invalid == 0,
+                "eval soak: {invalid} invalid plans (listed above)"
+            );
+            Ok(())
+        }
         EvalCmd::Intent { trials, seed } => {
             anyhow::ensure!(trials >= 1, "--trials must be at least 1");
             primgrasp::intentcmd::eval_intent(trials, seed, quiet)
