@@ -830,7 +830,10 @@ mod tests {
         assert!((c.radius - r).abs() < 0.003, "radius {}", c.radius);
         let ang = c.axis.angle(&axis).min(c.axis.angle(&-axis)).to_degrees();
         assert!(ang < 3.0, "axis {ang}°");
-        assert!(c.distance(&c0).abs() - r < 0.003 + 1e-9 || (c.distance(&c0) + r).abs() < 0.003);
+        // c0 lies on the true axis: its distance to the fitted axis line (the signed surface
+        // distance plus the fitted radius) is the axis offset, within 3 mm.
+        let offset = c.distance(&c0) + c.radius;
+        assert!(offset.abs() < 0.003, "axis offset {offset}");
         assert!(sc.inlier_ratio > 0.8, "{sc:?}");
     }
 
