@@ -43,9 +43,12 @@ fn straight_min_jerk_paths_make_the_target_most_confident_before_60_percent() {
     .unwrap();
     let start = robot.arm.fk(&robot.named("Home").unwrap());
     let cs: Vec<_> = cands.iter().map(|c| c.candidate).collect();
-    // The default (Bayesian) tracker; the paper's memoryless score settles later on this
-    // scene (README, "Shared-control intent").
-    for mode in [Mode::Bayes] {
+    // Both trackers: the default (Bayesian) one settles on the target before 60 % of the path;
+    // the paper's memoryless score later (66 % at worst, README "Shared-control intent"), so it
+    // is held to 75 %, and on average it may not settle earlier than the Bayesian tracker.
+    let mut mean_settle = Vec::new();
+    for (mode, by) in [(Mode::Bayes, 0.6), (Mode::Paper, 0.75)] {
+        let mut settles = Vec::new();
         for (target, c) in cs.iter().enumerate() {
             let goal_r = nearest_equivalent(&start.rotation, c);
             let mut t = IntentTracker::new(
@@ -69,12 +72,20 @@ fn straight_min_jerk_paths_make_the_target_most_confident_before_60_percent() {
             }
             let last_wrong = best.iter().rposition(|&b| b != target).map_or(0, |k| k + 1);
             assert!(
-                (last_wrong as f64) < 0.6 * n as f64,
+                (last_wrong as f64) < by * n as f64,
                 "{mode:?}, target {target} ({}): settles only at {last_wrong} of {n}",
                 cands[target].name
             );
+            settles.push(last_wrong as f64 / n as f64);
         }
+        mean_settle.push(settles.iter().sum::<f64>() / settles.len() as f64);
     }
+    assert!(
+        mean_settle[0] <= mean_settle[1],
+        "the Bayesian tracker settles on average at {:.2} of the path, the paper score at {:.2}",
+        mean_settle[0],
+        mean_settle[1]
+    );
 }
 
 #[test]
