@@ -391,13 +391,28 @@ fn progress_lines_without_a_terminal_and_quiet_silences_them() {
     assert!(out.contains("| detect default |"), "{out}");
     let (out_q, err_q) = run(true);
     assert!(
-        !err_q.contains("drawings"),
-        "--quiet still printed: {err_q}"
+        !err_q.contains("bench render:") && !err_q.contains("drawings"),
+        "--quiet still printed progress: {err_q}"
     );
-    assert_eq!(
-        out.lines().count(),
-        out_q.lines().count(),
-        "the table changed with --quiet"
+    // The same table either way: every line's first cell (the row names, the header and its
+    // rule; the whole line where it has no cells), figures masked: only the timings may differ.
+    let cells = |s: &str| -> Vec<String> {
+        s.lines()
+            .map(|l| {
+                l.split('|')
+                    .nth(1)
+                    .unwrap_or(l)
+                    .trim()
+                    .chars()
+                    .map(|c| if c.is_ascii_digit() { '#' } else { c })
+                    .collect()
+            })
+            .collect()
+    };
+    assert_eq!(cells(&out), cells(&out_q), "the table changed with --quiet");
+    assert!(
+        cells(&out_q).iter().any(|c| c == "detect default"),
+        "{out_q}"
     );
 }
 
