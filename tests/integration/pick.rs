@@ -574,3 +574,49 @@ fn attempt_outcomes_are_typed_the_picked_grasp_last_and_a_bad_start_fails_every_
         assert_eq!(a.outcome.code(), "start");
     }
 }
+
+#[test]
+fn detecting_and_planning_in_four_threads_gives_the_serial_results() {
+    // The scene, robot and planner inputs are Send + Sync, and every random step is seeded
+    // from the input: four picks at once equal the same four one after another.
+    fn is_send_sync<T: Send + Sync>() {}
+    is_send_sync::<primgrasp::pickcmd::PickInput>();
+    is_send_sync::<primgrasp_robot::Robot>();
+    is_send_sync::<primgrasp_plan::Plan>();
+    let names = [
+        "three_primitives.toml",
+        "tall_obstacle.toml",
+        "mug_and_can.toml",
+        "four_objects.toml",
+    ];
+    let inputs: Vec<_> = names
+        .iter()
+        .map(|n| {
+            let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+                .join("../../scenes/pick")
+                .join(n);
+            scene_input(&p, Some(3)).unwrap().0
+        })
+        .collect();
+    let pick = |input: &primgrasp::pickcmd::PickInput| {
+        let out = run_pick(input, true).unwrap();
+        let plan = out.plan.expect("picked");
+        (
+            out.objects,
+            plan.object_id,
+            plan.grasp_index_in_object,
+            plan.points,
+        )
+    };
+    let serial: Vec<_> = inputs.iter().map(pick).collect();
+    let parallel: Vec<_> = std::thread::scope(|s| {
+        let handles: Vec<_> = inputs.iter().map(|i| s.spawn(move || pick(i))).collect();
+        handles.into_iter().map(|h| h.join().unwrap()).collect()
+    });
+    for ((a, b), n) in serial.iter().zip(&parallel).zip(names) {
+        assert_eq!(
+            a, b,
+            "{n}: four threads at once changed the detection or the plan"
+        );
+    }
+}
