@@ -104,17 +104,7 @@ fn the_continuous_time_bound_never_exceeds_the_clearance_anywhere_along_the_moti
     for name in ["three_primitives.toml", "tall_obstacle.toml"] {
         let (input, plan) = planned(name);
         let robot = &input.robot;
-        let seg = primgrasp_segment::SegmentParams::default();
-        let shape = primgrasp_shape::classify::ShapeParams::default();
-        let (scene, _, _) = primgrasp::pipeline::detect(
-            &input.cloud,
-            Some(&input.camera),
-            &seg,
-            &shape,
-            &input.gripper,
-        )
-        .unwrap();
-        let world = primgrasp_plan::scene_world(&input.cloud, &scene, 0.04).unwrap();
+        let world = primgrasp::pickcmd::perceived_world(&input).unwrap();
         let v = Validator::new(robot).unwrap();
         let k = 25;
         let coarse = decimate(&plan.points[..=plan.pregrasp_index], k);

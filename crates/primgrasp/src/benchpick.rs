@@ -119,7 +119,12 @@ pub fn run(seeds: usize, quiet: bool) -> Result<()> {
             if let Some(p) = &out.plan {
                 // Every plan goes through the independent validator (outside the timings); an
                 // invalid one is not counted as planned.
-                let r = crate::validate::validate_plan(&inp, p, crate::validate::DEFAULT_MARGIN_M)?;
+                let r = crate::validate::validate_plan(
+                    &inp,
+                    &out.scene,
+                    p,
+                    crate::validate::DEFAULT_MARGIN_M,
+                )?;
                 if !r.problems.is_empty() {
                     invalid += 1;
                     if !quiet {

@@ -518,6 +518,32 @@ pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
     }
 }
 
+/// The collision world of a detected scene: its table slab (the default thickness) and object
+/// hulls, as `pick` plans against it.
+pub fn collision_world(
+    input: &PickInput,
+    scene: &primgrasp_segment::TableScene,
+) -> Result<primgrasp_world::World> {
+    let thickness = FeasibilityParams::default().table_thickness;
+    scene_world(&input.cloud, scene, thickness)
+        .map_err(|e| anyhow::anyhow!("{}: collision world: {e}", input.name))
+}
+
+/// Detects `input`'s cloud as `pick` does, and returns that scene's [`collision_world`].
+pub fn perceived_world(input: &PickInput) -> Result<primgrasp_world::World> {
+    let seg = primgrasp_segment::SegmentParams::default();
+    let shape_params = primgrasp_shape::classify::ShapeParams::default();
+    let (scene, _, _) = crate::pipeline::detect(
+        &input.cloud,
+        Some(&input.camera),
+        &seg,
+        &shape_params,
+        &input.gripper,
+    )
+    .with_context(|| input.name.clone())?;
+    collision_world(input, &scene)
+}
+
 /// What `run_pick` found.
 pub struct PickOutcome {
     /// The plan.
@@ -606,8 +632,7 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
         seed: input.seed,
         ..FeasibilityParams::default()
     };
-    let world = scene_world(&input.cloud, &scene, fparams.table_thickness)
-        .map_err(|e| anyhow::anyhow!("{}: collision world: {e}", input.name))?;
+    let world = collision_world(input, &scene)?;
     let checker = Checker::new(&input.robot, world, input.gripper, fparams);
     let target = input.target.map(|[x, y]| {
         scene

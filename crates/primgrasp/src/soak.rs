@@ -186,7 +186,7 @@ pub fn run(
             let outcome = match run_pick(&input, true) {
                 Ok(out) => match &out.plan {
                     Some(plan) => {
-                        let r = crate::validate::validate_plan(&input, plan, margin_m)?;
+                        let r = crate::validate::validate_plan(&input, &out.scene, plan, margin_m)?;
                         match r.problems.first() {
                             None => SoakOutcome::Valid {
                                 clearance_m: r.guaranteed_clearance_m.unwrap_or(f64::INFINITY),

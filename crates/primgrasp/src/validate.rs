@@ -64,6 +64,10 @@ pub struct ValidationReport {
     pub queries: usize,
 }
 
+/// One body's distance to the nearest obstacle it must keep clear of, and that obstacle's
+/// index in the world (None: nothing to keep clear of).
+type Near = (f64, Option<usize>);
+
 struct Body {
     /// URDF link name.
     name: String,
@@ -282,7 +286,7 @@ impl<'a> Validator<'a> {
         for (i, q) in points.iter().enumerate() {
             let d = self.distances(world, target, q, phase(i), &mut report.queries)?;
             for (k, (dist, obstacle)) in d.iter().enumerate() {
-                if let Some(o) = obstacle {
+                if let Some(o) = *obstacle {
                     if report
                         .min_clearance
                         .as_ref()
@@ -292,7 +296,7 @@ impl<'a> Validator<'a> {
                             distance_m: *dist,
                             index: i,
                             link: self.bodies[k].name.clone(),
-                            obstacle: o.clone(),
+                            obstacle: world.obstacles[o].name(),
                         });
                     }
                 }
@@ -303,20 +307,22 @@ impl<'a> Validator<'a> {
         for i in 0..points.len() - 1 {
             // A segment is judged in the stricter of its two ends' phases.
             let ph = phase(i).min(phase(i + 1));
-            let (da, db) = if phase(i) == phase(i + 1) {
-                (at[i].clone(), at[i + 1].clone())
+            let stricter;
+            let (da, db): (&[Near], &[Near]) = if phase(i) == phase(i + 1) {
+                (&at[i], &at[i + 1])
             } else {
-                (
+                stricter = (
                     self.distances(world, target, &points[i], ph, &mut report.queries)?,
                     self.distances(world, target, &points[i + 1], ph, &mut report.queries)?,
-                )
+                );
+                (&stricter.0, &stricter.1)
             };
             let g = self.segment(
                 world,
                 target,
                 ph,
-                (&points[i], &da),
-                (&points[i + 1], &db),
+                (&points[i], da),
+                (&points[i + 1], db),
                 margin_m,
                 0,
                 &mut report.queries,
@@ -324,7 +330,10 @@ impl<'a> Validator<'a> {
             if let Some((k, g)) = g {
                 guaranteed = guaranteed.min(g);
                 if g < margin_m {
-                    let what = da[k].1.clone().or(db[k].1.clone()).unwrap_or_default();
+                    let what = da[k]
+                        .1
+                        .or(db[k].1)
+                        .map_or_else(String::new, |o| world.obstacles[o].name());
                     let sampled = da[k].0.min(db[k].0);
                     // A sample already inside the margin is a measured distance; otherwise the
                     // bound between the samples (after bisection) is what falls short.
@@ -359,13 +368,13 @@ impl<'a> Validator<'a> {
         q: &[f64],
         phase: u8,
         queries: &mut usize,
-    ) -> anyhow::Result<Vec<(f64, Option<String>)>> {
+    ) -> anyhow::Result<Vec<Near>> {
         let poses = self.poses(q)?;
         let mut out = Vec::with_capacity(self.bodies.len());
         for (b, pose) in self.bodies.iter().zip(&poses) {
             let pb = pose_to_parry(pose);
             let mut best = (f64::INFINITY, None);
-            for o in &world.obstacles {
+            for (oi, o) in world.obstacles.iter().enumerate() {
                 let skip = match o.kind {
                     ObstacleKind::Table => false,
                     ObstacleKind::Object(id) if id == target => {
@@ -383,7 +392,7 @@ impl<'a> Validator<'a> {
                     })?
                     .distance;
                 if d < best.0 {
-                    best = (d, Some(o.name()));
+                    best = (d, Some(oi));
                 }
             }
             out.push(best);
@@ -399,8 +408,8 @@ impl<'a> Validator<'a> {
         world: &World,
         target: usize,
         phase: u8,
-        a: (&[f64], &[(f64, Option<String>)]),
-        b: (&[f64], &[(f64, Option<String>)]),
+        a: (&[f64], &[Near]),
+        b: (&[f64], &[Near]),
         margin: f64,
         depth: usize,
         queries: &mut usize,
@@ -509,66 +518,40 @@ fn joint_reach(
 }
 
 /// A plan file checked by the independent validator against the world perceived in `input`'s
-/// cloud.
+/// cloud (detected here, as `pick` would).
 pub fn validate_file(
     input: &crate::pickcmd::PickInput,
     f: &crate::pickcmd::PlanFile,
     margin_m: f64,
 ) -> anyhow::Result<ValidationReport> {
-    validate_points(
-        input,
+    let world = crate::pickcmd::perceived_world(input)?;
+    Validator::new(&input.robot)?.check(
+        &world,
         f.object_id,
         &f.points,
         f.dt,
-        (f.pregrasp_index, f.grasp_index),
+        f.pregrasp_index,
+        f.grasp_index,
         margin_m,
     )
 }
 
-/// A plan just made by `pick`, checked like a plan file ([`validate_file`]).
+/// A plan just made by `pick`, checked against the world of the scene `pick` detected
+/// (`PickOutcome::scene`), without detecting again.
 pub fn validate_plan(
     input: &crate::pickcmd::PickInput,
+    scene: &primgrasp_segment::TableScene,
     plan: &primgrasp_plan::Plan,
     margin_m: f64,
 ) -> anyhow::Result<ValidationReport> {
-    validate_points(
-        input,
+    let world = crate::pickcmd::collision_world(input, scene)?;
+    Validator::new(&input.robot)?.check(
+        &world,
         plan.object_id,
         &plan.points,
         plan.dt,
-        (plan.pregrasp_index, plan.grasp_index),
-        margin_m,
-    )
-}
-
-fn validate_points(
-    input: &crate::pickcmd::PickInput,
-    target: usize,
-    points: &[Vec<f64>],
-    dt: f64,
-    (pregrasp_index, grasp_index): (usize, usize),
-    margin_m: f64,
-) -> anyhow::Result<ValidationReport> {
-    let seg = primgrasp_segment::SegmentParams::default();
-    let shape_params = primgrasp_shape::classify::ShapeParams::default();
-    let (scene, _, _) = crate::pipeline::detect(
-        &input.cloud,
-        Some(&input.camera),
-        &seg,
-        &shape_params,
-        &input.gripper,
-    )?;
-    let table_thickness = primgrasp_plan::FeasibilityParams::default().table_thickness;
-    let world = primgrasp_plan::scene_world(&input.cloud, &scene, table_thickness)
-        .map_err(|e| anyhow::anyhow!("collision world: {e}"))?;
-    let v = Validator::new(&input.robot)?;
-    v.check(
-        &world,
-        target,
-        points,
-        dt,
-        pregrasp_index,
-        grasp_index,
+        plan.pregrasp_index,
+        plan.grasp_index,
         margin_m,
     )
 }
