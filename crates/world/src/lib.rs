@@ -200,7 +200,7 @@ struct LinkPart {
 }
 
 /// What touched what.
-#[derive(Debug, Clone, PartialEq, Eq)]
+#[derive(Debug, Clone, PartialEq)]
 pub enum Contact {
     /// Two links of the robot.
     SelfCollision {
@@ -216,6 +216,18 @@ pub enum Contact {
         /// The obstacle.
         obstacle: ObstacleKind,
     },
+    /// A link closer to an obstacle than the collider's [`RobotCollider::clearance`], without
+    /// touching it.
+    Near {
+        /// The link.
+        link: String,
+        /// The obstacle.
+        obstacle: ObstacleKind,
+        /// How far apart they are, m.
+        distance_m: f64,
+        /// The clearance they must keep, m.
+        clearance_m: f64,
+    },
 }
 
 impl std::fmt::Display for Contact {
@@ -226,6 +238,23 @@ impl std::fmt::Display for Contact {
                 ObstacleKind::Table => write!(f, "{link} with the table"),
                 ObstacleKind::Object(i) => write!(f, "{link} with object {i}"),
             },
+            Contact::Near {
+                link,
+                obstacle,
+                distance_m,
+                clearance_m,
+            } => {
+                let what = match obstacle {
+                    ObstacleKind::Table => "the table".to_string(),
+                    ObstacleKind::Object(i) => format!("object {i}"),
+                };
+                write!(
+                    f,
+                    "{link} {:.1} mm from {what}, within the {:.1} mm clearance",
+                    distance_m * 1e3,
+                    clearance_m * 1e3
+                )
+            }
         }
     }
 }
@@ -239,6 +268,9 @@ pub struct RobotCollider {
     self_pairs: Vec<(usize, usize)>,
     /// Links never checked against the table (those resting on it: the base).
     pub table_exempt: Vec<usize>,
+    /// The distance every link must keep from the world's obstacles, m (0: only contact
+    /// counts). Self-collision is checked for contact only.
+    pub clearance: f64,
 }
 
 impl std::fmt::Debug for RobotCollider {
@@ -326,7 +358,14 @@ impl RobotCollider {
             link_names: robot.tree.links.iter().map(|l| l.name.clone()).collect(),
             self_pairs,
             table_exempt,
+            clearance: 0.0,
         }
+    }
+
+    /// The collider keeping `clearance` m from the world's obstacles (negative: 0).
+    pub fn with_clearance(mut self, clearance: f64) -> Self {
+        self.clearance = clearance.max(0.0);
+        self
     }
 
     /// Link indices that carry shapes.
@@ -378,7 +417,9 @@ impl RobotCollider {
     }
 
     /// The first contact at link poses `poses`, or `None` when free. `allowed(link, obstacle)`
-    /// exempts a link–obstacle pair (fingers on the target at the grasp).
+    /// exempts a link–obstacle pair (fingers on the target at the grasp). With a
+    /// [`clearance`](Self::clearance), a link within it of an obstacle is [`Contact::Near`],
+    /// reported only when nothing is in contact.
     pub fn first_contact(
         &self,
         poses: &[Isometry3<f64>],
@@ -386,9 +427,12 @@ impl RobotCollider {
         allowed: &dyn Fn(usize, ObstacleKind) -> bool,
     ) -> Option<Contact> {
         let posed = self.posed_boxed(poses);
+        let c = self.clearance;
+        let mut near = None;
         for o in &world.obstacles {
+            let obb = if c > 0.0 { o.aabb.loosened(c) } else { o.aabb };
             for (link, pose, shape, bb) in &posed {
-                if !bb.intersects(&o.aabb) {
+                if !bb.intersects(&obb) {
                     continue;
                 }
                 if o.kind == ObstacleKind::Table && self.table_exempt.contains(link) {
@@ -397,12 +441,36 @@ impl RobotCollider {
                 if allowed(*link, o.kind) {
                     continue;
                 }
+                let link = || self.link_names[*link].clone();
+                if c > 0.0 {
+                    // One query tells contact, nearness within the clearance, and clear.
+                    match query::closest_points(pose, shape.as_ref(), &o.pose, o.shape.as_ref(), c)
+                    {
+                        Ok(query::ClosestPoints::Disjoint) => {}
+                        Ok(query::ClosestPoints::WithinMargin(a, b)) => {
+                            // A contact elsewhere is the worse news: keep looking for one.
+                            near.get_or_insert_with(|| Contact::Near {
+                                link: link(),
+                                obstacle: o.kind,
+                                distance_m: (a - b).length(),
+                                clearance_m: c,
+                            });
+                        }
+                        Ok(query::ClosestPoints::Intersecting) | Err(_) => {
+                            return Some(Contact::World {
+                                link: link(),
+                                obstacle: o.kind,
+                            })
+                        }
+                    }
+                    continue;
+                }
                 let hit = query::intersection_test(pose, shape.as_ref(), &o.pose, o.shape.as_ref())
                     .map(|r| r.intersecting)
                     .unwrap_or(true);
                 if hit {
                     return Some(Contact::World {
-                        link: self.link_names[*link].clone(),
+                        link: link(),
                         obstacle: o.kind,
                     });
                 }
@@ -426,7 +494,7 @@ impl RobotCollider {
                 }
             }
         }
-        None
+        near
     }
 
     /// Link name by index.
