@@ -43,7 +43,15 @@ pub struct FeasibilityParams {
     pub tsr: TsrParams,
     /// Seed of every random step.
     pub seed: u64,
+    /// The distance every robot link keeps from the table and the objects, m, except the
+    /// fingers from the target they close on ([`DEFAULT_CLEARANCE_M`]). Self-collision is
+    /// checked for contact only.
+    pub clearance: f64,
 }
+
+/// The default clearance, m: what the independent validator (`primgrasp validate`) checks along
+/// the whole motion, so that a plan that passes the planner's sampled checks passes it too.
+pub const DEFAULT_CLEARANCE_M: f64 = 0.005;
 
 impl Default for FeasibilityParams {
     fn default() -> Self {
@@ -55,6 +63,7 @@ impl Default for FeasibilityParams {
             table_thickness: 0.05,
             tsr: TsrParams::default(),
             seed: 0,
+            clearance: DEFAULT_CLEARANCE_M,
         }
     }
 }
@@ -192,7 +201,7 @@ impl<'a> Checker<'a> {
         gripper: Gripper,
         params: FeasibilityParams,
     ) -> Self {
-        let collider = RobotCollider::new(robot);
+        let collider = RobotCollider::new(robot).with_clearance(params.clearance);
         let arm = &robot.arm;
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(params.seed);
         // The shoulder: the second planning joint's origin (the first sits on the base axis).
@@ -435,12 +444,20 @@ fn classify(c: &Contact, target: usize) -> &'static str {
         Contact::World {
             obstacle: ObstacleKind::Table,
             ..
+        }
+        | Contact::Near {
+            obstacle: ObstacleKind::Table,
+            ..
         } => "table",
         Contact::World {
             obstacle: ObstacleKind::Object(i),
             ..
+        }
+        | Contact::Near {
+            obstacle: ObstacleKind::Object(i),
+            ..
         } if *i == target => "target",
-        Contact::World { .. } => "object",
+        Contact::World { .. } | Contact::Near { .. } => "object",
     }
 }
 

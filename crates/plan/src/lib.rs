@@ -11,5 +11,5 @@ pub mod pick;
 pub mod smooth;
 pub mod traj;
 
-pub use feasible::{scene_world, Checker, FeasibilityParams, Reason, Verdict};
+pub use feasible::{scene_world, Checker, FeasibilityParams, Reason, Verdict, DEFAULT_CLEARANCE_M};
 pub use pick::{pick, validate, Attempt, AttemptOutcome, PickParams, Plan, PlanStage};

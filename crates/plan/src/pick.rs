@@ -222,6 +222,9 @@ pub struct Plan {
     pub rrt_checks: u64,
     /// The joint velocity limits the plan is timed to, rad/s (the robot's × `velocity_scale`).
     pub velocity_limits: Vec<f64>,
+    /// The clearance every link kept from the table and the objects (but the fingers from the
+    /// target) at every checked sample, m: the checker's [`RobotCollider::clearance`].
+    pub clearance_m: f64,
     /// Stage times.
     pub times: PickTimes,
 }
@@ -285,6 +288,9 @@ pub fn pick(
     });
     if checker.contact_at(start, None).is_some() || !robot.arm.within_limits(start, 1e-9) {
         let why = match checker.contact_at(start, None) {
+            Some(c @ primgrasp_world::Contact::Near { .. }) => {
+                format!("start configuration closer to an obstacle than the clearance: {c}")
+            }
             Some(c) => format!("start configuration in collision: {c}"),
             None => "start configuration outside the joint limits".into(),
         };
@@ -818,6 +824,7 @@ fn plan_one(
         rrt_waypoints: path.len(),
         rrt_checks: sol.checks,
         velocity_limits: scaled.clone(),
+        clearance_m: checker.collider.clearance,
         times: PickTimes::default(),
     })
 }
