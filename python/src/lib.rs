@@ -535,6 +535,7 @@ fn pick_input(
         seed,
         name: "the cloud".into(),
         grasp_source: GraspSource::Detected,
+        clearance: primgrasp_plan::DEFAULT_CLEARANCE_M,
     })
 }
 

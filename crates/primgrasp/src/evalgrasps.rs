@@ -202,6 +202,7 @@ pub fn run_grasps(
                             GraspSource::GroundTruth(scan.truth.objects.clone())
                         }
                     },
+                    clearance: primgrasp_plan::DEFAULT_CLEARANCE_M,
                 };
                 let setup = SimSetup {
                     spec: spec.clone(),

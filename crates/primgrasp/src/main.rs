@@ -130,6 +130,10 @@ struct PickSource {
     /// configuration runs at 0.35 rad/s against the URDF's 0.628: 0.557).
     #[arg(long, default_value_t = 1.0, allow_hyphen_values = true)]
     velocity_scale: f64,
+    /// The distance every link keeps from the table and the objects while planning (but the
+    /// fingers from the target they close on), m; `validate`'s default margin.
+    #[arg(long, default_value_t = primgrasp_plan::DEFAULT_CLEARANCE_M, allow_hyphen_values = true)]
+    clearance: f64,
 }
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
@@ -546,6 +550,9 @@ enum EvalCmd {
         /// The validator's safety margin, m.
         #[arg(long, default_value_t = primgrasp::validate::DEFAULT_MARGIN_M, allow_hyphen_values = true)]
         margin: f64,
+        /// The planner's clearance, m (pick's --clearance).
+        #[arg(long, default_value_t = primgrasp_plan::DEFAULT_CLEARANCE_M, allow_hyphen_values = true)]
+        clearance: f64,
         /// Print JSON (every scene).
         #[arg(long)]
         json: bool,
@@ -754,6 +761,7 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
                 seed: s.seed.unwrap_or(0),
                 name: c.display().to_string(),
                 grasp_source: primgrasp::pickcmd::GraspSource::Detected,
+                clearance: primgrasp_plan::DEFAULT_CLEARANCE_M,
             }
         }
         (None, None) => anyhow::bail!("give a pick scene file, or --cloud FILE --camera-pose …"),
@@ -775,6 +783,13 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
         );
     }
     input.params.velocity_scale = s.velocity_scale;
+    if !(s.clearance.is_finite() && (0.0..=0.1).contains(&s.clearance)) {
+        anyhow::bail!(
+            "--clearance {}: need a distance in metres in [0, 0.1]",
+            s.clearance
+        );
+    }
+    input.clearance = s.clearance;
     if let Some(t) = s.close_time {
         if !(t.is_finite() && (0.0..=30.0).contains(&t)) {
             anyhow::bail!("--close-time {t}: need seconds in [0, 30]");
@@ -1016,12 +1031,17 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
             scenes,
             seed,
             margin,
+            clearance,
             json,
         } => {
             anyhow::ensure!(scenes >= 1, "--scenes must be at least 1");
             anyhow::ensure!(
                 margin.is_finite() && (0.0..1.0).contains(&margin),
                 "--margin {margin}: need a safety margin in metres in [0, 1)"
+            );
+            anyhow::ensure!(
+                clearance.is_finite() && (0.0..=0.1).contains(&clearance),
+                "--clearance {clearance}: need a distance in metres in [0, 0.1]"
             );
             let robot = primgrasp::robotcmd::load_robot(None)?;
             primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
@@ -1032,7 +1052,13 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
                 quiet,
             ));
             let mesh_dir = PathBuf::from("../shared/data/meshes");
-            let out = primgrasp::soak::run(&robot, scenes, seed, margin, &mesh_dir, || {
+            let params = primgrasp::soak::SoakParams {
+                scenes,
+                seed,
+                margin_m: margin,
+                clearance_m: clearance,
+            };
+            let out = primgrasp::soak::run(&robot, &params, &mesh_dir, || {
                 bar.lock().unwrap_or_else(|e| e.into_inner()).inc();
             })?;
             bar.into_inner().unwrap_or_else(|e| e.into_inner()).finish();

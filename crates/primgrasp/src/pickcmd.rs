@@ -347,6 +347,9 @@ pub struct PickInput {
     pub name: String,
     /// Where the grasps come from.
     pub grasp_source: GraspSource,
+    /// The distance every link keeps from the table and the objects (but the fingers from the
+    /// target), m: [`primgrasp_plan::DEFAULT_CLEARANCE_M`], what `validate` checks by default.
+    pub clearance: f64,
 }
 
 /// Where a pick's grasps come from.
@@ -482,6 +485,7 @@ pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
         "trust_region_rad": plan.trust_region,
         "object_id": plan.object_id,
         "grasp_index_in_object": plan.grasp_index_in_object,
+        "clearance_m": plan.clearance_m,
     });
     if with_times {
         stats["timings_ms"] = serde_json::to_value(plan.times).unwrap_or_default();
@@ -630,6 +634,7 @@ pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
     }
     let fparams = FeasibilityParams {
         seed: input.seed,
+        clearance: input.clearance,
         ..FeasibilityParams::default()
     };
     let world = collision_world(input, &scene)?;
@@ -800,6 +805,7 @@ pub fn scene_input(path: &Path, seed_override: Option<u64>) -> Result<(PickInput
             seed,
             name: path.display().to_string(),
             grasp_source: GraspSource::Detected,
+            clearance: primgrasp_plan::DEFAULT_CLEARANCE_M,
         },
         s,
     ))

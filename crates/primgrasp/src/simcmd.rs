@@ -45,6 +45,7 @@ pub fn sim_setup(path: &Path, seed: Option<u64>) -> Result<SimSetup> {
             seed,
             name: path.display().to_string(),
             grasp_source: GraspSource::Detected,
+            clearance: primgrasp_plan::DEFAULT_CLEARANCE_M,
         };
         return Ok(SimSetup { spec, input });
     }
