@@ -202,12 +202,16 @@ fn validate_prints_the_least_clearance_and_where_and_rejects_a_bad_margin() {
 fn fifty_random_pick_scenes_give_no_invalid_plan() {
     // The CI size of `./x soak` (1000): random objects, poses, table heights and start states,
     // a third of them with the continuous joints a whole turn past Home; every plan through the
-    // independent validator at its 5 mm margin. A regression guard: these 50 seeds give no
-    // invalid plan today, while the 1000-scene soak has 17 within the margin (2.7-5 mm, none in
-    // contact; README, "Soak").
+    // independent validator at its 5 mm margin, planned with the planner's 5 mm clearance.
     let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
     let meshes = Path::new("../../../shared/data/meshes");
-    let scenes = primgrasp::soak::run(&robot, 50, 1, 0.005, meshes, || {}).unwrap();
+    let scenes = primgrasp::soak::run(
+        &robot,
+        &primgrasp::soak::SoakParams::default(),
+        meshes,
+        || {},
+    )
+    .unwrap();
     assert_eq!(scenes.len(), 50);
     let invalid: Vec<_> = scenes
         .iter()
@@ -232,6 +236,54 @@ fn fifty_random_pick_scenes_give_no_invalid_plan() {
             } else {
                 assert!(d <= 0.6, "{j}: {q} vs {h}");
             }
+        }
+    }
+}
+
+#[test]
+fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
+    // Four scenes of the 1000-scene soak (seeds 90, 183, 355, 682) that the planner, checking
+    // its URDF primitives for contact only, planned within the validator's 5 mm of an object or
+    // the table: a fingertip in transit past a can, past a box, on the approach to a tennis
+    // ball, and in transit low over the table. With its 5 mm clearance every one plans and
+    // passes the independent validator.
+    // The scenes are drawn from a catalogue that includes ../shared's YCB meshes.
+    let Some(shared) = crate::common::shared_dir() else {
+        crate::common::skip_without_shared("the soak's clearance regression scenes");
+        return;
+    };
+    let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
+    let meshes = &shared.join("data/meshes");
+    for seed in [90, 183, 355, 682] {
+        let run = |clearance_m| {
+            let p = primgrasp::soak::SoakParams {
+                scenes: 1,
+                seed,
+                clearance_m,
+                ..Default::default()
+            };
+            primgrasp::soak::run(&robot, &p, meshes, || {}).unwrap()[0]
+                .outcome
+                .clone()
+        };
+        match run(0.0) {
+            primgrasp::soak::SoakOutcome::Invalid {
+                problem,
+                min_clearance_m,
+            } => {
+                assert!(
+                    problem.contains("(margin 5.0 mm)"),
+                    "seed {seed}: {problem}"
+                );
+                assert!(min_clearance_m < 0.005, "seed {seed}: {min_clearance_m}");
+            }
+            other => panic!("seed {seed}, contact only: {other:?}"),
+        }
+        match run(primgrasp_plan::DEFAULT_CLEARANCE_M) {
+            primgrasp::soak::SoakOutcome::Valid { clearance_m } => {
+                assert!(clearance_m >= 0.005, "seed {seed}: {clearance_m}")
+            }
+            other => panic!("seed {seed}, 5 mm clearance: {other:?}"),
         }
     }
 }

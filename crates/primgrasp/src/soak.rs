@@ -161,28 +161,53 @@ fn scene_input(
         seed: seed % 1000,
         name: format!("soak scene (seed {seed})"),
         grasp_source: GraspSource::Detected,
+        clearance: primgrasp_plan::DEFAULT_CLEARANCE_M,
     };
     Ok((input, names, table_z, turn))
 }
 
-/// Runs `scenes` random scenes from `seed` on every core (each scene has its own seeds, so the
-/// results do not depend on the number of threads).
+/// What a soak runs.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct SoakParams {
+    /// Scenes.
+    pub scenes: usize,
+    /// The first scene's seed (scene k uses seed + k).
+    pub seed: u64,
+    /// The validator's safety margin, m.
+    pub margin_m: f64,
+    /// The planner's clearance, m ([`PickInput::clearance`]).
+    pub clearance_m: f64,
+}
+
+impl Default for SoakParams {
+    fn default() -> Self {
+        SoakParams {
+            scenes: 50,
+            seed: 1,
+            margin_m: crate::validate::DEFAULT_MARGIN_M,
+            clearance_m: primgrasp_plan::DEFAULT_CLEARANCE_M,
+        }
+    }
+}
+
+/// Runs `p.scenes` random scenes from `p.seed` on every core (each scene has its own seeds, so
+/// the results do not depend on the number of threads).
 pub fn run(
     robot: &Robot,
-    scenes: usize,
-    seed: u64,
-    margin_m: f64,
+    p: &SoakParams,
     mesh_dir: &Path,
     progress: impl Fn() + Sync,
 ) -> anyhow::Result<Vec<SoakScene>> {
     use rayon::prelude::*;
     let mut entries = catalogue();
     entries.extend(mesh_catalogue(mesh_dir));
-    (0..scenes)
+    let margin_m = p.margin_m;
+    (0..p.scenes)
         .into_par_iter()
         .map(|index| {
-            let s = seed.wrapping_add(index as u64);
-            let (input, objects, table_z, turned) = scene_input(robot, &entries, mesh_dir, s)?;
+            let s = p.seed.wrapping_add(index as u64);
+            let (mut input, objects, table_z, turned) = scene_input(robot, &entries, mesh_dir, s)?;
+            input.clearance = p.clearance_m;
             let outcome = match run_pick(&input, true) {
                 Ok(out) => match &out.plan {
                     Some(plan) => {
