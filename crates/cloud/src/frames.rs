@@ -18,10 +18,16 @@ pub fn pose_from_xyz_xyzw(
     t: [f64; 3],
     q_xyzw: [f64; 4],
 ) -> Result<(Pose, Option<String>), CloudError> {
-    if t.iter().chain(q_xyzw.iter()).any(|v| !v.is_finite()) {
+    const NAMES: [&str; 7] = ["x", "y", "z", "qx", "qy", "qz", "qw"];
+    if let Some((i, v)) = t
+        .iter()
+        .chain(q_xyzw.iter())
+        .enumerate()
+        .find(|(_, v)| !v.is_finite())
+    {
         return Err(CloudError::InvalidValue {
             what: what.into(),
-            message: format!("non-finite value in {t:?} {q_xyzw:?}"),
+            message: format!("{} = {v} is not a finite number", NAMES[i]),
         });
     }
     let q = Quaternion::new(q_xyzw[3], q_xyzw[0], q_xyzw[1], q_xyzw[2]);

@@ -33,6 +33,7 @@ pub mod lanes;
 mod lzf;
 pub mod pcd;
 pub mod ply;
+pub mod textpos;
 
 pub use error::{CloudError, Location, ParseError};
 

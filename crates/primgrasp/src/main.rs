@@ -1348,8 +1348,10 @@ fn run_render(a: RenderArgs, quiet: bool) -> Result<()> {
     viz.check()?;
     let text = std::fs::read_to_string(&a.scene)
         .with_context(|| format!("{}: cannot read the scene file", a.scene.display()))?;
-    let table: toml::Table = toml::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: not TOML: {e}", a.scene.display()))?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| {
+        let e = primgrasp::pickcmd::toml_error(&text, &e);
+        anyhow::anyhow!("{}: not a TOML scene file: {e}", a.scene.display())
+    })?;
     let d = if table.contains_key("cloud") {
         // A pick scene.
         let (input, _) = primgrasp::pickcmd::scene_input(&a.scene, None)?;

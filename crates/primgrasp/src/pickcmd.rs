@@ -190,7 +190,7 @@ impl PickScene {
     /// Parses the text of a scene file at `path` (paths in it are relative to its folder).
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
         let mut s: PickScene = toml::from_str(text)
-            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), e.to_string().trim_end()))?;
+            .map_err(|e| anyhow::anyhow!("{}: {}", path.display(), toml_error(text, &e)))?;
         s.dir = path.parent().map(Path::to_path_buf).unwrap_or_default();
         s.path = path.to_path_buf();
         let n = [
@@ -754,7 +754,18 @@ pub fn resolve_start(robot: &Robot, start: Option<&Start>, what: &str) -> Result
     };
     // Continuous joints keep the given values (no wrapping): the plan starts exactly there.
     if !robot.arm.within_limits(&q, 1e-9) {
-        bail!("{what}: {q:?} is outside the joint limits");
+        let arm = &robot.arm;
+        let i = (0..q.len())
+            .find(|&i| !arm.within_limits_at(i, q[i], 1e-9))
+            .unwrap_or(0);
+        bail!(
+            "{what}: joint {} ({}) = {} rad is outside its limits [{}, {}] rad",
+            i + 1,
+            robot.joint_names[i],
+            q[i],
+            arm.lower[i],
+            arm.upper[i]
+        );
     }
     Ok(q)
 }
@@ -859,8 +870,13 @@ pub fn parse_plan(text: &str, path: &Path, robot: &Robot) -> Result<PlanFile> {
             robot.joint_names
         );
     }
-    let pts: Vec<PointJson> = serde_json::from_value(v["points"].clone())
-        .map_err(|e| anyhow::anyhow!("{}: points: {e}", path.display()))?;
+    // serde_path_to_error names the point and the field: `points[3].positions[1]`.
+    let pts: Vec<PointJson> =
+        serde_path_to_error::deserialize(v["points"].clone()).map_err(|e| {
+            let at = e.path().to_string();
+            let at = if at == "." { String::new() } else { at };
+            anyhow::anyhow!("{}: points{at}: {}", path.display(), e.inner())
+        })?;
     if pts.len() < 2 {
         bail!(
             "{}: points: a trajectory needs at least 2 points",
@@ -924,4 +940,9 @@ pub fn run_validate(input: &PickInput, plan_path: &Path) -> Result<Vec<String>> 
 /// sentence each (empty: valid).
 pub fn validate_plan(input: &PickInput, f: &PlanFile) -> Result<Vec<String>> {
     Ok(crate::validate::validate_file(input, f, crate::validate::DEFAULT_MARGIN_M)?.problems)
+}
+
+/// A TOML parser's error as one line: `line L, column C: what is wrong`.
+pub fn toml_error(text: &str, e: &toml::de::Error) -> String {
+    primgrasp_cloud::textpos::at_span(text, e.span(), e.message())
 }

@@ -212,8 +212,13 @@ pub fn load_gripper(dir: Option<&Path>) -> Result<Gripper> {
     struct Config {
         gripper: Gripper,
     }
-    let c: Config =
-        toml::from_str(&text).map_err(|e| anyhow::anyhow!("{}: {e}", path.display()))?;
+    let c: Config = toml::from_str(&text).map_err(|e| {
+        anyhow::anyhow!(
+            "{}: {}",
+            path.display(),
+            crate::pickcmd::toml_error(&text, &e)
+        )
+    })?;
     for (name, v) in [
         ("opening", c.gripper.opening),
         ("finger_length", c.gripper.finger_length),

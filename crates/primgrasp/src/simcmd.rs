@@ -24,8 +24,10 @@ pub struct SimSetup {
 pub fn sim_setup(path: &Path, seed: Option<u64>) -> Result<SimSetup> {
     let text = std::fs::read_to_string(path)
         .with_context(|| format!("{}: cannot read the scene", path.display()))?;
-    let table: toml::Table = toml::from_str(&text)
-        .map_err(|e| anyhow::anyhow!("{}: not a TOML scene file: {e}", path.display()))?;
+    let table: toml::Table = toml::from_str(&text).map_err(|e| {
+        let e = crate::pickcmd::toml_error(&text, &e);
+        anyhow::anyhow!("{}: not a TOML scene file: {e}", path.display())
+    })?;
     if table.contains_key("objects") {
         let base = path.parent().unwrap_or(Path::new("."));
         let spec = SceneSpec::from_toml(&text, &path.display().to_string(), base)?;

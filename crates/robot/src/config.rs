@@ -81,6 +81,15 @@ pub struct SimSection {
 impl RobotConfig {
     /// Reads `path`, or `path/robot.toml` when `path` is a folder.
     pub fn read(path: &Path) -> Result<Self> {
+        if !path.exists() {
+            return Err(RobotError::Io {
+                path: path.to_path_buf(),
+                source: std::io::Error::new(
+                    std::io::ErrorKind::NotFound,
+                    "no such folder or file (give a robot folder holding robot.toml, or a robot.toml)",
+                ),
+            });
+        }
         let file = if path.is_dir() {
             path.join("robot.toml")
         } else {
@@ -97,7 +106,7 @@ impl RobotConfig {
     pub fn parse(text: &str, path: &Path) -> Result<Self> {
         let mut c: RobotConfig = toml::from_str(text).map_err(|e| RobotError::Config {
             path: path.to_path_buf(),
-            msg: e.to_string().trim_end().to_string(),
+            msg: primgrasp_cloud::textpos::at_span(text, e.span(), e.message()),
         })?;
         c.path = path.to_path_buf();
         let [lo, hi] = c.robot.continuous_bounds;

@@ -179,11 +179,16 @@ impl Arm {
     /// any finite value is within them (its configured bounds are for sampling and IK).
     pub fn within_limits(&self, q: &[f64], tol: f64) -> bool {
         q.len() == self.dof()
-            && q.iter().enumerate().all(|(i, v)| {
-                v.is_finite()
-                    && (self.continuous[i]
-                        || (*v >= self.lower[i] - tol && *v <= self.upper[i] + tol))
-            })
+            && q.iter()
+                .enumerate()
+                .all(|(i, &v)| self.within_limits_at(i, v, tol))
+    }
+
+    /// Whether joint `i` at `v` is within its limits (with `tol` slack): [`Self::within_limits`]
+    /// for one joint, to name the joint at fault.
+    pub fn within_limits_at(&self, i: usize, v: f64, tol: f64) -> bool {
+        v.is_finite()
+            && (self.continuous[i] || (v >= self.lower[i] - tol && v <= self.upper[i] + tol))
     }
 
     /// `q` with every continuous joint turned by whole turns to lie within π of `reference`

@@ -450,10 +450,17 @@ impl SceneSpec {
     pub fn from_toml(text: &str, origin: &str, base_dir: &Path) -> Result<Self, SynthError> {
         let mut s: SceneSpec = toml::from_str(text).map_err(|e| SynthError::Toml {
             path: origin.into(),
-            message: e.to_string(),
+            message: primgrasp_cloud::textpos::at_span(text, e.span(), e.message()),
         })?;
         s.base_dir = base_dir.to_path_buf();
-        s.validate()?;
+        // Name the file in front of the field.
+        s.validate().map_err(|e| match e {
+            SynthError::Invalid { field, message } => SynthError::Invalid {
+                field: format!("{origin}: {field}"),
+                message,
+            },
+            e => e,
+        })?;
         Ok(s)
     }
 
@@ -1035,7 +1042,7 @@ mod tests {
         .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "objects[0].radius: -1 is not a size in metres (0, 5)"
+            "s.toml: objects[0].radius: -1 is not a size in metres (0, 5)"
         );
         let e = SceneSpec::from_toml(
             "[[objects]]\nkind = \"sphere\"\nposition = [0.4, 0]\nradius = 0.03\nelevation = -0.1\n",
@@ -1045,7 +1052,7 @@ mod tests {
         .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "objects[0].elevation: must be a height in metres in [0, 5)"
+            "s.toml: objects[0].elevation: must be a height in metres in [0, 5)"
         );
         let e = SceneSpec::from_toml("[[objects]]\nkind = \"cone\"\n", "s.toml", Path::new("."))
             .unwrap_err();

@@ -288,7 +288,7 @@ mod tests {
         .unwrap_err();
         assert_eq!(
             e.to_string(),
-            "objects[0].mass: 0 is not a mass in kg (0, 100)"
+            "s.toml: objects[0].mass: 0 is not a mass in kg (0, 100)"
         );
     }
 }
