@@ -292,9 +292,10 @@ fn headless_chromium(html: &Path, dir: &Path) {
 #[test]
 fn render_draws_every_scene_file() {
     let dir = temp_dir("viz-render");
-    let mut files: Vec<PathBuf> = std::fs::read_dir(root().join("scenes"))
-        .unwrap()
-        .flatten()
+    // The synthetic scenes and the clutter scenes.
+    let mut files: Vec<PathBuf> = ["scenes", "scenes/clutter"]
+        .iter()
+        .flat_map(|d| std::fs::read_dir(root().join(d)).unwrap().flatten())
         .map(|e| e.path())
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();

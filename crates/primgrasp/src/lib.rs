@@ -12,6 +12,7 @@ pub mod benchpick;
 pub mod benchrender;
 pub mod eval;
 pub mod evalgrasps;
+pub mod evalsegment;
 pub mod input;
 pub mod intentcmd;
 pub mod pickcmd;

@@ -537,6 +537,22 @@ enum EvalCmd {
         #[arg(long)]
         json: bool,
     },
+    /// Segmentation against per-point labels (mOSD's, or `synth`'s): recall and precision at
+    /// IoU ≥ 0.5, over- and under-segmentation and the mean IoU, per subset (mOSD's from the
+    /// file name: learn 0-16 boxes, 17-24 stacked, 25-32 occluded, 33-44 cylindric).
+    Segment {
+        /// Labelled clouds, or folders of them (their .pcd files).
+        #[arg(required = true, value_name = "CLOUD_OR_DIR")]
+        inputs: Vec<PathBuf>,
+        /// The subset of clouds whose names are not mOSD's (default: other).
+        #[arg(long)]
+        subset: Option<String>,
+        #[command(flatten)]
+        params: SegParamArgs,
+        /// Print JSON (every scene and object, and the table's rows).
+        #[arg(long)]
+        json: bool,
+    },
     /// Random pick scenes (1-4 catalogue objects, table heights, start states, continuous joints
     /// beyond ±π), every plan checked by the independent validator: planned, invalid (the target
     /// is 0) and each cause of no plan. `./x soak` runs 1000.
@@ -1027,6 +1043,28 @@ fn run_feasible(a: FeasibleArgs, quiet: bool) -> Result<()> {
 
 fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
     match what {
+        EvalCmd::Segment {
+            inputs,
+            subset,
+            params,
+            json,
+        } => {
+            let params = params.params()?;
+            let files = primgrasp::evalsegment::cloud_files(&inputs)?;
+            let scenes = primgrasp::evalsegment::run(&files, subset.as_deref(), &params)?;
+            if json {
+                let rows = primgrasp::evalsegment::summarise(&scenes);
+                println!(
+                    "{}",
+                    serde_json::to_string(
+                        &serde_json::json!({ "summary": rows, "scenes": scenes })
+                    )?
+                );
+            } else {
+                print!("{}", primgrasp::evalsegment::table(&scenes));
+            }
+            Ok(())
+        }
         EvalCmd::Soak {
             scenes,
             seed,

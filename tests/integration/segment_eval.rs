@@ -1,0 +1,194 @@
+//! `eval segment` against ground truth: the synthetic scans' labels (which the renderer knows
+//! exactly) and, with `../shared`, the mOSD learn split, whose primgrasp figures the PCL LCCP
+//! anchor's README reports with the same matching rule, scored by its own scorer.
+
+use crate::common::{bin, run_json, run_ok, shared_dir, skip_without_shared, temp_dir};
+use std::path::{Path, PathBuf};
+
+fn repo() -> PathBuf {
+    PathBuf::from(env!("CARGO_MANIFEST_DIR")).join("../..")
+}
+
+/// Renders every scene file of `scenes` into `dir` (seed 1) and returns `dir`.
+fn render_all(scenes: &Path, dir: &Path) -> PathBuf {
+    let mut files: Vec<PathBuf> = std::fs::read_dir(scenes)
+        .unwrap()
+        .flatten()
+        .map(|e| e.path())
+        .filter(|p| p.extension().is_some_and(|e| e == "toml"))
+        .collect();
+    files.sort();
+    assert!(!files.is_empty());
+    for f in &files {
+        let out = dir.join(f.with_extension("pcd").file_name().unwrap());
+        run_ok(
+            bin()
+                .arg("synth")
+                .arg(f)
+                .arg("--out")
+                .arg(&out)
+                .args(["--seed", "1", "--quiet"]),
+        );
+    }
+    dir.to_path_buf()
+}
+
+fn row<'a>(j: &'a serde_json::Value, subset: &str) -> &'a serde_json::Value {
+    j["summary"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|r| r["subset"] == subset)
+        .unwrap_or_else(|| panic!("no {subset} row in {j}"))
+}
+
+#[test]
+fn every_object_of_the_separated_synthetic_scenes_is_found_once() {
+    let dir = render_all(&repo().join("scenes"), &temp_dir("evalseg-synth"));
+    let j = run_json(
+        bin()
+            .args(["eval", "segment", "--json", "--subset", "synthetic"])
+            .arg(&dir),
+    );
+    let r = row(&j, "synthetic");
+    // 9 scene files, 21 objects (their [[objects]] entries), all apart from each other or
+    // stacked where the stack split separates them.
+    assert_eq!(r["scenes"], 9);
+    assert_eq!(r["objects"], 21);
+    assert_eq!(r["recall"], 1.0, "{r}");
+    assert_eq!(r["precision"], 1.0, "{r}");
+    assert_eq!(r["under_segmented"], 0);
+    assert!(r["mean_iou"].as_f64().unwrap() > 0.9, "{r}");
+}
+
+/// The synthetic clutter objects `segment` does not separate today (scene, object id = label
+/// ÷ 10, why). A regression guard: a new miss fails, a fixed one is reported so the entry goes.
+const CLUTTER_MISSES: &[(&str, u32, &str)] = &[
+    (
+        "can_against_box",
+        3,
+        "the soup can against the box's front: one cluster with the box",
+    ),
+    (
+        "can_against_box",
+        5,
+        "the lying can against the second box's side: one cluster with it",
+    ),
+    (
+        "eight_objects",
+        3,
+        "the can against the cereal box: one cluster with it",
+    ),
+    (
+        "eight_objects",
+        7,
+        "the small box against the tea box: one cluster with it",
+    ),
+    (
+        "stacked_and_touching",
+        6,
+        "the can against the flat box: one cluster with the box stack",
+    ),
+    ("touching_boxes", 3, "the tea box against the cereal box"),
+    (
+        "touching_boxes",
+        4,
+        "the biscuit box against the cereal box",
+    ),
+];
+
+#[test]
+fn synthetic_clutter_is_scored_and_its_known_merges_are_the_only_misses() {
+    let dir = render_all(&repo().join("scenes/clutter"), &temp_dir("evalseg-clutter"));
+    let j = run_json(
+        bin()
+            .args(["eval", "segment", "--json", "--subset", "clutter"])
+            .arg(&dir),
+    );
+    let r = row(&j, "clutter");
+    assert_eq!(r["objects"], 25, "{r}");
+    let mut misses = Vec::new();
+    for s in j["scenes"].as_array().unwrap() {
+        let stem = Path::new(s["file"].as_str().unwrap())
+            .file_stem()
+            .unwrap()
+            .to_string_lossy()
+            .into_owned();
+        for o in s["objects"].as_array().unwrap() {
+            if o["found"] == false {
+                // Every clutter miss today is a merge with a touching neighbour.
+                assert_eq!(o["under_segmented"], true, "{stem} {o}");
+                misses.push((stem.clone(), o["id"].as_u64().unwrap() as u32));
+            }
+        }
+    }
+    for (scene, id, why) in CLUTTER_MISSES {
+        if !misses.iter().any(|(s, i)| s == scene && i == id) {
+            eprintln!("note: {scene} object {id} is now found; CLUTTER_MISSES lists it: {why}");
+        }
+    }
+    let new: Vec<_> = misses
+        .iter()
+        .filter(|(s, i)| !CLUTTER_MISSES.iter().any(|(cs, ci, _)| cs == s && ci == i))
+        .collect();
+    assert!(new.is_empty(), "objects no longer found: {new:?}");
+    // Precision stays 1: the merges are the only errors, no cluster is a fragment.
+    assert_eq!(r["precision"], 1.0, "{r}");
+}
+
+#[test]
+fn the_mosd_learn_split_scores_as_the_lccp_anchor_reports_for_primgrasp() {
+    let Some(shared) = shared_dir() else {
+        skip_without_shared("eval segment on the mOSD learn split");
+        return;
+    };
+    let clouds = shared.join("data/clouds");
+    let j = run_json(
+        bin()
+            .args(["eval", "segment", "--json"])
+            .arg(clouds.join("mosd_learn"))
+            .arg(clouds.join("learn10.pcd"))
+            .arg(clouds.join("learn33.pcd"))
+            .arg(clouds.join("learn44.pcd")),
+    );
+    // anchors/pcl_lccp/README.md, "Results on the whole mOSD learn split": primgrasp's found
+    // objects and returned clusters per subset (same matching rule, its own scorer). A guard:
+    // found may rise and clusters fall, not the reverse.
+    for (subset, objects, found, matched, clusters) in [
+        ("boxes", 38, 38, 38, 38),
+        ("stacked", 20, 16, 16, 18),
+        ("occluded", 16, 12, 12, 24),
+        ("cylindric", 38, 35, 35, 46),
+    ] {
+        let r = row(&j, subset);
+        assert_eq!(r["objects"], objects, "{subset}: {r}");
+        assert!(r["found"].as_u64().unwrap() >= found, "{subset}: {r}");
+        let precision = r["precision"].as_f64().unwrap();
+        assert!(
+            precision >= matched as f64 / clusters as f64 - 1e-9,
+            "{subset}: {r}"
+        );
+    }
+    assert_eq!(row(&j, "all")["scenes"], 45);
+}
+
+#[test]
+fn eval_segment_names_a_cloud_without_labels() {
+    let dir = temp_dir("evalseg-bad");
+    // A PCD without the label field: x y z only.
+    std::fs::write(
+        dir.join("plain.pcd"),
+        "FIELDS x y z\nSIZE 4 4 4\nTYPE F F F\nWIDTH 1\nHEIGHT 1\nPOINTS 1\nDATA ascii\n0 0 1\n",
+    )
+    .unwrap();
+    let o = bin()
+        .current_dir(&dir)
+        .args(["eval", "segment", "plain.pcd"])
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    assert_eq!(
+        String::from_utf8_lossy(&o.stderr).trim_end(),
+        "error: plain.pcd: no `label` field: eval segment needs per-point labels (mOSD's, or those `primgrasp synth` writes)"
+    );
+}
