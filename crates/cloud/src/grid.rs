@@ -6,7 +6,7 @@
 use nalgebra::{Point3, Vector3};
 
 /// A neighbourhood as offsets from its query point, structure of arrays (for sums in
-/// [`lanes`](crate::lanes)): neighbour k is at q + (x[k], y[k], z[k]), at squared distance d2[k].
+/// [`lanes`](crate::lanes)): neighbour k is at q + (`x[k]`, `y[k]`, `z[k]`), at squared distance `d2[k]`.
 #[derive(Debug, Default, Clone)]
 pub struct Offsets {
     x: Vec<f64>,

@@ -1,7 +1,7 @@
 //! From grasps to robot configurations: the collision world of a segmented scene
 //! ([`scene_world`]), IK into each grasp's TSR, and a feasibility verdict with a reason for every
 //! grasp candidate ([`feasible`]), and pick planning: OMPL RRT-Connect to the pre-grasp, a
-//! straight approach and lift, Clarabel smoothing and dense re-validation ([`pick`]).
+//! straight approach and lift, Clarabel smoothing and dense re-validation ([`pick`](mod@pick)).
 #![deny(missing_docs)]
 // Joint-indexed numeric loops read better with indices.
 #![allow(clippy::needless_range_loop)]

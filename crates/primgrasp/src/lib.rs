@@ -2,7 +2,7 @@
 //! pick trajectories) for a Kinova MICO arm.
 //!
 //! This crate is the `primgrasp` binary's library half: the JSON report types that other tools
-//! read ([`report`]), cloud loading with frames ([`input`]) and the benchmark runner ([`bench`]).
+//! read ([`report`]), cloud loading with frames ([`input`]) and the benchmark runner ([`bench`](mod@bench)).
 //! The algorithms live in the `primgrasp-*` crates.
 #![deny(missing_docs)]
 

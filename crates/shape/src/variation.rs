@@ -4,9 +4,9 @@
 //! covariance C = (1/N) Σ ξᵢ (pᵢ − p̄)(pᵢ − p̄)ᵀ (eq. 2) and σ = λ0 / (λ0 + λ1 + λ2) (eq. 4), from
 //! the closed-form symmetric 3×3 eigensolver.
 //!
-//! **Weights ξᵢ.** The paper takes them "as in [24]" (Rusu et al., RAS 2008), where
+//! **Weights ξᵢ.** The paper takes them "as in \[24\]" (Rusu et al., RAS 2008), where
 //! ξᵢ = exp(−dᵢ²/μ²), dᵢ the distance from pᵢ to p* and μ the mean of those distances. Our reading
-//! applies that Gaussian to every neighbour ([24] reserves it for suspected outliers, which radius
+//! applies that Gaussian to every neighbour (\[24\] reserves it for suspected outliers, which radius
 //! outlier removal has already dropped here). [`Weighting::Uniform`] gives ξᵢ = 1: exactly PCL's
 //! `curvature` from `NormalEstimation`.
 //!
@@ -31,7 +31,7 @@ pub enum Neighbourhood {
 /// Covariance weights ξᵢ.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 pub enum Weighting {
-    /// ξᵢ = exp(−dᵢ²/μ²) (the paper's [24]).
+    /// ξᵢ = exp(−dᵢ²/μ²) (the paper's \[24\]).
     Gaussian,
     /// ξᵢ = 1: PCL's `curvature`.
     Uniform,
