@@ -157,8 +157,10 @@ fn every_scene_file_renders_and_segments_to_its_object_count() {
 }
 
 /// The splits beyond the paper are on by default and each has a switch back to the paper's
-/// clusters: test31's can on the tin (`--no-split-stacked`, segment and detect) and test38's can
-/// against the tin (`--no-split-touching`, detect).
+/// clusters: test31's can on the tin (split by the stack split and, without it, by the concave
+/// crease where the can stands on the tin: `--no-split-stacked --no-split-concave` restore the
+/// paper's two clusters, segment and detect) and test38's can against the tin
+/// (`--no-split-touching`, detect).
 #[test]
 fn the_split_switches_restore_the_paper_s_clusters() {
     let (Some(t31), Some(t38)) = (
@@ -172,10 +174,23 @@ fn the_split_switches_restore_the_paper_s_clusters() {
         j["objects"].as_array().unwrap().len()
     };
     assert_eq!(count(&["segment"], &t31), 3);
-    assert_eq!(count(&["segment", "--no-split-stacked"], &t31), 2);
+    assert_eq!(count(&["segment", "--no-split-stacked"], &t31), 3);
+    assert_eq!(count(&["segment", "--no-split-concave"], &t31), 3);
     assert_eq!(
         count(
-            &["detect", "--no-split-stacked", "--no-split-touching"],
+            &["segment", "--no-split-stacked", "--no-split-concave"],
+            &t31
+        ),
+        2
+    );
+    assert_eq!(
+        count(
+            &[
+                "detect",
+                "--no-split-stacked",
+                "--no-split-concave",
+                "--no-split-touching"
+            ],
             &t31
         ),
         2

@@ -82,17 +82,14 @@ fn mug_scene_plane_matches_pcl_tutorial_and_the_mug_is_one_cluster() {
 /// Euclidean clustering joins objects that touch; the stack split (`primgrasp_segment::stack`)
 /// separates an object standing on another when the lower one's top shows around it (test18's
 /// boxes, test31's Pringles can on the tin, test45's container on the flat box and small box on
-/// the tin, test55's objects 6 and 12); these are the cases left in the eight scenes.
+/// the tin, test55's objects 6 and 12), and the concave split (`primgrasp_segment::concave`)
+/// objects that touch at a crease (test45's flat box against the cereal box); these are the
+/// cases left in the eight scenes.
 const KNOWN_MISSES: &[(&str, u32, &str)] = &[
     (
         "test38.pcd",
         2,
         "touching: the can lying on its side touches the tin standing on its rim (label 3); detection's split separates them, segmentation does not",
-    ),
-    (
-        "test45.pcd",
-        2,
-        "touching: the flat box touches the cereal box (label 5); the container standing on it (label 4) is split off",
     ),
     (
         "test55.pcd",

@@ -61,39 +61,21 @@ fn every_object_of_the_separated_synthetic_scenes_is_found_once() {
     assert!(r["mean_iou"].as_f64().unwrap() > 0.9, "{r}");
 }
 
-/// The synthetic clutter objects `segment` does not separate today (scene, object id = label
-/// ÷ 10, why). A regression guard: a new miss fails, a fixed one is reported so the entry goes.
+/// The synthetic clutter objects `segment` does not separate (scene, object id = label ÷ 10,
+/// why), seed 1. A regression guard: a new miss fails, a fixed one is reported so the entry goes.
+/// Without the concave split (`--no-split-concave`) four more merge: the can against the box's
+/// front, the can against the cereal box, the can against the flat box's stack and the biscuit
+/// box against the cereal box.
 const CLUTTER_MISSES: &[(&str, u32, &str)] = &[
-    (
-        "can_against_box",
-        3,
-        "the soup can against the box's front: one cluster with the box",
-    ),
     (
         "can_against_box",
         5,
         "the lying can against the second box's side: one cluster with it",
     ),
     (
-        "eight_objects",
-        3,
-        "the can against the cereal box: one cluster with it",
-    ),
-    (
-        "eight_objects",
-        7,
-        "the small box against the tea box: one cluster with it",
-    ),
-    (
-        "stacked_and_touching",
-        6,
-        "the can against the flat box: one cluster with the box stack",
-    ),
-    ("touching_boxes", 3, "the tea box against the cereal box"),
-    (
         "touching_boxes",
-        4,
-        "the biscuit box against the cereal box",
+        3,
+        "the tea box beside the cereal box: one cluster with it",
     ),
 ];
 

@@ -298,7 +298,7 @@ fn an_empty_table_is_no_objects_and_a_tilted_plane_is_no_plane() {
 /// `scenes/stacked.toml`: a can on a flat box and a can on a tin, each pair one Euclidean
 /// cluster. The stack split gives the four objects (purity > 0.97, centroids within 1.5 cm), over
 /// seeds; detection fits each can standing upright with its true radius (3 mm)
-/// and calls the flat box a box; without the split there are two objects.
+/// and calls the flat box a box; without the stack and concave splits there are two objects.
 #[test]
 fn stacked_objects_are_split_at_the_lower_one_s_top() {
     use primgrasp_shape::classify::Primitive;
@@ -346,9 +346,18 @@ fn stacked_objects_are_split_at_the_lower_one_s_top() {
         }
         let whole = SegmentParams {
             split_stacked: None,
+            split_concave: None,
             ..SegmentParams::default()
         };
         let paper = segment(&scan.cloud, Some(&scan.base_from_camera), &whole).unwrap();
-        assert_eq!(paper.objects.len(), 2, "seed {seed}: without the split");
+        assert_eq!(paper.objects.len(), 2, "seed {seed}: without the splits");
+        // The concave split alone also separates each can from what it stands on: the can's
+        // side meets the lower object's top in a concave crease.
+        let concave_only = SegmentParams {
+            split_stacked: None,
+            ..SegmentParams::default()
+        };
+        let c = segment(&scan.cloud, Some(&scan.base_from_camera), &concave_only).unwrap();
+        assert_eq!(c.objects.len(), 4, "seed {seed}: the concave split alone");
     }
 }

@@ -369,6 +369,20 @@ struct SegParamArgs {
     /// clustering does (by default it is split at the lower object's top).
     #[arg(long)]
     no_split_stacked: bool,
+    /// Keep clusters of touching objects whole, as the paper's Euclidean clustering does (by
+    /// default each is split at the concave creases between its objects: LCCP's idea on the
+    /// voxels).
+    #[arg(long)]
+    no_split_concave: bool,
+    /// The concave split cuts creases whose local normals differ by more than this, degrees.
+    #[arg(long, conflicts_with = "no_split_concave")]
+    concave_crease_deg: Option<f64>,
+    /// The concave split's neighbour radius between voxels (and of their local normals), m.
+    #[arg(long, conflicts_with = "no_split_concave")]
+    concave_radius: Option<f64>,
+    /// Each part of a concave split holds at least this fraction of its cluster.
+    #[arg(long, conflicts_with = "no_split_concave")]
+    concave_min_fraction: Option<f64>,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -409,6 +423,21 @@ impl SegParamArgs {
         }
         if self.no_split_stacked {
             p.split_stacked = None;
+        }
+        if self.no_split_concave {
+            p.split_concave = None;
+        } else {
+            let mut c = p.split_concave.unwrap_or_default();
+            if let Some(v) = self.concave_crease_deg {
+                c.crease_deg = v;
+            }
+            if let Some(v) = self.concave_radius {
+                c.radius = v;
+            }
+            if let Some(v) = self.concave_min_fraction {
+                c.min_fraction = v;
+            }
+            p.split_concave = Some(c);
         }
         Ok(p)
     }

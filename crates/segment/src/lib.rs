@@ -33,6 +33,7 @@
 #![deny(missing_docs)]
 
 pub mod cluster;
+pub mod concave;
 pub mod hull;
 pub mod plane;
 pub mod stack;
@@ -126,6 +127,10 @@ pub struct SegmentParams {
     /// Splits a cluster that is one object standing on another ([`stack`], beyond the paper;
     /// needs the MLS normals, so it is skipped without MLS); `None` keeps the paper's clusters.
     pub split_stacked: Option<stack::StackSplit>,
+    /// Splits a cluster (each part of a stack) of touching objects at the concave creases
+    /// between them ([`concave`], LCCP's idea on the voxels, beyond the paper); `None` keeps the
+    /// clusters whole.
+    pub split_concave: Option<concave::ConcaveSplit>,
 }
 
 impl Default for SegmentParams {
@@ -148,6 +153,7 @@ impl Default for SegmentParams {
             ror_min_neighbors: 5,
             mls: Some(MlsParams::new(0.015)),
             split_stacked: Some(stack::StackSplit::default()),
+            split_concave: Some(concave::ConcaveSplit::default()),
         }
     }
 }
@@ -194,6 +200,32 @@ impl SegmentParams {
                 value: self.voxel_leaf,
                 why: "must be ≥ 0 (0 = off)",
             });
+        }
+        if let Some(c) = &self.split_concave {
+            pos("concave radius", c.radius)?;
+            let bad = |name, value, why| Err(SegmentError::InvalidParameter { name, value, why });
+            if !(c.crease_deg > 0.0 && c.crease_deg < 180.0) {
+                return bad(
+                    "concave crease",
+                    c.crease_deg,
+                    "must be an angle in (0, 180) degrees",
+                );
+            }
+            for (name, v) in [
+                ("concave min fraction", c.min_fraction),
+                ("concave max concave fraction", c.max_concave_fraction),
+                ("concave min crease share", c.min_crease_share),
+            ] {
+                if !(0.0..=1.0).contains(&v) {
+                    return bad(name, v, "must be a fraction in [0, 1]");
+                }
+            }
+            if !(c.min_height.is_finite() && c.min_height >= 0.0) {
+                return bad("concave min height", c.min_height, "must be ≥ 0 m");
+            }
+            if !(c.min_width.is_finite() && c.min_width >= 0.0) {
+                return bad("concave min width", c.min_width, "must be ≥ 0 m");
+            }
         }
         Ok(())
     }
@@ -519,6 +551,29 @@ pub fn segment_with(
                 stack::split_stacked(&voxels, &normals, &plane, params.cluster_tolerance, sp)
             }
             None => vec![(0..voxels.len() as u32).collect()],
+        };
+        // Then each part at its concave creases, seen from the sensor.
+        let parts = match &params.split_concave {
+            Some(cp) => {
+                let eye = Point3::from(base_from_camera.translation.vector);
+                parts
+                    .into_iter()
+                    .flat_map(|part| {
+                        let pv: Vec<Point3<f64>> =
+                            part.iter().map(|&i| voxels[i as usize]).collect();
+                        concave::split_concave(&pv, &eye, &plane.normal, cp)
+                            .into_iter()
+                            .map(|sub| {
+                                let mut v: Vec<u32> =
+                                    sub.iter().map(|&k| part[k as usize]).collect();
+                                v.sort_unstable();
+                                v
+                            })
+                            .collect::<Vec<_>>()
+                    })
+                    .collect()
+            }
+            _ => parts,
         };
         let mut part_of_kept = vec![0u32; voxels.len()];
         for (k, part) in parts.iter().enumerate() {
