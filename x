@@ -6,6 +6,8 @@
 #   ./x bench    the benchmark tables of the README (prints medians; takes a few minutes)
 #   ./x pictures the README's pictures (docs/img; the real-scan ones only with ../shared)
 #   ./x soak     1000 random pick scenes, every plan through the independent validator (~4 min)
+#   ./x fuzz     every cargo-fuzz target to 10 million executions or 1 hour, whichever comes
+#                first (./x fuzz pcd ply: only those; FUZZ_RUNS, FUZZ_SECONDS change the limits)
 # Each installs the system packages it needs first (Debian, via apt-get): OMPL 1.5 and the
 # Boost libraries it links; `test` also Chromium, for the HTML view's headless test.
 set -euo pipefail
@@ -53,6 +55,78 @@ python_tests() {
   PRIMGRASP_BIN="$PWD/target/debug/primgrasp" "$venv/bin/python" -m pytest -q python/tests "$@"
 }
 
+# Seeds for the fuzzers' corpora, from the project's own files (fuzz/corpus is not committed).
+fuzz_seeds() {
+  local c=fuzz/corpus
+  mkdir -p $c/{pcd,ply,scene_toml,mesh,urdf,robot_toml,pick_scene,plan_json,intent_inputs}
+  cp scenes/*.toml $c/scene_toml/
+  cp scenes/pick/*.toml $c/pick_scene/
+  cp robots/mico/robot.toml $c/robot_toml/
+  cp robots/mico/mico.urdf $c/urdf/
+  cp robots/mico/hulls/finger_distal.obj $c/mesh/
+  printf 'VERSION .7\nFIELDS x y z rgb label\nSIZE 4 4 4 4 4\nTYPE F F F U U\nCOUNT 1 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0.1 0.2 1.0 4278190335 1\nnan nan nan 0 0\n' > $c/pcd/ascii.pcd
+  printf 'ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 1 255\n0.1 0 1 0\n3 0 1 1\n' > $c/ply/ascii.ply
+  local plan=target/tmp/fuzz-plan.json
+  if [ ! -s "$c/plan_json/plan.json" ]; then
+    mkdir -p target/tmp
+    cargo run --release -q -p primgrasp -- pick scenes/pick/sphere.toml --out "$plan" --quiet >/dev/null
+    # A real plan cut to 6 points (indices and gripper times kept consistent): a 400 kB seed
+    # would make every execution parse 400 kB.
+    python3 - "$plan" "$c/plan_json/plan.json" <<'PY'
+import json, sys
+p = json.load(open(sys.argv[1]))
+p["points"] = p["points"][:6]
+p["pregrasp_index"], p["grasp_index"], p["lift_index"] = 2, 3, 5
+for g in p.get("gripper", []):
+    g["time_from_start"] = min(g["time_from_start"], p["points"][3]["time_from_start"])
+json.dump(p, open(sys.argv[2], "w"))
+PY
+  fi
+  if [ ! -s "$c/intent_inputs/detect.json" ]; then
+    cargo run --release -q -p primgrasp -- detect "$(synth_default)" --json --quiet > $c/intent_inputs/detect.json
+    printf 't,x,y,z,qx,qy,qz,qw\n0,0.2,0,0.4,0,0,0,1\n0.1,0.25,0.01,0.38,0,0,0.0998,0.995\n' > $c/intent_inputs/poses.csv
+  fi
+}
+
+synth_default() {
+  local pcd=target/tmp/fuzz-default.pcd
+  cargo run --release -q -p primgrasp -- synth --builtin default --out "$pcd" --quiet >/dev/null
+  echo "$pcd"
+}
+
+# Runs each target (all by default) until FUZZ_RUNS executions (10 million) or FUZZ_SECONDS
+# (3600), then prints one table row per target from libFuzzer's last status line. A crash stops
+# that target (its input is in fuzz/artifacts/TARGET/) and makes the command exit 1.
+fuzz() {
+  command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
+  local runs="${FUZZ_RUNS:-10000000}" secs="${FUZZ_SECONDS:-3600}" failed=0
+  local targets=("$@")
+  [ ${#targets[@]} -gt 0 ] || targets=(pcd ply scene_toml mesh pick_scene intent_inputs plan_json robot_toml urdf)
+  fuzz_seeds
+  mkdir -p target/tmp
+  local table=target/tmp/fuzz-table.md
+  echo "| target | executions | seconds | executions/s | crashes |" > "$table"
+  echo "|---|---:|---:|---:|---:|" >> "$table"
+  for t in "${targets[@]}"; do
+    local log=target/tmp/fuzz-$t.log rc=0
+    echo "x fuzz: $t (log: $log)" >&2
+    RUSTC_BOOTSTRAP=1 cargo fuzz run -O "$t" -- -runs="$runs" -max_total_time="$secs" \
+      -max_len=16384 -print_final_stats=1 > "$log" 2>&1 || rc=$?
+    local done_line execs s
+    done_line=$(grep -E '^Done [0-9]+ runs in [0-9]+ second' "$log" | tail -1 || true)
+    execs=$(grep -E '^stat::number_of_executed_units:' "$log" | tail -1 | awk '{print $2}')
+    s=$(echo "$done_line" | awk '{print $5}')
+    [ -n "$s" ] || s=$(grep -oE 'time: *[0-9]+' "$log" | tail -1 | grep -oE '[0-9]+' || echo "?")
+    local crashes=0
+    if [ $rc -ne 0 ]; then crashes=1; failed=1; echo "x fuzz: $t crashed: see $log and fuzz/artifacts/$t/" >&2; fi
+    local rate="?"
+    [ -n "$execs" ] && [ "$s" != "?" ] && [ "$s" -gt 0 ] && rate=$((execs / s))
+    echo "| \`$t\` | ${execs:-?} | $s | $rate | $crashes |" | tee -a "$table"
+  done
+  echo "x fuzz: table in $table" >&2
+  return $failed
+}
+
 cmd="${1:-}"; [ $# -gt 0 ] && shift
 case "$cmd" in
   demo)  setup; cargo run --release -q -p primgrasp -- pick scenes/pick/three_primitives.toml --out plan.json --viz plan.png --html plan.html "$@" ;;
@@ -82,6 +156,11 @@ case "$cmd" in
          mkdir -p docs/img docs/img/real
          $pg render scenes/pick/three_primitives.toml --viz docs/img/pick_three_primitives.png --viz-size 960x540
          $pg render scenes/four_objects.toml --viz docs/img/detect_four_objects.png --viz-size 960x540 --seed 1
+         # Clutter before and after the concave split (the same scan, detected both ways).
+         mkdir -p target/tmp
+         $pg synth scenes/clutter/eight_objects.toml --out target/tmp/eight.pcd --quiet >/dev/null
+         $pg detect target/tmp/eight.pcd --no-split-concave --viz docs/img/clutter_before.png --viz-size 960x540 --quiet >/dev/null
+         $pg detect target/tmp/eight.pcd --viz docs/img/clutter_after.png --viz-size 960x540 --quiet >/dev/null
          shared="${PRIMGRASP_SHARED:-../shared}/data/clouds"
          if [ -f "$shared/learn33.pcd" ]; then
            # Real scans are not ours to commit: docs/img/real is ignored by git.
@@ -92,6 +171,7 @@ case "$cmd" in
            echo "x: $shared not found: the real mOSD pictures are not made" >&2
          fi ;;
   soak)  setup; cargo run --release -q -p primgrasp -- eval soak --scenes 1000 "$@" ;;
+  fuzz)  setup; fuzz "$@" ;;
   setup) setup "${test_packages[@]}" ;;
-  *) sed -n '2,10p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
+  *) sed -n '2,12p' "$0" | sed 's/^# \{0,1\}//'; exit 2 ;;
 esac
