@@ -28,7 +28,7 @@
 
 use nalgebra::{Point3, Vector3};
 use primgrasp_cloud::geom::{sym3_eigen, Moments};
-use primgrasp_cloud::kdtree::KdTree;
+use primgrasp_cloud::grid::CellGrid;
 
 /// Parameters of the concave-crease split.
 #[derive(Debug, Clone, Copy, PartialEq)]
@@ -100,45 +100,51 @@ pub fn split_concave(
     if n < 10 {
         return vec![all];
     }
-    let tree = KdTree::new(points);
     let cos_crease = params.crease_deg.to_radians().cos();
-    // Neighbours and local normals at a radius, and the median spread of the voxels about
-    // their local planes (the sensor's noise, as seen at this cluster's range).
-    let local = |radius: f64| {
-        let mut near = Vec::new();
-        let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
-        let mut normals = vec![Vector3::zeros(); n];
-        let mut spread = Vec::with_capacity(n);
-        for i in 0..n {
-            tree.within(&points[i], radius, &mut near);
-            let mut m = Moments::with_origin(points[i]);
-            for &j in &near {
-                m.add(&points[j], 1.0);
-                if j != i {
-                    adj[i].push(j as u32);
+    // The median spread of the voxels about their local planes at the base radius, from every
+    // 8th voxel: the sensor's noise as seen at this cluster's range.
+    let mut near = Vec::new();
+    let base = CellGrid::new(points, params.radius);
+    let mut spread: Vec<f64> = (0..n)
+        .step_by(8)
+        .filter_map(|i| {
+            base.within(&points[i], &mut near);
+            (near.len() >= 5).then(|| {
+                let mut m = Moments::with_origin(points[i]);
+                for &j in &near {
+                    m.add(&points[j], 1.0);
                 }
-            }
-            if near.len() >= 5 {
-                let e = sym3_eigen(&m.covariance());
-                spread.push(e.values[0].max(0.0).sqrt());
-                let v: Vector3<f64> = e.vectors.column(0).into();
-                normals[i] = if v.dot(&(viewpoint - points[i])) < 0.0 {
-                    -v
-                } else {
-                    v
-                };
-            }
-        }
-        spread.sort_by(f64::total_cmp);
-        let s = spread.get(spread.len() / 2).copied().unwrap_or(0.0);
-        (adj, normals, s)
-    };
+                sym3_eigen(&m.covariance()).values[0].max(0.0).sqrt()
+            })
+        })
+        .collect();
+    spread.sort_by(f64::total_cmp);
+    let s = spread.get(spread.len() / 2).copied().unwrap_or(0.0);
     // A plane fitted over radius r to points with spread s tilts by about 2s/r: keep that under
     // half the crease angle, so that noise alone (which grows with range) makes no crease.
-    let (mut adj, mut normals, s) = local(params.radius);
-    let needed = 4.0 * s / params.crease_deg.to_radians();
-    if needed > params.radius {
-        (adj, normals, _) = local(needed.min(4.0 * params.radius));
+    let radius =
+        (4.0 * s / params.crease_deg.to_radians()).clamp(params.radius, 4.0 * params.radius);
+    // Neighbours (each pair's distance computed once) and local normals at that radius.
+    let (flat, start) = CellGrid::new(points, radius).neighbour_lists();
+    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    let mut normals = vec![Vector3::zeros(); n];
+    for i in 0..n {
+        let near = &flat[start[i]..start[i + 1]];
+        let mut m = Moments::with_origin(points[i]);
+        for &j in near {
+            m.add(&points[j as usize], 1.0);
+            if j as usize != i {
+                adj[i].push(j);
+            }
+        }
+        if near.len() >= 5 {
+            let v: Vector3<f64> = sym3_eigen(&m.covariance()).vectors.column(0).into();
+            normals[i] = if v.dot(&(viewpoint - points[i])) < 0.0 {
+                -v
+            } else {
+                v
+            };
+        }
     }
     let mut seam = vec![false; n];
     for i in 0..n {
@@ -200,8 +206,63 @@ pub fn split_concave(
             *c = n as u32;
         }
     }
-    // Components under the minimum merge into the neighbour they share most edges with.
+    // Components under the minimum merge into the neighbour they share most edges with: first
+    // by size alone, in sweeps (noise leaves many small components), then by the shape tests.
     let min = ((params.min_fraction * n as f64).ceil() as usize).max(1);
+    loop {
+        let mut members = std::collections::BTreeMap::<u32, Vec<u32>>::new();
+        for (i, &c) in comp.iter().enumerate() {
+            members.entry(c).or_default().push(i as u32);
+        }
+        if members.len() <= 1 {
+            return vec![all];
+        }
+        let mut small: Vec<(usize, u32)> = members
+            .iter()
+            .filter(|(_, m)| m.len() < min)
+            .map(|(&c, m)| (m.len(), c))
+            .collect();
+        if small.is_empty() {
+            break;
+        }
+        small.sort_unstable();
+        let mut merged_into = std::collections::BTreeMap::<u32, u32>::new();
+        for &(_, c) in &small {
+            let mut links = std::collections::BTreeMap::<u32, usize>::new();
+            for &i in &members[&c] {
+                for &j in &adj[i as usize] {
+                    let mut d = comp[j as usize];
+                    while let Some(&t) = merged_into.get(&d) {
+                        d = t;
+                    }
+                    if d != c {
+                        *links.entry(d).or_default() += 1;
+                    }
+                }
+            }
+            let into = match links
+                .iter()
+                .max_by_key(|(&d, &k)| (k, std::cmp::Reverse(d)))
+            {
+                Some((&d, _)) => d,
+                // Not linked to the rest by any edge: the largest component takes it.
+                None => members
+                    .iter()
+                    .filter(|(&d, _)| d != c)
+                    .max_by_key(|(&d, m)| (m.len(), std::cmp::Reverse(d)))
+                    .map_or(c, |(&d, _)| d),
+            };
+            if into != c {
+                merged_into.insert(c, into);
+            }
+        }
+        for x in comp.iter_mut() {
+            while let Some(&t) = merged_into.get(x) {
+                *x = t;
+            }
+        }
+    }
+    // Then the thin parts and the hollows, one at a time (a few components are left).
     loop {
         let mut size = std::collections::BTreeMap::<u32, usize>::new();
         let mut span = std::collections::BTreeMap::<u32, (f64, f64)>::new();
