@@ -252,6 +252,12 @@ pub fn split_concave(
                     .max_by_key(|(&d, m)| (m.len(), std::cmp::Reverse(d)))
                     .map_or(c, |(&d, _)| d),
             };
+            // Follow earlier merges of this sweep, so that no two components merge into each
+            // other (a cycle; found by the property test on scattered points).
+            let mut into = into;
+            while let Some(&t) = merged_into.get(&into) {
+                into = t;
+            }
             if into != c {
                 merged_into.insert(c, into);
             }
@@ -482,5 +488,34 @@ mod tests {
             a.min(b) <= 25 && a.max(b) >= front - 25,
             "{a} {b} of {front}"
         );
+    }
+
+    proptest::proptest! {
+        #![proptest_config(proptest::prelude::ProptestConfig::with_cases(64))]
+        /// Whatever the points (random blobs, any viewpoint), the parts partition them: every
+        /// index exactly once, each part ascending, the largest first.
+        #[test]
+        fn the_parts_partition_the_points(
+            pts in proptest::collection::vec((-0.1f64..0.1, -0.1f64..0.1, 0.0f64..0.2), 0..400),
+            eye in (-1.0f64..1.0, -1.0f64..1.0, 0.3f64..1.5),
+        ) {
+            let p: Vec<Point3<f64>> = pts.iter().map(|&(x, y, z)| Point3::new(x, y, z)).collect();
+            let parts = split_concave(
+                &p,
+                &Point3::new(eye.0, eye.1, eye.2),
+                &Vector3::z(),
+                &ConcaveSplit::default(),
+            );
+            let mut seen = vec![false; p.len()];
+            for part in &parts {
+                proptest::prop_assert!(part.windows(2).all(|w| w[0] < w[1]));
+                for &i in part {
+                    proptest::prop_assert!(!seen[i as usize]);
+                    seen[i as usize] = true;
+                }
+            }
+            proptest::prop_assert!(seen.iter().all(|&s| s));
+            proptest::prop_assert!(parts.windows(2).all(|w| w[0].len() >= w[1].len()));
+        }
     }
 }
