@@ -753,11 +753,8 @@ pub fn resolve_start(robot: &Robot, start: Option<&Start>, what: &str) -> Result
         }
     };
     // Continuous joints keep the given values (no wrapping): the plan starts exactly there.
-    if !robot.arm.within_limits(&q, 1e-9) {
-        let arm = &robot.arm;
-        let i = (0..q.len())
-            .find(|&i| !arm.within_limits_at(i, q[i], 1e-9))
-            .unwrap_or(0);
+    let arm = &robot.arm;
+    if let Some(i) = (0..q.len()).find(|&i| !arm.within_limits_at(i, q[i], 1e-9)) {
         bail!(
             "{what}: joint {} ({}) = {} rad is outside its limits [{}, {}] rad",
             i + 1,
