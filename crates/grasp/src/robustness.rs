@@ -213,9 +213,34 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
         return None;
     }
     let step = 0.01;
-    let mut hi = (1..=(CLOSED / step).ceil() as usize)
-        .map(|k| k as f64 * step)
-        .find(|&q| hits(q))?;
+    // The first grid angle at which the face overlaps. Closing turns every face point about the
+    // knuckle, so no point moves farther than `reach · Δq`: from an angle at which the face is
+    // `d` clear of the section, no grid angle within `d / reach` can overlap, and the scan skips
+    // them (the same angle as testing every grid step, at a fraction of the tests).
+    let reach = g
+        .inner_face
+        .iter()
+        .map(|[px, pz]| (px - g.knuckle[0]).hypot(pz - g.knuckle[1]))
+        .fold(0.0, f64::max)
+        .max(1e-9);
+    let last = (CLOSED / step).ceil() as usize;
+    let mut k = 1;
+    let mut hi = loop {
+        if k > last {
+            return None;
+        }
+        let q = k as f64 * step;
+        let face = face_at(g, side, q);
+        if overlaps(poly, &face) {
+            break q;
+        }
+        let clear = (separation(poly, &face) / (reach * step)).floor();
+        k += if clear.is_finite() && clear >= 1.0 {
+            clear as usize
+        } else {
+            1
+        };
+    };
     let mut lo = hi - step;
     for _ in 0..30 {
         let mid = (lo + hi) / 2.0;
@@ -287,6 +312,24 @@ fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
     (((p[0] - f[0]).powi(2) + (p[1] - f[1]).powi(2)).sqrt(), f)
 }
 
+/// The distance between the polyline `face` and the closed polygon `poly` when they do not
+/// overlap: the least distance of a vertex of either to a segment of the other.
+fn separation(poly: &[[f64; 2]], face: &[[f64; 2]]) -> f64 {
+    let mut best = f64::INFINITY;
+    for w in face.windows(2) {
+        for p in poly {
+            best = best.min(point_segment(*p, w[0], w[1]).0);
+        }
+    }
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        for p in face {
+            best = best.min(point_segment(*p, a, b).0);
+        }
+    }
+    best
+}
+
 /// Whether the polyline `face` meets the convex polygon `poly` (a vertex inside, or two edges
 /// crossing).
 fn overlaps(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
@@ -313,8 +356,18 @@ fn overlaps(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
         (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
     };
     for w in face.windows(2) {
+        // Two segments cross only where their bounding boxes overlap.
+        let (x0, x1) = (w[0][0].min(w[1][0]), w[0][0].max(w[1][0]));
+        let (z0, z1) = (w[0][1].min(w[1][1]), w[0][1].max(w[1][1]));
         for i in 0..poly.len() {
             let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            if a[0].max(b[0]) < x0
+                || a[0].min(b[0]) > x1
+                || a[1].max(b[1]) < z0
+                || a[1].min(b[1]) > z1
+            {
+                continue;
+            }
             let (d1, d2) = (cross(a, b, w[0]), cross(a, b, w[1]));
             let (d3, d4) = (cross(w[0], w[1], a), cross(w[0], w[1], b));
             if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
@@ -508,6 +561,43 @@ mod tests {
             },
             scores: [None; 3],
             cylinder_fit: None,
+        }
+    }
+
+    proptest::proptest! {
+        /// The scan that skips the angles a face's clearance rules out finds the same touch as
+        /// testing every 0.01 rad step: the MICO's fingers on a section (a 2°-ray polygon of an
+        /// ellipse, as `section` traces one) of any size and place in front of the palm.
+        #[test]
+        fn the_skipping_scan_finds_the_touch_every_step_finds(
+            cx in -0.06f64..0.06,
+            cz in -0.02f64..0.12,
+            a in 0.003f64..0.08,
+            b in 0.003f64..0.08,
+            turn in 0.0f64..std::f64::consts::PI,
+        ) {
+            let g = Gripper::MICO;
+            let (s, c) = turn.sin_cos();
+            let poly: Vec<[f64; 2]> = (0..SECTION_RAYS)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / SECTION_RAYS as f64;
+                    let (u, v) = (a * t.cos(), b * t.sin());
+                    [cx + c * u - s * v, cz + s * u + c * v]
+                })
+                .collect();
+            for side in [1.0, -1.0] {
+                let every = if overlaps(&poly, &face_at(&g, side, 0.0)) {
+                    None
+                } else {
+                    (1..=135).map(|k| k as f64 * 0.01).find(|&q| overlaps(&poly, &face_at(&g, side, q)))
+                };
+                let touch = finger_touch(&poly, &g, side).map(|t| t.angle);
+                match (every, touch) {
+                    (None, None) => {}
+                    (Some(q), Some(t)) => proptest::prop_assert!(t > q - 0.01 && t <= q, "{t} not in ({}, {q}]", q - 0.01),
+                    (e, t) => proptest::prop_assert!(false, "every step {e:?}, skipping {t:?}"),
+                }
+            }
         }
     }
 
