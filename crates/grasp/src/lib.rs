@@ -343,6 +343,22 @@ const PINCH_WALL: f64 = 0.01;
 /// wall, not on it.
 pub const PINCH_DEPTH: f64 = 0.015;
 
+/// How far the fingers' upper edge stays below the top of a side-grasped object, m.
+pub const SIDE_TOP_MARGIN: f64 = 0.01;
+
+/// How far above the centroid a side grasp of an object of half-height `half` closes
+/// ([`DepthRule::Widest`]; the paper's rule closes at the centroid): as high as the fingers stay
+/// [`SIDE_TOP_MARGIN`] under the top. Two fingers let an object turn about the line between
+/// their contacts, and the splayed faces touch a wide object behind its axis, so the contact line
+/// runs beside the centre of mass rather than through it: hung below that line, the object
+/// settles at a small tilt; level with it, gravity turns it out of the hand.
+fn side_lift(g: &Gripper, half: f64) -> f64 {
+    match g.depth_rule {
+        DepthRule::Paper => 0.0,
+        DepthRule::Widest => (half - g.finger_width / 2.0 - SIDE_TOP_MARGIN).max(0.0),
+    }
+}
+
 /// The grasps of one analysed object (Tables II–IV).
 pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
     let z = Vector3::z();
@@ -432,7 +448,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                         out.extend(make(
                             GraspKind::Side,
                             "side-opposite-handle",
-                            c + cpr * r,
+                            c + cpr * r + z * side_lift(g, h / 2.0),
                             -cpr,
                             perp,
                             depth(g, r, r + g.depth_margin, f64::INFINITY, 2.0 * r),
@@ -443,7 +459,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     None => out.extend(make(
                         GraspKind::Side,
                         "side",
-                        c + y * r,
+                        c + y * r + z * side_lift(g, h / 2.0),
                         -y,
                         x,
                         depth(g, r, r + g.depth_margin, f64::INFINITY, 2.0 * r),
@@ -501,7 +517,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     out.extend(make(
                         GraspKind::Side,
                         "side",
-                        pl.centroid,
+                        pl.centroid + z * side_lift(g, extents.z / 2.0),
                         a,
                         *v0,
                         depth(

@@ -4,7 +4,7 @@
 
 use nalgebra::{Point3, Vector3};
 use primgrasp_grasp::robustness::PAD_LENGTH;
-use primgrasp_grasp::{grasps, DepthRule, Grasp, Gripper, TABLE_CLEARANCE};
+use primgrasp_grasp::{grasps, DepthRule, Grasp, Gripper, SIDE_TOP_MARGIN, TABLE_CLEARANCE};
 use primgrasp_shape::classify::{Primitive, Shape};
 use primgrasp_shape::fit::{Cylinder, Sphere};
 use primgrasp_shape::variation::PrimitiveKind;
@@ -100,7 +100,8 @@ fn an_upright_cans_side_grasp_closes_on_its_axis_line() {
         let s = cylinder(true, r, 0.12);
         let x = labelled(&s, &g, "side");
         let a = approach(&x);
-        let c = Point3::new(0.45, 0.1, 0.06);
+        // The axis point at the grasp's height (side grasps close above the centroid, below).
+        let c = Point3::new(0.45, 0.1, x.g_p_prime.z);
         // The axis lies on the pads: between the fingertips and PAD_LENGTH behind them.
         let along = (c - x.g_p_prime).dot(&a);
         assert!(
@@ -242,4 +243,40 @@ fn the_tool_stands_back_only_as_far_as_the_splayed_fingertips_reach() {
             (x.g_p_prime - Point3::from(x.base_from_tool.translation.vector)).dot(&approach(&x));
         assert!((back - g.tip_depth(2.0 * r)).abs() < 1e-9, "r {r}: {back}");
     }
+}
+
+/// Side grasps close above the centre of mass, as high as the fingers stay `SIDE_TOP_MARGIN`
+/// under the top: the contact line must run above the centre of mass for the object to hang
+/// from it. The paper's rule closes at the centroid; a short object too.
+#[test]
+fn side_grasps_close_above_the_centre_of_mass_with_the_fingers_on_the_wall() {
+    let g = Gripper::MICO;
+    let paper = Gripper {
+        depth_rule: DepthRule::Paper,
+        ..Gripper::MICO
+    };
+    for (r, h) in [(0.033, 0.10), (0.045, 0.16), (0.03, 0.20)] {
+        let s = cylinder(true, r, h);
+        let x = labelled(&s, &g, "side");
+        // The closing line's height; the finger's upper edge is half its width above it.
+        let z = x.g_p_prime.z;
+        assert!(z > h / 2.0 + 0.01, "r {r}, h {h}: closes at {z}");
+        assert!(
+            (h - (z + g.finger_width / 2.0) - SIDE_TOP_MARGIN).abs() < 1e-9,
+            "r {r}, h {h}: the finger's top edge {} under the top",
+            h - (z + g.finger_width / 2.0)
+        );
+        // Horizontal approach and closing: only the height moved.
+        assert!(approach(&x).z.abs() < 1e-9 && closing(&x).z.abs() < 1e-9);
+        let p = labelled(&s, &paper, "side");
+        assert!(
+            (p.g_p_prime.z - h / 2.0).abs() < 1e-9,
+            "paper: {}",
+            p.g_p_prime.z
+        );
+    }
+    // 4 cm tall: the finger (23 mm) and the margin leave no room above the centroid.
+    let s = cylinder(true, 0.03, 0.04);
+    let x = labelled(&s, &g, "side");
+    assert!((x.g_p_prime.z - 0.02).abs() < 1e-9, "{}", x.g_p_prime.z);
 }

@@ -27,6 +27,18 @@ fn side_grasp(
     r: f64,
     shift: Vector3<f64>,
 ) -> (Isometry3<f64>, ScriptedPick) {
+    side_grasp_at(robot, c, r, 0.01, 0.04, shift)
+}
+
+/// [`side_grasp`] with the fingertips `r + past` beyond `c` and the tool `back` behind them.
+fn side_grasp_at(
+    robot: &Robot,
+    c: Point3<f64>,
+    r: f64,
+    past: f64,
+    back: f64,
+    shift: Vector3<f64>,
+) -> (Isometry3<f64>, ScriptedPick) {
     let start = robot.named("Home").unwrap();
     for tilt in [0.0f64, 5.0, 10.0, 15.0] {
         for az in [0.0f64, 10.0, -10.0, 20.0, -20.0, 30.0, -30.0] {
@@ -38,9 +50,9 @@ fn side_grasp(
             let x = Vector3::z().cross(&hz).normalize();
             let rot =
                 Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, app.cross(&x), app]));
-            let tip = c + app * (r + 0.01);
+            let tip = c + app * (r + past);
             let tool = Isometry3::from_parts(
-                Translation3::from(tip.coords - app * 0.04 + shift),
+                Translation3::from(tip.coords - app * back + shift),
                 UnitQuaternion::from_rotation_matrix(&rot),
             );
             if let Ok(p) = scripted_pick(robot, &start, &tool, 1.2, 0.1, 0.1, 0) {
@@ -246,4 +258,35 @@ fn the_same_inputs_give_bit_identical_results() {
     let b = run(&robot, &hulls, &s, &p, &SimParams::default());
     assert_eq!(a, b);
     assert!(!a.frames.is_empty());
+}
+
+/// The root cause of the wide cans' slips (the grasp issue's table): two fingers let an object
+/// turn about the line between their contacts, and the MICO's splayed faces touch a 9 cm can
+/// about 2 cm behind its axis, so gravity turns a can gripped level with its centre of mass out
+/// of the hand, while one gripped well above it hangs from the contact line. A 9 cm, 16 cm,
+/// 0.4 kg can (the Coffeemate), the same side grasp at two heights.
+#[test]
+fn a_wide_can_gripped_level_with_its_centre_of_mass_turns_out_above_it_hangs() {
+    let (robot, hulls) = robot();
+    let s = scene(
+        "[[objects]]\nkind = \"cylinder\"\nposition = [0.45, 0.0]\nradius = 0.045\nheight = 0.16\nmass = 0.4\n",
+    );
+    // Where the grasp rule puts the tool for a 9 cm width: the splayed fingertips as far past
+    // the axis as the palm's clearance lets them.
+    let g = primgrasp_grasp::Gripper::MICO;
+    let past = g.depth_margin.min(g.reach_at(0.09) - 0.045);
+    let back = g.tip_depth(0.09);
+    let at = |z: f64| {
+        let c = Point3::new(0.45, 0.0, z);
+        let (_, p) = side_grasp_at(&robot, c, 0.0, past, back, Vector3::zeros());
+        run(&robot, &hulls, &s, &p, &SimParams::default())
+    };
+    let level = at(0.08);
+    // Turned out and fallen: it ends below its start height.
+    assert_eq!(level.outcome, Outcome::Slipped, "{}", level.detail);
+    assert!(level.lift_height_m < 0.0, "{}", level.lift_height_m);
+    // The grasp rule's height: the fingers' upper edge 1 cm under the top.
+    let above = at(0.16 - 0.0115 - 0.01);
+    assert_eq!(above.outcome, Outcome::Held, "{}", above.detail);
+    assert!(above.slip_m < 0.01, "{}", above.slip_m);
 }
