@@ -231,6 +231,16 @@ fn a_bowl_is_fitted_standing_and_pinched_just_below_its_rim() {
             "seed {seed}: fingertips {:.1} mm below the rim",
             below * 1e3
         );
+        // g_p is the rim's top, within the noise: the middle of the wall's visible extent plus
+        // half of it, 4.5-5.1 mm high here (the highest of the rim's noisy points). From the
+        // paper's c_c, the inliers' mean, which a bowl's wall crowds up toward the rim,
+        // c_c + c_h/2 came out 10 mm high (seed 1).
+        assert!(
+            (pinch.g_p.z - height).abs() < 0.006,
+            "seed {seed}: the rim's top at {:.1} mm, not {:.1} mm",
+            pinch.g_p.z * 1e3,
+            height * 1e3
+        );
     }
 }
 

@@ -403,11 +403,18 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
         Primitive::Cylinder {
             cylinder,
             centroid,
+            middle,
             height,
             upright,
             protrusion,
         } => {
-            let (c, r, h) = (centroid, cylinder.radius, *height);
+            // The paper's rule measures from c_c; beyond it, from the middle of the visible
+            // extent, so that c + c_h/2 is the top wherever the inliers crowd.
+            let c = match g.depth_rule {
+                DepthRule::Paper => centroid,
+                DepthRule::Widest => middle,
+            };
+            let (r, h) = (cylinder.radius, *height);
             let y = toward_robot(c);
             let x = y.cross(&z);
             if r > g.opening / 2.0 {

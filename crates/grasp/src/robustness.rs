@@ -439,15 +439,16 @@ fn crossing_t(p: &Primitive, c: &Point3<f64>, x: &Vector3<f64>) -> Option<Hit> {
         }
         Primitive::Cylinder {
             cylinder,
-            centroid,
+            middle,
             height,
             ..
         } => {
             let a = cylinder.axis.normalize();
             let r = cylinder.radius;
             let v = std::f64::consts::PI * r * r * height;
-            // In the axis frame: radial components of the start and direction.
-            let d = c - centroid;
+            // In the axis frame: radial components of the start and direction (the visible
+            // length spans `height / 2` either side of its middle).
+            let d = c - middle;
             let (d_ax, x_ax) = (d.dot(&a), x.dot(&a));
             let (d_r, x_r) = (d - a * d_ax, x - a * x_ax);
             let half = height / 2.0;
@@ -555,6 +556,7 @@ mod tests {
                     radius: r,
                 },
                 centroid: c,
+                middle: c,
                 height: h,
                 upright,
                 protrusion: None,

@@ -36,6 +36,7 @@ fn cylinder(upright: bool, r: f64, h: f64) -> Shape {
                 radius: r,
             },
             centroid: c,
+            middle: c,
             height: h,
             upright,
             protrusion: None,

@@ -119,6 +119,7 @@ fn grasp_set(n_objects: usize, seed: u64) -> Vec<(primgrasp_grasp::Grasp, Shape)
                             radius: r,
                         },
                         centroid: c,
+                        middle: c,
                         height: h,
                         upright: true,
                         protrusion: None,

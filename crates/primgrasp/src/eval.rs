@@ -381,6 +381,7 @@ pub fn analytic_shape(
                     radius: t.radius?,
                 },
                 centroid: centre,
+                middle: centre,
                 height: t.height?,
                 upright: !t.lying,
                 protrusion,

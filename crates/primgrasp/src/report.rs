@@ -215,12 +215,13 @@ pub fn fit_json(s: &primgrasp_shape::classify::Shape) -> serde_json::Value {
         Primitive::Cylinder {
             cylinder,
             centroid,
+            middle,
             height,
             upright,
             protrusion,
         } => json!({
             "point": p3(&cylinder.point), "axis": v3(&cylinder.axis), "radius": cylinder.radius,
-            "centroid": p3(centroid), "height": height, "upright": upright,
+            "centroid": p3(centroid), "middle": p3(middle), "height": height, "upright": upright,
             "protrusion": protrusion.map(|p| json!({"centroid": p3(&p.centroid), "direction_away": v3(&p.away), "points": p.points})),
             "scores": scores}),
         Primitive::Box {

@@ -121,8 +121,12 @@ pub enum Primitive {
     Cylinder {
         /// The fit (axis pointing up for an upright cylinder).
         cylinder: Cylinder,
-        /// c_c: the mean of the inliers projected onto the axis.
+        /// c_c: the mean of the inliers projected onto the axis (the paper's centroid).
         centroid: Point3<f64>,
+        /// The middle of the inliers' extent along the axis: the visible length's ends lie
+        /// `height / 2` either side of it. Not c_c where the inliers crowd one end (a bowl's
+        /// wall near its rim), whose c_c + c_h/2 overshoots the top.
+        middle: Point3<f64>,
         /// c_h: the extent of the inliers' projections along the axis, m.
         height: f64,
         /// Axis within `upright_deg` of base z.
@@ -338,10 +342,12 @@ pub fn analyse_with_normals(
             // An upright cylinder's visible extent runs from its top down to the table (z = 0
             // of the base frame is not assumed: the lowest point stands for the table).
             let (centroid, height) = (c.point + c.axis * mean, (hi - lo).max(0.0));
+            let middle = c.point + c.axis * ((lo + hi) / 2.0);
             let protrusion = protrusion(points, &c, params);
             Primitive::Cylinder {
                 cylinder: c,
                 centroid,
+                middle,
                 height,
                 upright,
                 protrusion,

@@ -107,14 +107,12 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
         ),
         (
             Primitive::Cylinder {
-                cylinder,
-                centroid,
-                height,
-                ..
+                cylinder, centroid, ..
             },
             GraspKind::Pinch,
         ) => {
-            let top = centroid + cylinder.axis * (height / 2.0);
+            // On the axis at the grasp's height (the rim's top).
+            let top = centroid + cylinder.axis * (grasp.g_p - centroid).dot(&cylinder.axis);
             (
                 at_tool(top),
                 [
@@ -146,17 +144,18 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
         (
             Primitive::Cylinder {
                 cylinder,
-                centroid,
+                middle,
                 height,
                 protrusion,
                 ..
             },
             _,
         ) => {
-            // Side grasps and top-lateral grasps: about and along the axis.
+            // Side grasps and top-lateral grasps: about and along the axis, the room measured
+            // from the middle of the visible length.
             let a = cylinder.axis;
-            let along = (grasp.g_p_prime - centroid).dot(&a);
-            let origin = centroid + a * along;
+            let along = (grasp.g_p_prime - middle).dot(&a);
+            let origin = middle + a * along;
             let half = height / 2.0;
             // Keep the fingers on the visible length: room on each side of the grasp height.
             let up = (half - along - p.finger_width / 2.0).clamp(0.0, p.slide);

@@ -33,6 +33,7 @@ fn cylinder(c: Point3<f64>, axis: Vector3<f64>, r: f64, h: f64, handle: bool) ->
                 radius: r,
             },
             centroid: c,
+            middle: c,
             height: h,
             upright,
             protrusion: handle.then(|| Protrusion {

@@ -209,13 +209,13 @@ impl Drawing {
             }
             Primitive::Cylinder {
                 cylinder,
-                centroid,
+                middle,
                 height,
                 ..
             } => {
                 let a = cylinder.axis.normalize();
-                let lo = centroid - a * (height / 2.0);
-                let hi = centroid + a * (height / 2.0);
+                let lo = middle - a * (height / 2.0);
+                let hi = middle + a * (height / 2.0);
                 self.circle(&lo, &a, cylinder.radius, c);
                 self.circle(&hi, &a, cylinder.radius, c);
                 let (u, v) = perpendiculars(&a);
