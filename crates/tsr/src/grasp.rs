@@ -185,20 +185,34 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
                 ],
             )
         }
-        (Primitive::Box { extents, .. }, kind) => {
+        (
+            Primitive::Box {
+                extents, centroid, ..
+            },
+            kind,
+        ) => {
             // Slide across the closing axis (tool y): along v1 on the top face, vertically on a
-            // side face.
-            let across = if kind == GraspKind::Top {
-                extents.y
+            // side face, where the fingers stay on the face from the grasp's height (side grasps
+            // close above the middle: less room up than down).
+            let (lo, hi) = if kind == GraspKind::Top {
+                let s = room(extents.y, p);
+                (-s, s)
             } else {
-                extents.z
+                let along = grasp.g_p_prime.z - centroid.z;
+                let half = extents.z / 2.0;
+                let up = (half - along - p.finger_width / 2.0).clamp(0.0, p.slide);
+                let down = (half + along - p.finger_width / 2.0).clamp(0.0, p.slide);
+                if (tool.rotation * Vector3::y()).z >= 0.0 {
+                    (-down, up)
+                } else {
+                    (-up, down)
+                }
             };
-            let s = room(across, p);
             (
                 at_tool(grasp.g_p_prime),
                 [
                     [-p.lateral, p.lateral],
-                    [-s, s],
+                    [lo, hi],
                     [-p.depth, p.depth],
                     [-p.tilt, p.tilt],
                     [-p.tilt, p.tilt],

@@ -291,6 +291,20 @@ fn box_grasps_stay_on_their_face() {
                 approach(&t).angle(&approach(&g.base_from_tool))
                     <= p.tilt * 2f64.sqrt() + p.box_yaw * 0.0 + 1e-6
             );
+            // A side grasp closes above the middle (the fingers 1 cm under the 16 cm top) and
+            // slides only as far as the fingers stay on the face: up to the top, down by at
+            // most `slide`.
+            if g.kind == GraspKind::Side {
+                let q = t * (g.base_from_tool.inverse() * g.g_p_prime);
+                assert!(
+                    q.z + G.finger_width / 2.0 <= 0.16 + 1e-9,
+                    "the fingers' top edge at {:.4} m",
+                    q.z + G.finger_width / 2.0
+                );
+                assert!(q.z >= g.g_p_prime.z - p.slide - 1e-9, "{}", q.z);
+            }
         }
     }
+    let side = gs.iter().find(|g| g.kind == GraspKind::Side).unwrap();
+    assert!((side.g_p_prime.z - (0.16 - G.finger_width / 2.0 - 0.01)).abs() < 1e-9);
 }
