@@ -286,7 +286,7 @@ fn a_wide_can_gripped_level_with_its_centre_of_mass_turns_out_above_it_hangs() {
     assert_eq!(level.outcome, Outcome::Slipped, "{}", level.detail);
     assert!(level.lift_height_m < 0.0, "{}", level.lift_height_m);
     // The grasp rule's height: the fingers' upper edge 1 cm under the top.
-    let above = at(0.16 - 0.0115 - 0.01);
+    let above = at(0.16 - g.finger_width / 2.0 - primgrasp_grasp::SIDE_TOP_MARGIN);
     assert_eq!(above.outcome, Outcome::Held, "{}", above.detail);
     assert!(above.slip_m < 0.01, "{}", above.slip_m);
 }

@@ -86,6 +86,13 @@ fn room(extent: f64, p: &TsrParams) -> f64 {
     ((extent - p.finger_width) / 2.0).clamp(0.0, p.slide)
 }
 
+/// How far fingers at `along` from the middle of an extent of half-length `half` can slide
+/// (down, up) and stay on it, each at most `slide`.
+fn slide_room(half: f64, along: f64, p: &TsrParams) -> (f64, f64) {
+    let room = |r: f64| (r - p.finger_width / 2.0).clamp(0.0, p.slide);
+    (room(half + along), room(half - along))
+}
+
 /// The TSR of `grasp`, one of the grasps of `shape`.
 pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, TsrError> {
     use std::f64::consts::PI;
@@ -156,10 +163,8 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
             let a = cylinder.axis;
             let along = (grasp.g_p_prime - middle).dot(&a);
             let origin = middle + a * along;
-            let half = height / 2.0;
             // Keep the fingers on the visible length: room on each side of the grasp height.
-            let up = (half - along - p.finger_width / 2.0).clamp(0.0, p.slide);
-            let down = (half + along - p.finger_width / 2.0).clamp(0.0, p.slide);
+            let (down, up) = slide_room(height / 2.0, along, p);
             let around = if protrusion.is_some() && grasp.kind == GraspKind::Side {
                 p.around_handle
             } else {
@@ -198,10 +203,7 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
                 let s = room(extents.y, p);
                 (-s, s)
             } else {
-                let along = grasp.g_p_prime.z - centroid.z;
-                let half = extents.z / 2.0;
-                let up = (half - along - p.finger_width / 2.0).clamp(0.0, p.slide);
-                let down = (half + along - p.finger_width / 2.0).clamp(0.0, p.slide);
+                let (down, up) = slide_room(extents.z / 2.0, grasp.g_p_prime.z - centroid.z, p);
                 if (tool.rotation * Vector3::y()).z >= 0.0 {
                     (-down, up)
                 } else {
