@@ -473,3 +473,104 @@ mod tests {
         assert_eq!(v[0], PathBuf::from("d/learn2.pcd"));
     }
 }
+
+/// The score the parameter sweeps maximise, fixed before any sweep: (found objects + matched
+/// clusters) / (objects + clusters), pooled over `scenes` (recall and precision weighed
+/// together).
+pub fn sweep_score(scenes: &[&SceneScore]) -> f64 {
+    let (mut good, mut all) = (0usize, 0usize);
+    for s in scenes {
+        good += s.objects.iter().filter(|o| o.found).count() + s.matched_clusters;
+        all += s.objects.len() + s.clusters;
+    }
+    good as f64 / all.max(1) as f64
+}
+
+/// A leave-one-scene-out cross-validation of `segment`'s parameters ([`cross_validate`]).
+#[derive(Debug, Clone)]
+pub struct CrossValidation {
+    /// Every setting's scores, scene by scene (`results[g][scene]`).
+    pub results: Vec<Vec<SceneScore>>,
+    /// Each scene segmented with the setting chosen on the other scenes.
+    pub held_out: Vec<SceneScore>,
+    /// How many folds chose each setting.
+    pub chosen: Vec<usize>,
+    /// The setting with the best score on all scenes.
+    pub fitted: usize,
+}
+
+/// For each scene of `files`, the setting of `grid` with the best [`sweep_score`] on the other
+/// scenes segments it; ties go to the earlier setting. Every setting runs on every scene once
+/// (a scene's result does not depend on the others).
+pub fn cross_validate(files: &[PathBuf], grid: &[SegmentParams]) -> Result<CrossValidation> {
+    let results: Vec<Vec<SceneScore>> = grid
+        .iter()
+        .map(|p| run(files, None, p))
+        .collect::<Result<_>>()?;
+    let best = |keep: &dyn Fn(usize) -> bool| {
+        (0..results.len())
+            .map(|g| {
+                let s: Vec<&SceneScore> = (0..files.len())
+                    .filter(|&i| keep(i))
+                    .map(|i| &results[g][i])
+                    .collect();
+                (g, sweep_score(&s))
+            })
+            .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a })
+            .0
+    };
+    let mut chosen = vec![0usize; grid.len()];
+    let held_out: Vec<SceneScore> = (0..files.len())
+        .map(|k| {
+            let b = best(&|i| i != k);
+            chosen[b] += 1;
+            results[b][k].clone()
+        })
+        .collect();
+    let fitted = best(&|_| true);
+    Ok(CrossValidation {
+        results,
+        held_out,
+        chosen,
+        fitted,
+    })
+}
+
+/// The report of a [`cross_validate`] run: the fitted and the held-out tables, which setting
+/// (named by `names`) each fold chose, and the tables of `baselines` (name, scores).
+pub fn cross_validation_report(
+    cv: &CrossValidation,
+    names: &[String],
+    baselines: &[(&str, &[SceneScore])],
+) -> String {
+    use std::fmt::Write;
+    let all = |s: &[SceneScore]| sweep_score(&s.iter().collect::<Vec<_>>());
+    let mut out = String::new();
+    let n = cv.held_out.len();
+    let _ = writeln!(out, "settings: {}", names.len());
+    for (name, r) in names.iter().zip(&cv.results) {
+        let _ = writeln!(out, "  {name}: score {:.4}", all(r));
+    }
+    let f = &cv.results[cv.fitted];
+    let _ = writeln!(
+        out,
+        "fitted on all {n} scenes: {}, score {:.4}:\n{}",
+        names[cv.fitted],
+        all(f),
+        table(f)
+    );
+    let _ = writeln!(
+        out,
+        "leave-one-scene-out (each scene segmented with the setting chosen on the other {}), score {:.4}:\n{}",
+        n.saturating_sub(1),
+        all(&cv.held_out),
+        table(&cv.held_out)
+    );
+    for (g, c) in cv.chosen.iter().enumerate().filter(|(_, c)| **c > 0) {
+        let _ = writeln!(out, "  chosen for {c} of {n} folds: {}", names[g]);
+    }
+    for (name, r) in baselines {
+        let _ = writeln!(out, "{name}, score {:.4}:\n{}", all(r), table(r));
+    }
+    out
+}
