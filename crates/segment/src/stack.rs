@@ -36,6 +36,10 @@ pub struct StackSplit {
     pub min_fraction: f64,
     /// A support patch holds at least this fraction of the cluster's points (default 0.02).
     pub min_patch_fraction: f64,
+    /// A support patch is level: the median angle of its points' normals from the table
+    /// normal is at most this, degrees. A sloped top (a box leaning on another, a wedge) has
+    /// up-facing points at every height and no level patch, and is not sliced into layers.
+    pub level_deg: f64,
 }
 
 impl Default for StackSplit {
@@ -46,6 +50,7 @@ impl Default for StackSplit {
             min_rise: 0.02,
             min_fraction: 0.1,
             min_patch_fraction: 0.02,
+            level_deg: 20.0,
         }
     }
 }
@@ -124,6 +129,24 @@ fn split_once(
             continue;
         }
         let h = sum / count as f64;
+        // The patch is level (a sloped top crosses every height bin).
+        let mut tilts: Vec<f64> = (0..n)
+            .filter(|&k| up[k] && (height[k] - h).abs() <= params.band)
+            .map(|k| {
+                normals[part[k] as usize]
+                    .dot(&table.normal)
+                    .abs()
+                    .min(1.0)
+                    .acos()
+            })
+            .collect();
+        if tilts.is_empty() {
+            continue;
+        }
+        tilts.sort_by(f64::total_cmp);
+        if tilts[tilts.len() / 2] > params.level_deg.to_radians() {
+            continue;
+        }
         // The lower object stands at least `min_rise` tall, and something rises above it.
         if h < params.min_rise
             || height.iter().filter(|&&z| z >= h + params.min_rise).count() < need
@@ -243,6 +266,46 @@ mod tests {
         let mut pair = can([0.0, 0.0], 0.05, 0.01, 0.08);
         pair.extend(can([0.0, 0.1], 0.05, 0.01, 0.25));
         assert_eq!(split(&pair).len(), 1);
+    }
+
+    #[test]
+    fn a_sloped_top_is_not_sliced_into_layers() {
+        // A box leaning back: its front face 1-4 cm up, and its top rising 30° away from it
+        // over 15 cm (mOSD learn26). Every 6 mm band of the slope has up-facing points above
+        // and below it, as a stack's support patch has; only the patch's tilt tells them apart.
+        let (s, c) = 30f64.to_radians().sin_cos();
+        let mut v = Vec::new();
+        let step = 0.004;
+        let mut y = -0.07;
+        while y <= 0.07 {
+            let mut z = 0.01;
+            while z < 0.04 {
+                v.push((Point3::new(0.0, y, z), -Vector3::x()));
+                z += step;
+            }
+            let mut x = 0.0;
+            while x <= 0.15 {
+                v.push((
+                    Point3::new(x, y, 0.04 + x * s / c),
+                    Vector3::new(-s, 0.0, c),
+                ));
+                x += step;
+            }
+            y += step;
+        }
+        assert_eq!(split(&v).len(), 1);
+        // Without the level test (any up-facing band a patch) the slope is cut in layers.
+        let p: Vec<Point3<f64>> = v.iter().map(|x| x.0).collect();
+        let n: Vec<Vector3<f64>> = v.iter().map(|x| x.1).collect();
+        let table = Plane {
+            normal: Vector3::z(),
+            d: 0.0,
+        };
+        let any = StackSplit {
+            level_deg: 90.0,
+            ..StackSplit::default()
+        };
+        assert!(split_stacked(&p, &n, &table, 0.0125, &any).len() > 1);
     }
 
     #[test]
