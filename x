@@ -161,6 +161,10 @@ case "$cmd" in
          $pg synth scenes/clutter/eight_objects.toml --out target/tmp/eight.pcd --quiet >/dev/null
          $pg detect target/tmp/eight.pcd --no-split-concave --viz docs/img/clutter_before.png --viz-size 960x540 --quiet >/dev/null
          $pg detect target/tmp/eight.pcd --viz docs/img/clutter_after.png --viz-size 960x540 --quiet >/dev/null
+         # Objects seen in two pieces, before and after the join.
+         $pg synth scenes/clutter/seen_in_two_pieces.toml --out target/tmp/two.pcd --quiet >/dev/null
+         $pg detect target/tmp/two.pcd --no-join-parts --viz docs/img/two_pieces_before.png --viz-size 960x540 --quiet >/dev/null
+         $pg detect target/tmp/two.pcd --viz docs/img/two_pieces_after.png --viz-size 960x540 --quiet >/dev/null
          shared="${PRIMGRASP_SHARED:-../shared}/data/clouds"
          if [ -f "$shared/learn33.pcd" ]; then
            # Real scans are not ours to commit: docs/img/real is ignored by git.

@@ -320,7 +320,15 @@ fn learn33_mugs_show_no_handle_and_are_grasped_from_the_camera_side() {
     let c = primgrasp_cloud::io::read_cloud(&p).unwrap();
     let (scene, det, _) = detect_defaults(&c);
     let cam = Point3::from(scene.base_from_camera.translation.vector);
-    for id in [2, 4] {
+    // The mugs: the two objects under 10 cm across (the bowl, pot and tin are 16-19 cm).
+    let mugs: Vec<usize> = scene
+        .objects
+        .iter()
+        .filter(|o| o.bounds.half_extents.x.max(o.bounds.half_extents.y) < 0.05)
+        .map(|o| o.id)
+        .collect();
+    assert_eq!(mugs.len(), 2, "{mugs:?}");
+    for id in mugs {
         let (shape, grasps) = det[id].as_ref().unwrap();
         let Primitive::Cylinder {
             centroid,
@@ -454,12 +462,13 @@ fn mosd_primitives_pinned() {
         // Stacked-boxes subset: the box standing on the flat box, split off by the stack split,
         // and the flat box are boxes.
         ("test18.pcd", &[B, B]),
-        // Cylindric subset. learn33: the bowl (0), the pot (1) and the tin, seen in two pieces
-        // split by occlusion (3, 5), are cylinders wider than Ω/2 and get pinch grasps; the mugs
-        // (2, 4), whose handles face away from the camera, are cylinders. The bowl and the tins
-        // are cylinders because the cylinder's caps are lid planes (`fit::lid_plane`): a square
-        // cap at the side's last inlier left their flat rim, recessed or embossed lid outside ε.
-        ("learn33.pcd", &[C, C, C, C, C, C]),
+        // Cylindric subset. learn33: the bowl (0), the pot (1) and the tin (2; seen in two
+        // pieces, joined by `primgrasp_segment::join`: their rims lie on one circle) are
+        // cylinders wider than Ω/2 and get pinch grasps; the mugs (3, 4), whose handles face
+        // away from the camera, are cylinders. The bowl and the tins are cylinders because the
+        // cylinder's caps are lid planes (`fit::lid_plane`): a square cap at the side's last
+        // inlier left their flat rim, recessed or embossed lid outside ε.
+        ("learn33.pcd", &[C, C, C, C, C]),
         // learn44: the cookie tin (0, r 0.097 m), the Pringles can and the mug.
         ("learn44.pcd", &[C, C, C]),
         // test31: the tin (0); the Pringles can standing on it (1), split off by the stack split;

@@ -88,7 +88,7 @@ fn synthetic_clutter_is_scored_and_its_known_merges_are_the_only_misses() {
             .arg(&dir),
     );
     let r = row(&j, "clutter");
-    assert_eq!(r["objects"], 25, "{r}");
+    assert_eq!(r["objects"], 31, "{r}");
     let mut misses = Vec::new();
     for s in j["scenes"].as_array().unwrap() {
         let stem = Path::new(s["file"].as_str().unwrap())
@@ -118,6 +118,48 @@ fn synthetic_clutter_is_scored_and_its_known_merges_are_the_only_misses() {
     assert_eq!(r["precision"], 1.0, "{r}");
 }
 
+/// An object seen in two pieces is one object (the renderer's labels, like mOSD's, count it
+/// once): the long box behind a tall one and the lying can behind a bottle come out whole, one
+/// cluster each, where without the join (`--no-join-parts`) each is two.
+#[test]
+fn objects_seen_in_two_pieces_are_one_cluster_each() {
+    let dir = temp_dir("evalseg-two-pieces");
+    let cloud = dir.join("two.pcd");
+    run_ok(
+        bin()
+            .arg("synth")
+            .arg(repo().join("scenes/clutter/seen_in_two_pieces.toml"))
+            .arg("--out")
+            .arg(&cloud)
+            .args(["--seed", "1", "--quiet"]),
+    );
+    let objects = |extra: &[&str]| -> Vec<serde_json::Value> {
+        let j = run_json(
+            bin()
+                .args(["eval", "segment", "--json", "--subset", "clutter"])
+                .args(extra)
+                .arg(&cloud),
+        );
+        j["scenes"][0]["objects"].as_array().unwrap().clone()
+    };
+    let by_id =
+        |v: &[serde_json::Value], id: u64| v.iter().find(|o| o["id"] == id).unwrap().clone();
+    // Object k of the scene file has id k + 2: the long box is 3, the lying can 5.
+    let joined = objects(&[]);
+    assert_eq!(joined.len(), 6);
+    for o in &joined {
+        assert_eq!(o["found"], true, "{o}");
+        assert_eq!(o["over_segmented"], false, "{o}");
+    }
+    for id in [3, 5] {
+        assert!(by_id(&joined, id)["best_iou"].as_f64().unwrap() > 0.9);
+    }
+    let apart = objects(&["--no-join-parts"]);
+    for id in [3, 5] {
+        assert_eq!(by_id(&apart, id)["over_segmented"], true, "{id}: {apart:?}");
+    }
+}
+
 #[test]
 fn the_mosd_learn_split_scores_as_the_lccp_anchor_reports_for_primgrasp() {
     let Some(shared) = shared_dir() else {
@@ -133,23 +175,21 @@ fn the_mosd_learn_split_scores_as_the_lccp_anchor_reports_for_primgrasp() {
             .arg(clouds.join("learn33.pcd"))
             .arg(clouds.join("learn44.pcd")),
     );
-    // anchors/pcl_lccp/README.md, "Results on the whole mOSD learn split": primgrasp's found
-    // objects and returned clusters per subset (same matching rule, its own scorer). A guard:
-    // found may rise and clusters fall, not the reverse.
-    for (subset, objects, found, matched, clusters) in [
-        ("boxes", 38, 38, 38, 38),
-        ("stacked", 20, 16, 16, 18),
-        ("occluded", 16, 12, 12, 24),
-        ("cylindric", 38, 35, 35, 46),
+    // anchors/pcl_lccp/README.md, "Results on the whole mOSD learn split", reports primgrasp's
+    // found objects and returned clusters per subset (same matching rule, its own scorer) from
+    // before the concave split and the join: boxes 38 / 38, stacked 16 / 18, occluded 12 / 24,
+    // cylindric 35 / 46. Today's figures (the README's table) are the guard: found may rise
+    // and clusters fall, not the reverse.
+    for (subset, objects, found, clusters) in [
+        ("boxes", 38, 38, 38),
+        ("stacked", 20, 20, 21),
+        ("occluded", 16, 16, 16),
+        ("cylindric", 38, 38, 38),
     ] {
         let r = row(&j, subset);
         assert_eq!(r["objects"], objects, "{subset}: {r}");
         assert!(r["found"].as_u64().unwrap() >= found, "{subset}: {r}");
-        let precision = r["precision"].as_f64().unwrap();
-        assert!(
-            precision >= matched as f64 / clusters as f64 - 1e-9,
-            "{subset}: {r}"
-        );
+        assert!(r["clusters"].as_u64().unwrap() <= clusters, "{subset}: {r}");
     }
     assert_eq!(row(&j, "all")["scenes"], 45);
 }

@@ -383,6 +383,11 @@ struct SegParamArgs {
     /// Each part of a concave split holds at least this fraction of its cluster.
     #[arg(long, conflicts_with = "no_split_concave")]
     concave_min_fraction: Option<f64>,
+    /// Keep apart the parts of one object seen in two pieces (by default they are joined: the
+    /// two sides of an object seen past a nearer one, and a bowl's near outer and far inner
+    /// wall).
+    #[arg(long)]
+    no_join_parts: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -438,6 +443,9 @@ impl SegParamArgs {
                 c.min_fraction = v;
             }
             p.split_concave = Some(c);
+        }
+        if self.no_join_parts {
+            p.join_parts = None;
         }
         Ok(p)
     }

@@ -10,7 +10,9 @@
 //!    (PCL's polygonal prism, [`hull`]);
 //! 4. Euclidean clusters ([`cluster`]);
 //! 5. per cluster: a voxel grid, radius outlier removal and MLS smoothing (order 2);
-//! 6. beyond the paper: a cluster that is one object standing on another is split ([`stack`]).
+//! 6. beyond the paper: a cluster that is one object standing on another is split ([`stack`]),
+//!    and one of touching objects at the concave creases between them ([`concave`]); then the
+//!    parts that are one object seen in two pieces are joined ([`join`]).
 //!
 //! Without a camera pose, a gravity-aligned base frame is estimated from the plane
 //! ([`estimate_base_from_camera`]). Everything in the result is in that base frame.
@@ -35,6 +37,7 @@
 pub mod cluster;
 pub mod concave;
 pub mod hull;
+pub mod join;
 pub mod plane;
 pub mod stack;
 
@@ -131,6 +134,10 @@ pub struct SegmentParams {
     /// between them ([`concave`], LCCP's idea on the voxels, beyond the paper); `None` keeps the
     /// clusters whole.
     pub split_concave: Option<concave::ConcaveSplit>,
+    /// Joins the parts that are one object seen in two pieces: past a nearer object, or a
+    /// container's near outer and far inner wall ([`join`], beyond the paper); `None` keeps
+    /// every part apart.
+    pub join_parts: Option<join::JoinParts>,
 }
 
 impl Default for SegmentParams {
@@ -154,6 +161,7 @@ impl Default for SegmentParams {
             mls: Some(MlsParams::new(0.015)),
             split_stacked: Some(stack::StackSplit::default()),
             split_concave: Some(concave::ConcaveSplit::default()),
+            join_parts: Some(join::JoinParts::default()),
         }
     }
 }
@@ -655,6 +663,24 @@ pub fn segment_with(
             });
         }
     }
+    // One object seen in two pieces, joined.
+    if let (Some(jp), true) = (&params.join_parts, objects.len() >= 2) {
+        let views: Vec<join::Part<'_>> = objects
+            .iter()
+            .map(|o| join::Part {
+                indices: &o.indices,
+                voxels: &o.voxels,
+            })
+            .collect();
+        let (groups, _) = join::join_parts(&views, cloud, &plane, &plane_camera, jp);
+        if groups.len() < objects.len() {
+            let mut slots: Vec<Option<ObjectCloud>> = objects.into_iter().map(Some).collect();
+            objects = groups
+                .iter()
+                .map(|g| merge(g.iter().filter_map(|&k| slots[k].take()).collect(), &plane))
+                .collect();
+        }
+    }
     // Largest first (a stack's parts are smaller than their cluster).
     objects.sort_by_key(|o| std::cmp::Reverse(o.indices.len()));
     for (id, o) in objects.iter_mut().enumerate() {
@@ -689,6 +715,50 @@ pub fn segment_with(
         removed_outliers,
         timings,
     })
+}
+
+/// One object of several parts: their points together, sorted by input index.
+fn merge(mut parts: Vec<ObjectCloud>, plane: &Plane) -> ObjectCloud {
+    if parts.len() == 1 {
+        if let Some(o) = parts.pop() {
+            return o;
+        }
+    }
+    let with_normals = parts.iter().all(|o| o.normals.len() == o.voxels.len());
+    let mut pairs: Vec<(u32, Point3<f64>)> = parts
+        .iter()
+        .flat_map(|o| o.indices.iter().copied().zip(o.raw_points.iter().copied()))
+        .collect();
+    pairs.sort_unstable_by_key(|x| x.0);
+    let (indices, raw_points): (Vec<u32>, Vec<Point3<f64>>) = pairs.into_iter().unzip();
+    let centroid = Point3::from(
+        raw_points.iter().map(|p| p.coords).sum::<Vector3<f64>>() / raw_points.len() as f64,
+    );
+    let bounds = upright_box(&raw_points, plane);
+    ObjectCloud {
+        id: parts.first().map_or(0, |o| o.id),
+        indices,
+        raw_points,
+        points: parts
+            .iter()
+            .flat_map(|o| o.points.iter().copied())
+            .collect(),
+        voxels: parts
+            .iter()
+            .flat_map(|o| o.voxels.iter().copied())
+            .collect(),
+        normals: if with_normals {
+            parts
+                .iter()
+                .flat_map(|o| o.normals.iter().copied())
+                .collect()
+        } else {
+            Vec::new()
+        },
+        normal_radius: parts.first().map_or(0.0, |o| o.normal_radius),
+        centroid,
+        bounds,
+    }
 }
 
 fn ms(t: Instant) -> f64 {

@@ -1,0 +1,67 @@
+//! Leave-one-scene-out cross-validation of the join's parameters (`primgrasp_segment::join`)
+//! over labelled clouds (the mOSD learn split), as `concave_cv` does for the concave split, with
+//! the same score (`evalsegment::sweep_score`). Ties go to the earlier setting in the grid's
+//! ascending order, not to the default, so that the held-out figure does not depend on which
+//! setting was made the default.
+//!
+//! `cargo run --release -p primgrasp --example join_cv -- ../shared/data/clouds/mosd_learn
+//! ../shared/data/clouds/learn{10,33,44}.pcd`
+use primgrasp::evalsegment::{cloud_files, cross_validate, cross_validation_report, run};
+use primgrasp_segment::join::JoinParts;
+use primgrasp_segment::SegmentParams;
+use std::path::PathBuf;
+
+fn main() -> anyhow::Result<()> {
+    let inputs: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
+    let files = cloud_files(&inputs)?;
+    let d = JoinParts::default();
+    let mut grid = Vec::new();
+    for top_tol in [0.01, 0.015, 0.025] {
+        for edge_tol in [0.02, 0.03, 0.05] {
+            for circle_tol in [0.006, 0.008, 0.01] {
+                for rim_band in [0.015, 0.02, 0.03] {
+                    for radius_tol in [0.1, 0.2, 0.3] {
+                        grid.push(JoinParts {
+                            top_tol,
+                            edge_tol,
+                            circle_tol,
+                            rim_band,
+                            radius_tol,
+                            ..d
+                        });
+                    }
+                }
+            }
+        }
+    }
+    let params: Vec<SegmentParams> = grid
+        .iter()
+        .map(|c| SegmentParams {
+            join_parts: Some(*c),
+            ..Default::default()
+        })
+        .collect();
+    let cv = cross_validate(&files, &params)?;
+    let default = run(&files, None, &SegmentParams::default())?;
+    let off = run(
+        &files,
+        None,
+        &SegmentParams {
+            join_parts: None,
+            ..Default::default()
+        },
+    )?;
+    let names: Vec<String> = grid.iter().map(|c| format!("{c:?}")).collect();
+    print!(
+        "{}",
+        cross_validation_report(
+            &cv,
+            &names,
+            &[
+                (format!("the default, {d:?}").as_str(), &default),
+                ("without the join", &off)
+            ]
+        )
+    );
+    Ok(())
+}

@@ -1,0 +1,503 @@
+//! One object seen in two pieces (beyond the paper): the parts are joined back.
+//!
+//! Euclidean clusters are connected surfaces, but one object is often seen as two disjoint
+//! pieces, and mOSD's labels (like a person) count it once:
+//! 1. **Past an occluder**: a box or can behind a nearer object shows on both sides of it. The
+//!    two parts are joined when, along the image rows (or columns) that see both, the pixels
+//!    between their facing edges are nearer the sensor than both edges (something stands in
+//!    front; missing pixels count neither way), the facing edges are equally far ahead along
+//!    the sensor's levelled view (one surface runs on behind the occluder), and their tops are
+//!    level.
+//! 2. **A container's two walls**: from above the rim, a bowl or a pot shows the outside of its
+//!    near wall and, through its opening, the inside of its far wall; the rim's ends, seen edge
+//!    on, drop out and leave the two apart. They are joined when their tops are level, one
+//!    circle in the table plane runs through both (within `circle_tol`, RMS), its centre lies
+//!    between them, and each wall alone bends about that centre (`radius_tol`): the far wall's
+//!    inside is concave toward the sensor, where another object's front would be convex.
+//!
+//! Both tests need a level top (`top_tol`): two objects of one height side by side behind an
+//! occluder are the case they cannot tell apart, and the README counts it.
+
+use nalgebra::{Point3, Vector3};
+use primgrasp_cloud::geom::Plane;
+use primgrasp_cloud::Cloud;
+
+/// Parameters of the join.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct JoinParts {
+    /// The two parts' tops (their highest voxels above the table) differ by at most this, m.
+    pub top_tol: f64,
+    /// Past an occluder: the facing edges lie at most this apart along the sensor's view
+    /// levelled into the table plane (median over the image lines that see both parts), m: one
+    /// surface runs on behind the occluder.
+    pub edge_tol: f64,
+    /// Past an occluder: at least this share of the known pixels between the edges is nearer
+    /// the sensor than both edges by `front_margin`.
+    pub min_front_share: f64,
+    /// Past an occluder: how much nearer a pixel between the edges must be, m.
+    pub front_margin: f64,
+    /// Past an occluder: at least this many image lines see both parts with a gap between.
+    pub min_lines: usize,
+    /// A container's walls: the RMS distance of both parts' voxels from one circle, m.
+    pub circle_tol: f64,
+    /// A container's walls: the circle is fitted to the voxels this far under the higher top, m.
+    pub rim_band: f64,
+    /// A container's walls: each wall's own circle has its radius and centre within this
+    /// fraction of the joint circle's radius of it.
+    pub radius_tol: f64,
+    /// A container's walls: the largest radius of that circle, m.
+    pub max_radius: f64,
+}
+
+impl Default for JoinParts {
+    fn default() -> Self {
+        Self {
+            top_tol: 0.01,
+            edge_tol: 0.02,
+            min_front_share: 0.8,
+            front_margin: 0.02,
+            min_lines: 5,
+            circle_tol: 0.006,
+            rim_band: 0.03,
+            radius_tol: 0.3,
+            max_radius: 0.15,
+        }
+    }
+}
+
+/// What the join needs of one part.
+pub struct Part<'a> {
+    /// Its input point indices (pixels of an organized cloud), ascending.
+    pub indices: &'a [u32],
+    /// Its voxels, base frame.
+    pub voxels: &'a [Point3<f64>],
+}
+
+/// Why two parts were joined.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+pub enum JoinKind {
+    /// The two sides of an object seen past a nearer one.
+    Occluded,
+    /// A container's near outer wall and far inner wall.
+    Container,
+}
+
+/// One join made: the two parts' positions in the input, and why.
+pub type Join = (usize, usize, JoinKind);
+
+/// The groups of parts that are one object (each group ascending; every part in exactly one
+/// group, singletons included), and each join made as (a, b, kind).
+pub fn join_parts(
+    parts: &[Part<'_>],
+    cloud: &Cloud,
+    plane: &Plane,
+    plane_camera: &Plane,
+    p: &JoinParts,
+) -> (Vec<Vec<usize>>, Vec<Join>) {
+    let n = parts.len();
+    let tops: Vec<f64> = parts
+        .iter()
+        .map(|q| {
+            q.voxels
+                .iter()
+                .map(|v| plane.signed_distance(v))
+                .fold(f64::NEG_INFINITY, f64::max)
+        })
+        .collect();
+    // The sensor's optical axis (camera z) levelled into the table plane, camera frame.
+    let forward = {
+        let z = Vector3::z();
+        let f = z - plane_camera.normal * z.dot(&plane_camera.normal);
+        f.try_normalize(1e-9).unwrap_or(z)
+    };
+    let spans: Vec<Spans> = parts.iter().map(|q| Spans::of(q.indices, cloud)).collect();
+    let mut parent: Vec<usize> = (0..n).collect();
+    fn find(parent: &mut [usize], mut i: usize) -> usize {
+        while parent[i] != i {
+            parent[i] = parent[parent[i]];
+            i = parent[i];
+        }
+        i
+    }
+    let mut joins = Vec::new();
+    for a in 0..n {
+        for b in a + 1..n {
+            if !(tops[a] - tops[b]).abs().le(&p.top_tol) {
+                continue;
+            }
+            let kind = if cloud.is_organized() && occluded(&spans[a], &spans[b], cloud, &forward, p)
+            {
+                Some(JoinKind::Occluded)
+            } else if container(&parts[a], &parts[b], plane, p) {
+                Some(JoinKind::Container)
+            } else {
+                None
+            };
+            if let Some(kind) = kind {
+                joins.push((a, b, kind));
+                let (ra, rb) = (find(&mut parent, a), find(&mut parent, b));
+                if ra != rb {
+                    parent[ra.max(rb)] = ra.min(rb);
+                }
+            }
+        }
+    }
+    let mut groups: Vec<Vec<usize>> = Vec::new();
+    let mut slot = vec![usize::MAX; n];
+    for i in 0..n {
+        let r = find(&mut parent, i);
+        if slot[r] == usize::MAX {
+            slot[r] = groups.len();
+            groups.push(Vec::new());
+        }
+        groups[slot[r]].push(i);
+    }
+    (groups, joins)
+}
+
+/// A part's extent along each image row and column: (first, last) pixel, or None.
+struct Spans {
+    rows: Vec<Option<(usize, usize)>>,
+    cols: Vec<Option<(usize, usize)>>,
+}
+
+impl Spans {
+    fn of(indices: &[u32], cloud: &Cloud) -> Self {
+        if !cloud.is_organized() {
+            return Self {
+                rows: Vec::new(),
+                cols: Vec::new(),
+            };
+        }
+        let (w, h) = (cloud.width, cloud.height);
+        let mut rows = vec![None; h];
+        let mut cols = vec![None; w];
+        let grow = |s: &mut Option<(usize, usize)>, v: usize| {
+            *s = Some(s.map_or((v, v), |(lo, hi)| (lo.min(v), hi.max(v))));
+        };
+        for &i in indices {
+            let (r, c) = (i as usize / w, i as usize % w);
+            if r < h {
+                grow(&mut rows[r], c);
+                grow(&mut cols[c], r);
+            }
+        }
+        Self { rows, cols }
+    }
+}
+
+fn range(cloud: &Cloud, i: usize) -> Option<f64> {
+    let p = cloud.points.get(i)?;
+    primgrasp_cloud::is_finite(p)
+        .then(|| ((p[0] as f64).powi(2) + (p[1] as f64).powi(2) + (p[2] as f64).powi(2)).sqrt())
+}
+
+/// Whether the gap between two parts, along the image rows or columns that see both, is filled
+/// by something nearer than both facing edges, which lie at one range.
+fn occluded(a: &Spans, b: &Spans, cloud: &Cloud, forward: &Vector3<f64>, p: &JoinParts) -> bool {
+    let w = cloud.width;
+    // Rows: pixel (line, k) = line * w + k; columns: (k, line) = k * w + line.
+    [(&a.rows, &b.rows, false), (&a.cols, &b.cols, true)]
+        .into_iter()
+        .any(|(sa, sb, by_cols)| {
+            let at = |line: usize, k: usize| if by_cols { k * w + line } else { line * w + k };
+            let ahead = |i: usize| {
+                let q = cloud.points[i];
+                q[0] as f64 * forward.x + q[1] as f64 * forward.y + q[2] as f64 * forward.z
+            };
+            // The lines with a gap between the parts: (line, lo, hi, nearer than).
+            let mut gaps = Vec::new();
+            let mut edge_diffs = Vec::new();
+            for (line, (x, y)) in sa.iter().zip(sb).enumerate() {
+                let (Some(x), Some(y)) = (x, y) else {
+                    continue;
+                };
+                // The facing edges, one at each end of the gap.
+                let (lo, hi) = if x.1 < y.0 {
+                    (x.1, y.0)
+                } else if y.1 < x.0 {
+                    (y.1, x.0)
+                } else {
+                    continue;
+                };
+                if hi <= lo + 1 {
+                    continue;
+                }
+                let (Some(r0), Some(r1)) = (range(cloud, at(line, lo)), range(cloud, at(line, hi)))
+                else {
+                    continue;
+                };
+                edge_diffs.push((ahead(at(line, lo)) - ahead(at(line, hi))).abs());
+                gaps.push((line, lo, hi, r0.min(r1) - p.front_margin));
+            }
+            if gaps.len() < p.min_lines {
+                return false;
+            }
+            edge_diffs.sort_by(f64::total_cmp);
+            if edge_diffs[edge_diffs.len() / 2] > p.edge_tol {
+                return false;
+            }
+            // The pixels between: known ones nearer than both edges. Stops as soon as too many
+            // are not (known ≤ all, so more than (1 − share) · all of them decides it).
+            let all: usize = gaps.iter().map(|g| g.2 - g.1 - 1).sum();
+            let most_behind = (1.0 - p.min_front_share) * all as f64;
+            let (mut known, mut behind) = (0usize, 0usize);
+            for &(line, lo, hi, near) in &gaps {
+                for k in lo + 1..hi {
+                    if let Some(r) = range(cloud, at(line, k)) {
+                        known += 1;
+                        if r >= near {
+                            behind += 1;
+                            if behind as f64 > most_behind {
+                                return false;
+                            }
+                        }
+                    }
+                }
+            }
+            known > 0 && (known - behind) as f64 >= p.min_front_share * known as f64
+        })
+}
+
+/// Whether two parts are a container's near outer and far inner wall: one circle in the table
+/// plane through their rims, its centre between them, each bending about it.
+fn container(a: &Part<'_>, b: &Part<'_>, plane: &Plane, p: &JoinParts) -> bool {
+    let n = plane.normal;
+    let u = primgrasp_cloud::geom::any_perpendicular(&n);
+    let v = n.cross(&u);
+    let flat = |q: &Point3<f64>| [q.coords.dot(&u), q.coords.dot(&v)];
+    // The rim band: a bowl's walls slope, but its rim is one circle.
+    let top = a
+        .voxels
+        .iter()
+        .chain(b.voxels)
+        .map(|x| plane.signed_distance(x))
+        .fold(f64::NEG_INFINITY, f64::max);
+    let rim = |x: &&Point3<f64>| plane.signed_distance(x) >= top - p.rim_band;
+    let all: Vec<[f64; 2]> = a
+        .voxels
+        .iter()
+        .chain(b.voxels)
+        .filter(rim)
+        .map(flat)
+        .collect();
+    let Some((c, r)) = fit_circle(&all) else {
+        return false;
+    };
+    if !(r > 0.0 && r <= p.max_radius) {
+        return false;
+    }
+    let dist = |q: &[f64; 2]| ((q[0] - c[0]).hypot(q[1] - c[1]) - r).powi(2);
+    let rms = (all.iter().map(dist).sum::<f64>() / all.len() as f64).sqrt();
+    if rms > p.circle_tol {
+        return false;
+    }
+    // Each wall on its own bends about that circle's centre (two short arcs of different
+    // circles, or of an oval, fit one circle too; a second can's front bends about its own).
+    for q in [a, b] {
+        let own: Vec<[f64; 2]> = q.voxels.iter().filter(rim).map(flat).collect();
+        match fit_circle(&own) {
+            Some((cq, rq))
+                if (rq - r).abs() <= p.radius_tol * r
+                    && (cq[0] - c[0]).hypot(cq[1] - c[1]) <= p.radius_tol * r => {}
+            _ => return false,
+        }
+    }
+    // The centre between them: the parts on opposite sides of it.
+    let mean = |q: &Part<'_>| {
+        let m = q.voxels.len().max(1) as f64;
+        q.voxels.iter().map(flat).fold([0.0, 0.0], |s, f| {
+            [s[0] + (f[0] - c[0]) / m, s[1] + (f[1] - c[1]) / m]
+        })
+    };
+    let (da, db) = (mean(a), mean(b));
+    da[0] * db[0] + da[1] * db[1] < 0.0
+}
+
+/// The least-squares (Kåsa) circle through 2-D points: (centre, radius).
+fn fit_circle(q: &[[f64; 2]]) -> Option<([f64; 2], f64)> {
+    if q.len() < 3 {
+        return None;
+    }
+    // Centred for conditioning: x² + y² + D x + E y + F = 0.
+    let m = q.len() as f64;
+    let (mx, my) = (
+        q.iter().map(|p| p[0]).sum::<f64>() / m,
+        q.iter().map(|p| p[1]).sum::<f64>() / m,
+    );
+    let mut ata = nalgebra::Matrix3::<f64>::zeros();
+    let mut atb = nalgebra::Vector3::<f64>::zeros();
+    for p in q {
+        let (x, y) = (p[0] - mx, p[1] - my);
+        let row = nalgebra::Vector3::new(x, y, 1.0);
+        ata += row * row.transpose();
+        atb += row * (-(x * x + y * y));
+    }
+    let s = ata.lu().solve(&atb)?;
+    let (cx, cy) = (-s[0] / 2.0, -s[1] / 2.0);
+    let r2 = cx * cx + cy * cy - s[2];
+    (r2 > 0.0).then(|| ([cx + mx, cy + my], r2.sqrt()))
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn level() -> Plane {
+        Plane {
+            normal: Vector3::z(),
+            d: 0.0,
+        }
+    }
+
+    /// A bowl's rim of radius `r` about (0.6, 0), voxels 0–`h` m up: the near wall's outside
+    /// (the 100° of arc facing the eye at −x) and the far wall's inside; or, for `inside` false,
+    /// in place of the far wall the front of a second such bowl 1 cm behind the first.
+    fn walls(r: f64, h: f64, inside: bool) -> [Vec<Point3<f64>>; 2] {
+        let arc = |cx: f64, from: f64, to: f64| {
+            let mut v = Vec::new();
+            for k in 0..=30 {
+                let t = (from + (to - from) * k as f64 / 30.0).to_radians();
+                for j in 0..=6 {
+                    v.push(Point3::new(
+                        cx + r * t.cos(),
+                        r * t.sin(),
+                        h * j as f64 / 6.0,
+                    ));
+                }
+            }
+            v
+        };
+        let far = if inside {
+            arc(0.6, -50.0, 50.0)
+        } else {
+            arc(0.6 + 2.0 * r + 0.01, 130.0, 230.0)
+        };
+        [arc(0.6, 130.0, 230.0), far]
+    }
+
+    fn parts(w: &[Vec<Point3<f64>>; 2]) -> [Part<'_>; 2] {
+        [0, 1].map(|k| Part {
+            indices: &[],
+            voxels: &w[k],
+        })
+    }
+
+    #[test]
+    fn a_bowls_near_outer_and_far_inner_wall_are_one_object() {
+        let p = JoinParts::default();
+        let cloud = Cloud::from_points(Vec::new());
+        let w = walls(0.08, 0.06, true);
+        let (groups, joins) = join_parts(&parts(&w), &cloud, &level(), &level(), &p);
+        assert_eq!(groups, vec![vec![0, 1]]);
+        assert_eq!(joins, vec![(0, 1, JoinKind::Container)]);
+        // A second bowl's front behind the first (convex toward the sensor) stays apart.
+        let w = walls(0.08, 0.06, false);
+        let (groups, _) = join_parts(&parts(&w), &cloud, &level(), &level(), &p);
+        assert_eq!(groups.len(), 2);
+        // As do the walls when one is lifted 2 cm (tops not level) or moved off the circle.
+        let mut w = walls(0.08, 0.06, true);
+        w[1].iter_mut().for_each(|v| v.z += 0.02);
+        assert_eq!(
+            join_parts(&parts(&w), &cloud, &level(), &level(), &p)
+                .0
+                .len(),
+            2
+        );
+        let mut w = walls(0.08, 0.06, true);
+        w[1].iter_mut().for_each(|v| v.x += 0.08);
+        assert_eq!(
+            join_parts(&parts(&w), &cloud, &level(), &level(), &p)
+                .0
+                .len(),
+            2
+        );
+    }
+
+    /// An organized 60 × 20 cloud looking along camera z at a wall 1 m away; columns 5-19 and
+    /// 40-54 are the two parts at `ranges`, and columns 20-39 are at `gap` (nearer: an occluder).
+    fn occluded_scene(ranges: [f32; 2], gap: f32) -> (Cloud, [Vec<u32>; 2]) {
+        let (w, h) = (60usize, 20usize);
+        let mut points = Vec::with_capacity(w * h);
+        let mut idx = [Vec::new(), Vec::new()];
+        for r in 0..h {
+            for c in 0..w {
+                let z = match c {
+                    5..=19 => ranges[0],
+                    20..=39 => gap,
+                    40..=54 => ranges[1],
+                    _ => 1.0,
+                };
+                let (x, y) = ((c as f32 - 30.0) * 0.002 * z, (r as f32 - 10.0) * 0.002 * z);
+                points.push([x, y, z]);
+                match c {
+                    5..=19 => idx[0].push((r * w + c) as u32),
+                    40..=54 => idx[1].push((r * w + c) as u32),
+                    _ => {}
+                }
+            }
+        }
+        let cloud = Cloud {
+            width: w,
+            height: h,
+            points,
+            ..Cloud::default()
+        };
+        (cloud, idx)
+    }
+
+    #[test]
+    fn the_two_sides_of_an_object_past_a_nearer_one_are_one_object() {
+        // The camera looks level (its y axis down): the table normal is −y in its frame.
+        let plane_camera = Plane {
+            normal: -Vector3::y(),
+            d: 0.5,
+        };
+        let top = [Point3::new(0.5, -0.1, 0.1), Point3::new(0.5, 0.1, 0.1)];
+        let p = JoinParts::default();
+        let run = |ranges: [f32; 2], gap: f32, tops: [f64; 2]| {
+            let (cloud, idx) = occluded_scene(ranges, gap);
+            let vox = [
+                vec![top[0] + Vector3::z() * (tops[0] - 0.1)],
+                vec![top[1] + Vector3::z() * (tops[1] - 0.1)],
+            ];
+            let parts = [0, 1].map(|k| Part {
+                indices: &idx[k],
+                voxels: &vox[k],
+            });
+            join_parts(&parts, &cloud, &level(), &plane_camera, &p)
+        };
+        let (groups, joins) = run([1.0, 1.0], 0.8, [0.1, 0.1]);
+        assert_eq!(groups, vec![vec![0, 1]]);
+        assert_eq!(joins, vec![(0, 1, JoinKind::Occluded)]);
+        // The table seen between them (farther, not nearer): two objects.
+        assert_eq!(run([1.0, 1.0], 1.3, [0.1, 0.1]).0.len(), 2);
+        // One part 10 cm behind the other: no surface runs on between them.
+        assert_eq!(run([1.0, 1.1], 0.8, [0.1, 0.1]).0.len(), 2);
+        // Tops 3 cm apart: two objects.
+        assert_eq!(run([1.0, 1.0], 0.8, [0.1, 0.13]).0.len(), 2);
+    }
+
+    #[test]
+    fn the_kasa_circle_recovers_a_known_circle_from_two_opposite_arcs() {
+        let (c, r) = ([0.4, -0.1], 0.09);
+        let q: Vec<[f64; 2]> = (0..40)
+            .map(|k| {
+                // Two arcs of 120° each, 60° gaps between.
+                let t = if k < 20 {
+                    -60.0 + 6.0 * k as f64
+                } else {
+                    120.0 + 6.0 * (k - 20) as f64
+                };
+                let t = f64::to_radians(t);
+                [c[0] + r * t.cos(), c[1] + r * t.sin()]
+            })
+            .collect();
+        let (fc, fr) = fit_circle(&q).unwrap();
+        assert!(
+            (fc[0] - c[0]).abs() < 1e-9 && (fc[1] - c[1]).abs() < 1e-9,
+            "{fc:?}"
+        );
+        assert!((fr - r).abs() < 1e-9, "{fr}");
+    }
+}
