@@ -58,7 +58,7 @@ python_tests() {
 # Seeds for the fuzzers' corpora, from the project's own files (fuzz/corpus is not committed).
 fuzz_seeds() {
   local c=fuzz/corpus
-  mkdir -p $c/{pcd,ply,scene_toml,mesh,urdf,robot_toml,pick_scene,plan_json,intent_inputs}
+  mkdir -p $c/{pcd,ply,scene_toml,mesh,urdf,robot_toml,pick_scene,plan_json,intent_inputs,mcap,pointcloud2}
   cp scenes/*.toml $c/scene_toml/
   cp scenes/pick/*.toml $c/pick_scene/
   cp robots/mico/robot.toml $c/robot_toml/
@@ -82,6 +82,14 @@ for g in p.get("gripper", []):
 json.dump(p, open(sys.argv[2], "w"))
 PY
   fi
+  if [ ! -s "$c/mcap/ros2.mcap" ]; then
+    # Small recordings of the PCD seed above (twice), ROS 2 and ROS 1, and its bare messages.
+    local rec="cargo run --release -q -p primgrasp-cloud --example record --"
+    $rec $c/mcap/ros2.mcap $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
+    $rec $c/mcap/ros1.mcap --ros1 $c/pcd/ascii.pcd 2>/dev/null
+    $rec $c/pointcloud2/cdr.msg $c/pcd/ascii.pcd 2>/dev/null
+    $rec $c/pointcloud2/ros1.msg --ros1 $c/pcd/ascii.pcd 2>/dev/null
+  fi
   if [ ! -s "$c/intent_inputs/detect.json" ]; then
     cargo run --release -q -p primgrasp -- detect "$(synth_default)" --json --quiet > $c/intent_inputs/detect.json
     printf 't,x,y,z,qx,qy,qz,qw\n0,0.2,0,0.4,0,0,0,1\n0.1,0.25,0.01,0.38,0,0,0.0998,0.995\n' > $c/intent_inputs/poses.csv
@@ -101,7 +109,7 @@ fuzz() {
   command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
   local runs="${FUZZ_RUNS:-10000000}" secs="${FUZZ_SECONDS:-3600}" failed=0
   local targets=("$@")
-  [ ${#targets[@]} -gt 0 ] || targets=(pcd ply scene_toml mesh pick_scene intent_inputs plan_json robot_toml urdf)
+  [ ${#targets[@]} -gt 0 ] || targets=(pcd ply scene_toml mesh pick_scene intent_inputs plan_json robot_toml urdf mcap pointcloud2)
   fuzz_seeds
   mkdir -p target/tmp
   local table=target/tmp/fuzz-table.md
@@ -110,8 +118,13 @@ fuzz() {
   for t in "${targets[@]}"; do
     local log=target/tmp/fuzz-$t.log rc=0
     echo "x fuzz: $t (log: $log)" >&2
+    # mcap: the mcap crate allocates what a record claims (up to 4 GB for a string) before
+    # reading it; Linux never backs the untouched pages, so only libFuzzer's 2 GB malloc limit
+    # trips on it (crates/cloud/tests/fuzz_regressions.rs). Look past it to what follows.
+    local extra=()
+    [ "$t" = mcap ] && extra=(-malloc_limit_mb=8192)
     RUSTC_BOOTSTRAP=1 cargo fuzz run -O "$t" -- -runs="$runs" -max_total_time="$secs" \
-      -max_len=16384 -print_final_stats=1 > "$log" 2>&1 || rc=$?
+      -max_len=16384 -print_final_stats=1 "${extra[@]}" > "$log" 2>&1 || rc=$?
     local done_line execs s
     done_line=$(grep -E '^Done [0-9]+ runs in [0-9]+ second' "$log" | tail -1 || true)
     execs=$(grep -E '^stat::number_of_executed_units:' "$log" | tail -1 | awk '{print $2}')

@@ -56,13 +56,22 @@ __version__ = "0.1.0"
 PoseLike = Union[Sequence[float], np.ndarray]
 
 
-def load_cloud(path: str, intrinsics: Optional[str] = None, depth_scale: float = 0.001) -> Cloud:
-    """Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, or a 16-bit depth
-    .png with ``intrinsics`` ("fx,fy,cx,cy") and ``depth_scale`` (metres per unit).
+def load_cloud(
+    path: str,
+    intrinsics: Optional[str] = None,
+    depth_scale: float = 0.001,
+    topic: Optional[str] = None,
+    message: int = 0,
+) -> Cloud:
+    """Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, an .mcap ROS
+    recording (message ``message``, counting from 0, of the sensor_msgs/PointCloud2 topic
+    ``topic``, which may be left out when the recording has only one), or a 16-bit depth .png
+    with ``intrinsics`` ("fx,fy,cx,cy") and ``depth_scale`` (metres per unit).
 
-    Raises FileError when the file cannot be read, InputError when it is malformed or empty.
+    Raises FileError when the file cannot be read, InputError when it is malformed or empty,
+    or has no such topic or message.
     """
-    return _core.load_cloud(str(path), intrinsics, depth_scale)
+    return _core.load_cloud(str(path), intrinsics, depth_scale, topic, message)
 
 
 def _arr(v: Any) -> np.ndarray:

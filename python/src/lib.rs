@@ -240,18 +240,28 @@ fn points_from_numpy(xyz: &Bound<'_, PyAny>) -> R<(Vec<[f32; 3]>, usize, usize)>
     Ok((points, width, height))
 }
 
-/// Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, or a 16-bit depth .png
-/// with `intrinsics` ("fx,fy,cx,cy") and `depth_scale` (metres per unit).
+/// Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, an .mcap ROS recording
+/// (message `message`, from 0, of the sensor_msgs/PointCloud2 topic `topic`, which may be left
+/// out when there is only one), or a 16-bit depth .png with `intrinsics` ("fx,fy,cx,cy") and
+/// `depth_scale` (metres per unit).
 #[pyfunction]
-#[pyo3(signature = (path, intrinsics=None, depth_scale=0.001))]
+#[pyo3(signature = (path, intrinsics=None, depth_scale=0.001, topic=None, message=0))]
 fn load_cloud(
     py: Python<'_>,
     path: PathBuf,
     intrinsics: Option<String>,
     depth_scale: f64,
+    topic: Option<String>,
+    message: usize,
 ) -> R<Cloud> {
     let c = py
-        .detach(|| primgrasp::input::load_cloud(&path, intrinsics.as_deref(), depth_scale))
+        .detach(|| {
+            let pick = primgrasp::input::Pick {
+                topic: topic.as_deref(),
+                index: message,
+            };
+            primgrasp::input::load_cloud(&path, intrinsics.as_deref(), depth_scale, pick)
+        })
         .map_err(py_err)?;
     Ok(Cloud { inner: Arc::new(c) })
 }

@@ -228,3 +228,33 @@ def test_intent_tracker_is_confident_in_the_grasp_approached(synthetic):
     assert tracker.best == len(grasps) - 1, (tracker.names, p)
     with pytest.raises(pg.InputError, match="mode"):
         pg.IntentTracker(scene, mode="psychic")
+
+
+def _record_example() -> Path:
+    # Built by `cargo test --workspace` (which ./x test runs first), as target/debug/examples.
+    for profile in ("debug", "release"):
+        p = ROOT / "target" / profile / "examples" / "record"
+        if p.is_file():
+            return p
+    pytest.fail("target/*/examples/record is not built: run `cargo test --workspace` (./x test) first")
+
+
+def test_a_ros_recording_loads_and_detects_as_its_pcd(synthetic, tmp_path):
+    name, pcd, pose = synthetic[0]
+    rec = tmp_path / "run.mcap"
+    import subprocess
+
+    subprocess.run([str(_record_example()), str(rec), str(pcd), str(pcd)], check=True, capture_output=True)
+    from_rec = pg.load_cloud(str(rec), message=1)
+    from_pcd = pg.load_cloud(str(pcd))
+    assert (from_rec.width, from_rec.height) == (from_pcd.width, from_pcd.height)
+    assert np.array_equal(np.nan_to_num(from_rec.xyz, nan=-9.0), np.nan_to_num(from_pcd.xyz, nan=-9.0))
+    a = strip_times(pg.detect(from_rec, base_from_camera=pose).to_dict())
+    b = strip_times(pg.detect(from_pcd, base_from_camera=pose).to_dict())
+    assert a == b, name
+    with pytest.raises(pg.InputError) as e:
+        pg.load_cloud(str(rec), message=2)
+    assert str(e.value) == f"{rec}: topic /camera/depth/points has 2 messages; --message 2 is past the last (they count from 0)"
+    with pytest.raises(pg.InputError) as e:
+        pg.load_cloud(str(rec), topic="/other")
+    assert "no PointCloud2 topic \"/other\"" in str(e.value)

@@ -34,7 +34,17 @@ const CASES: &[Case] = &[
     ("segment", "PLY vertex without z", &["segment", "in/bad.ply"],
      "in/bad.ply: line 5: vertex element lacks x, y or z"),
     ("segment", "unknown cloud format", &["segment", "in/scan.xyz"],
-     "in/scan.xyz: unknown cloud format (expected .pcd, .ply or .png)"),
+     "in/scan.xyz: unknown cloud format (expected .pcd, .ply, .mcap or .png)"),
+    ("segment", "MCAP recording: message past the last", &["segment", "in/rec.mcap", "--message", "5"],
+     "in/rec.mcap: topic /camera/depth/points has 2 messages; --message 5 is past the last (they count from 0)"),
+    ("segment", "MCAP recording: no such topic", &["segment", "in/rec.mcap", "--topic", "/camera/points"],
+     "in/rec.mcap: no PointCloud2 topic \"/camera/points\" in the recording (its PointCloud2 topics: /camera/depth/points)"),
+    ("segment", "MCAP recording: two PointCloud2 topics, none chosen", &["segment", "in/two.mcap"],
+     "in/two.mcap: /camera/left/points (1 message), /camera/right/points (1 message): several PointCloud2 topics; choose one with --topic"),
+    ("segment", "MCAP recording cut short", &["segment", "in/cut.mcap"],
+     "in/cut.mcap: not a readable MCAP file: MCAP file ended in the middle of a record"),
+    ("segment", "--topic on a PCD", &["segment", "in/scan.pcd", "--topic", "/camera/depth/points"],
+     "in/scan.pcd: --topic and --message choose a message of an .mcap recording; this is not one"),
     ("segment", "NaN in --camera-pose", &["segment", "in/scan.pcd", "--camera-pose", "0,0,1,0,0,nan,1"],
      "invalid --camera-pose: qz = NaN is not a finite number"),
     ("segment", "non-unit quaternion", &["segment", "in/scan.pcd", "--camera-pose", "0,0,1,0,0,0,3"],
@@ -204,6 +214,35 @@ fn fixtures(dir: &Path) {
     );
     w("scan.xyz", b"hello");
     w("poses.json", br#"[{"position": [0.3, 0]}]"#);
+    // ROS 2 recordings of PointCloud2 messages (four points each): two on one topic; one on
+    // each of two topics; and the first one cut in half.
+    {
+        use primgrasp_cloud::recording::write_recording_bytes;
+        use primgrasp_cloud::ros::{Encoding, Header};
+        let c = primgrasp_cloud::Cloud::from_points(vec![[0.0, 0.0, 1.0]; 4]);
+        let h = Header {
+            stamp_ns: 1_700_000_000_000_000_000,
+            frame_id: "camera_depth_optical_frame".into(),
+        };
+        let two = [c.clone(), c.clone()];
+        let rec =
+            write_recording_bytes(&[("/camera/depth/points", &two)], &h, Encoding::Cdr).unwrap();
+        w("rec.mcap", &rec);
+        w("cut.mcap", &rec[..rec.len() / 2]);
+        let one = [c];
+        w(
+            "two.mcap",
+            &write_recording_bytes(
+                &[
+                    ("/camera/left/points", &one),
+                    ("/camera/right/points", &one),
+                ],
+                &h,
+                Encoding::Cdr,
+            )
+            .unwrap(),
+        );
+    }
     let mico = repo().join("robots/mico");
     let urdf = std::fs::read_to_string(mico.join("mico.urdf")).unwrap();
     let config = std::fs::read_to_string(mico.join("robot.toml")).unwrap();

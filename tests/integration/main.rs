@@ -12,6 +12,7 @@ mod intent;
 mod pick;
 mod pictures;
 mod real_clouds;
+mod recording;
 mod segment_eval;
 mod simulate;
 mod synthetic;

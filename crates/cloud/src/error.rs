@@ -64,8 +64,16 @@ pub enum CloudError {
         /// Where and what.
         source: ParseError,
     },
+    /// A ROS recording could not be read, or lacks the message asked for.
+    #[error("{}: {source}", path.display())]
+    Recording {
+        /// The file.
+        path: PathBuf,
+        /// What is wrong.
+        source: crate::recording::RecordingError,
+    },
     /// The file's extension names no format this crate reads.
-    #[error("{}: unknown cloud format (expected .pcd, .ply or .png)", path.display())]
+    #[error("{}: unknown cloud format (expected .pcd, .ply, .mcap or .png)", path.display())]
     UnknownFormat {
         /// The file.
         path: PathBuf,

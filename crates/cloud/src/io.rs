@@ -4,7 +4,9 @@ use crate::{depth, pcd, ply, Cloud, CloudError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Reads a `.pcd` or `.ply` cloud, chosen by the file's extension.
+/// Reads a `.pcd` or `.ply` cloud, or the first PointCloud2 message of an `.mcap` recording's
+/// only PointCloud2 topic ([`crate::recording::read_recording`] picks another), chosen by the
+/// file's extension.
 pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let ext = path
         .extension()
@@ -13,6 +15,8 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     match ext.as_deref() {
         Some("pcd") => pcd::read_pcd(path),
         Some("ply") => ply::read_ply(path),
+        Some("mcap") => crate::recording::read_recording(path, crate::recording::Pick::default())
+            .map(|r| r.cloud),
         Some("png") => Err(CloudError::InvalidValue {
             what: format!("cloud file {}", path.display()),
             message: "a depth PNG needs intrinsics: use depth::read_depth_png".into(),

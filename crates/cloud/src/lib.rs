@@ -33,6 +33,8 @@ pub mod lanes;
 mod lzf;
 pub mod pcd;
 pub mod ply;
+pub mod recording;
+pub mod ros;
 pub mod textpos;
 
 pub use error::{CloudError, Location, ParseError};

@@ -1,27 +1,49 @@
-//! Loading a cloud from the command line's arguments: a PCD/PLY file, or a depth PNG with
-//! intrinsics.
+//! Loading a cloud from the command line's arguments: a PCD/PLY file, a PointCloud2 message of
+//! an MCAP recording, or a depth PNG with intrinsics.
 
 use anyhow::{bail, Context, Result};
 use primgrasp_cloud::depth::Intrinsics;
 use primgrasp_cloud::frames::{parse_pose, Pose};
+pub use primgrasp_cloud::recording::Pick;
 use primgrasp_cloud::Cloud;
 use std::path::Path;
 
-/// Reads `path` (.pcd, .ply, or .png with `intrinsics`); a cloud without points is an error
-/// naming the file.
-pub fn load_cloud(path: &Path, intrinsics: Option<&str>, depth_scale: f64) -> Result<Cloud> {
-    let cloud = read_any(path, intrinsics, depth_scale)?;
+/// Reads `path` (.pcd, .ply, .mcap with `pick` choosing the message, or .png with
+/// `intrinsics`); a cloud without points is an error naming the file.
+pub fn load_cloud(
+    path: &Path,
+    intrinsics: Option<&str>,
+    depth_scale: f64,
+    pick: Pick<'_>,
+) -> Result<Cloud> {
+    let cloud = read_any(path, intrinsics, depth_scale, pick)?;
     if cloud.is_empty() {
         bail!("{}: the cloud has no points", path.display());
     }
     Ok(cloud)
 }
 
-fn read_any(path: &Path, intrinsics: Option<&str>, depth_scale: f64) -> Result<Cloud> {
-    let is_png = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
+fn read_any(
+    path: &Path,
+    intrinsics: Option<&str>,
+    depth_scale: f64,
+    pick: Pick<'_>,
+) -> Result<Cloud> {
+    let ext = |x: &str| {
+        path.extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case(x))
+    };
+    if ext("mcap") {
+        return Ok(primgrasp_cloud::recording::read_recording(path, pick)?.cloud);
+    }
+    if pick != Pick::default() {
+        bail!(
+            "{}: --topic and --message choose a message of an .mcap recording; this is not one",
+            path.display()
+        );
+    }
+    let is_png = ext("png");
     if is_png {
         let Some(k) = intrinsics else {
             bail!(

@@ -99,9 +99,16 @@ struct RenderArgs {
 struct PickSource {
     /// A pick scene file (scenes/pick/*.toml).
     scene: Option<PathBuf>,
-    /// Instead of a scene: a cloud (.pcd, .ply), with --camera-pose.
+    /// Instead of a scene: a cloud (.pcd, .ply, or an .mcap recording's PointCloud2 message),
+    /// with --camera-pose.
     #[arg(long)]
     cloud: Option<PathBuf>,
+    /// The PointCloud2 topic of an .mcap --cloud (needed when it has more than one).
+    #[arg(long, requires = "cloud")]
+    topic: Option<String>,
+    /// Which message of that topic, counting from 0 in recorded order.
+    #[arg(long, default_value_t = 0)]
+    message: usize,
     /// base_from_camera for --cloud: x,y,z,qx,qy,qz,qw.
     #[arg(long, allow_hyphen_values = true)]
     camera_pose: Option<String>,
@@ -308,8 +315,15 @@ struct FeasibleArgs {
 
 #[derive(Args)]
 struct CloudArgs {
-    /// The cloud: .pcd, .ply, or a 16-bit depth .png (with --intrinsics).
+    /// The cloud: .pcd, .ply, an .mcap ROS recording (a sensor_msgs/PointCloud2 message), or a
+    /// 16-bit depth .png (with --intrinsics).
     cloud: PathBuf,
+    /// The PointCloud2 topic of an .mcap recording (needed when it has more than one).
+    #[arg(long)]
+    topic: Option<String>,
+    /// Which message of that topic, counting from 0 in recorded order.
+    #[arg(long, default_value_t = 0)]
+    message: usize,
     /// Camera pose in the robot base frame: x,y,z,qx,qy,qz,qw (m; quaternion x y z w). Without
     /// it a gravity-aligned frame is estimated from the support plane.
     #[arg(long, allow_hyphen_values = true)]
@@ -320,6 +334,15 @@ struct CloudArgs {
     /// Metres per depth-PNG unit (0.001 for millimetres).
     #[arg(long, default_value_t = 0.001)]
     depth_scale: f64,
+}
+
+impl CloudArgs {
+    fn pick(&self) -> primgrasp::input::Pick<'_> {
+        primgrasp::input::Pick {
+            topic: self.topic.as_deref(),
+            index: self.message,
+        }
+    }
 }
 
 /// Overrides of the segmentation parameters; each defaults to `SegmentParams::default()`
@@ -710,6 +733,7 @@ fn run_segment(a: SegmentArgs, quiet: bool) -> Result<()> {
         &a.input.cloud,
         a.input.intrinsics.as_deref(),
         a.input.depth_scale,
+        a.input.pick(),
     )?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
     let pose = camera_pose(a.input.camera_pose.as_deref())?;
@@ -745,6 +769,7 @@ fn run_detect(a: DetectArgs, quiet: bool) -> Result<()> {
         &a.input.cloud,
         a.input.intrinsics.as_deref(),
         a.input.depth_scale,
+        a.input.pick(),
     )?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
     let pose = camera_pose(a.input.camera_pose.as_deref())?;
@@ -801,7 +826,11 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
                 .context("--cloud needs --camera-pose x,y,z,qx,qy,qz,qw (base_from_camera)")?;
             let robot = primgrasp::robotcmd::load_robot(s.robot.as_deref())?;
             let gripper = primgrasp::pipeline::load_gripper(s.robot.as_deref())?;
-            let cloud = load_cloud(c, None, 0.001)?;
+            let pick = primgrasp::input::Pick {
+                topic: s.topic.as_deref(),
+                index: s.message,
+            };
+            let cloud = load_cloud(c, None, 0.001, pick)?;
             let start = resolve_start(&robot, None, "start")?;
             primgrasp::pickcmd::PickInput {
                 cloud,
@@ -1063,6 +1092,7 @@ fn run_feasible(a: FeasibleArgs, quiet: bool) -> Result<()> {
         &a.input.cloud,
         a.input.intrinsics.as_deref(),
         a.input.depth_scale,
+        a.input.pick(),
         a.input.camera_pose.as_deref(),
         &params,
         &shape,

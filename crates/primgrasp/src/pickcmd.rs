@@ -85,8 +85,13 @@ pub struct CloudSpec {
     /// Its noise seed.
     #[serde(default)]
     pub seed: u64,
-    /// A PCD / PLY file.
+    /// A PCD / PLY file, or an MCAP recording (with `topic` and `message`).
     pub path: Option<PathBuf>,
+    /// The PointCloud2 topic of an MCAP `path` (needed when it has more than one).
+    pub topic: Option<String>,
+    /// Which message of that topic, from 0.
+    #[serde(default)]
+    pub message: usize,
     /// A depth PNG.
     pub depth: Option<PathBuf>,
     /// Pinhole intrinsics of the depth PNG.
@@ -280,7 +285,11 @@ impl PickScene {
             }
             _ => bail!("{}: [cloud] has no source", self.path.display()),
         };
-        let cloud = load_cloud(&file, intr.as_deref(), c.depth_scale.unwrap_or(0.001))?;
+        let pick = crate::input::Pick {
+            topic: c.topic.as_deref(),
+            index: c.message,
+        };
+        let cloud = load_cloud(&file, intr.as_deref(), c.depth_scale.unwrap_or(0.001), pick)?;
         let pose = given.with_context(|| format!("{}: cloud.camera_pose is needed for a recorded cloud (world_from_camera, x y z qx qy qz qw)", self.path.display()))?;
         Ok((cloud, base_from_world * pose))
     }

@@ -268,6 +268,7 @@ pub fn run_feasible(
     cloud_path: &Path,
     intrinsics: Option<&str>,
     depth_scale: f64,
+    pick: crate::input::Pick<'_>,
     camera: Option<&str>,
     seg: &primgrasp_segment::SegmentParams,
     shape: &primgrasp_shape::classify::ShapeParams,
@@ -281,7 +282,7 @@ pub fn run_feasible(
     let robot = load_robot(robot_dir)?;
     let gripper = crate::pipeline::load_gripper(robot_dir)?;
     let t = Instant::now();
-    let cloud = load_cloud(cloud_path, intrinsics, depth_scale)?;
+    let cloud = load_cloud(cloud_path, intrinsics, depth_scale, pick)?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
     let pose = camera_pose(camera)?;
     let (scene, det, detect_ms) =

@@ -1,0 +1,364 @@
+//! Clouds from ROS recordings: MCAP files (ROS 2's default bag format since Iron, and what
+//! `mcap convert` makes of a ROS 1 `.bag`), read with the `mcap` crate.
+//!
+//! A recording's `sensor_msgs/PointCloud2` channels are found by their schema name
+//! (`sensor_msgs/msg/PointCloud2` with message encoding `cdr`, or `sensor_msgs/PointCloud2`
+//! with `ros1`); one message of one of them is decoded ([`crate::ros`]). Which: the `topic`
+//! (needed when the recording has more than one such topic) and the 0-based `index` of the
+//! message on it, in log-time order as recorded. The whole file is read into memory; chunks are
+//! decompressed (zstd, lz4) as the stream reaches them.
+
+use crate::ros::{decode_pointcloud2, Encoding, Header};
+use crate::{Cloud, ParseError};
+use std::collections::BTreeMap;
+use std::path::Path;
+
+/// Which message of a recording to read.
+#[derive(Debug, Clone, Copy, Default, PartialEq, Eq)]
+pub struct Pick<'a> {
+    /// The topic; None: the recording's only PointCloud2 topic.
+    pub topic: Option<&'a str>,
+    /// The message's 0-based index on that topic.
+    pub index: usize,
+}
+
+/// A cloud read from a recording, and where it came from.
+#[derive(Debug, Clone, PartialEq)]
+pub struct Recorded {
+    /// The points, in `header.frame_id`.
+    pub cloud: Cloud,
+    /// The message's header.
+    pub header: Header,
+    /// Its topic.
+    pub topic: String,
+    /// Its 0-based index on the topic.
+    pub index: usize,
+    /// The recording's log time of the message, ns.
+    pub log_time_ns: u64,
+}
+
+/// A PointCloud2 topic of a recording.
+#[derive(Debug, Clone, PartialEq, Eq)]
+pub struct CloudTopic {
+    /// The topic name.
+    pub topic: String,
+    /// Its serialization.
+    pub encoding: Encoding,
+    /// How many messages it has (those read, when the stream stopped early at the one asked
+    /// for).
+    pub messages: usize,
+}
+
+/// What is wrong with a recording, or with the message asked of it.
+#[derive(Debug, Clone, PartialEq, thiserror::Error)]
+#[non_exhaustive]
+pub enum RecordingError {
+    /// The MCAP container is malformed or truncated.
+    #[error("not a readable MCAP file: {0}")]
+    Mcap(String),
+    /// No channel carries PointCloud2 messages.
+    #[error("no sensor_msgs/PointCloud2 topic in the recording (its topics: {0})")]
+    NoCloudTopic(String),
+    /// Several do, and none was chosen.
+    #[error("{0}: several PointCloud2 topics; choose one with --topic")]
+    ChooseTopic(String),
+    /// The topic asked for is not a PointCloud2 topic of the recording.
+    #[error("no PointCloud2 topic {topic:?} in the recording (its PointCloud2 topics: {have})")]
+    NoSuchTopic {
+        /// The topic asked for.
+        topic: String,
+        /// The PointCloud2 topics there are.
+        have: String,
+    },
+    /// The topic has fewer messages than the index asked for.
+    #[error("topic {topic} has {count} message{}; --message {index} is past the last (they count from 0)", if *count == 1 { "" } else { "s" })]
+    NoSuchMessage {
+        /// The topic.
+        topic: String,
+        /// Its messages.
+        count: usize,
+        /// The index asked for.
+        index: usize,
+    },
+    /// The message could not be decoded.
+    #[error("topic {topic}, message {index}: {source}")]
+    Message {
+        /// The topic.
+        topic: String,
+        /// The message's index.
+        index: usize,
+        /// Where in the message and what.
+        source: ParseError,
+    },
+}
+
+fn cloud_encoding(ch: &mcap::Channel<'_>) -> Option<Encoding> {
+    let schema = ch.schema.as_ref()?;
+    match (ch.message_encoding.as_str(), schema.name.as_str()) {
+        ("cdr", "sensor_msgs/msg/PointCloud2") => Some(Encoding::Cdr),
+        ("ros1", "sensor_msgs/PointCloud2") => Some(Encoding::Ros1),
+        _ => None,
+    }
+}
+
+/// Reads one PointCloud2 message of an MCAP recording held in `bytes` ([`Pick`] says which).
+pub fn read_recording_bytes(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingError> {
+    let stream =
+        mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
+    // Every topic seen (for the messages), PointCloud2 ones with their counts, and for each
+    // of those its `index`-th message once seen.
+    let mut all_topics: BTreeMap<String, String> = BTreeMap::new();
+    let mut clouds: BTreeMap<String, CloudTopic> = BTreeMap::new();
+    let mut wanted: BTreeMap<String, (Vec<u8>, u64)> = BTreeMap::new();
+    for m in stream {
+        let m = m.map_err(|e| RecordingError::Mcap(e.to_string()))?;
+        let ch = &m.channel;
+        all_topics.entry(ch.topic.clone()).or_insert_with(|| {
+            ch.schema
+                .as_ref()
+                .map_or_else(|| ch.message_encoding.clone(), |s| s.name.clone())
+        });
+        let Some(encoding) = cloud_encoding(ch) else {
+            continue;
+        };
+        let t = clouds
+            .entry(ch.topic.clone())
+            .or_insert_with(|| CloudTopic {
+                topic: ch.topic.clone(),
+                encoding,
+                messages: 0,
+            });
+        if t.messages == pick.index && pick.topic.is_none_or(|p| p == ch.topic) {
+            wanted.insert(ch.topic.clone(), (m.data.to_vec(), m.log_time));
+            if pick.topic.is_some() {
+                t.messages += 1;
+                break;
+            }
+        }
+        t.messages += 1;
+    }
+    let list = |it: &mut dyn Iterator<Item = String>| {
+        let v: Vec<String> = it.collect();
+        if v.is_empty() {
+            "none".to_string()
+        } else {
+            v.join(", ")
+        }
+    };
+    if clouds.is_empty() {
+        return Err(RecordingError::NoCloudTopic(list(
+            &mut all_topics.iter().map(|(t, s)| format!("{t} ({s})")),
+        )));
+    }
+    let topic = match pick.topic {
+        Some(t) => {
+            if !clouds.contains_key(t) {
+                return Err(RecordingError::NoSuchTopic {
+                    topic: t.to_string(),
+                    have: list(&mut clouds.keys().cloned()),
+                });
+            }
+            t.to_string()
+        }
+        None if clouds.len() == 1 => clouds.keys().next().cloned().unwrap_or_default(),
+        None => {
+            return Err(RecordingError::ChooseTopic(list(&mut clouds.values().map(
+                |t| {
+                    let s = if t.messages == 1 { "" } else { "s" };
+                    format!("{} ({} message{s})", t.topic, t.messages)
+                },
+            ))))
+        }
+    };
+    let info = &clouds[&topic];
+    let Some((data, log_time_ns)) = wanted.remove(&topic) else {
+        return Err(RecordingError::NoSuchMessage {
+            topic,
+            count: info.messages,
+            index: pick.index,
+        });
+    };
+    let (cloud, header) =
+        decode_pointcloud2(&data, info.encoding).map_err(|source| RecordingError::Message {
+            topic: topic.clone(),
+            index: pick.index,
+            source,
+        })?;
+    Ok(Recorded {
+        cloud,
+        header,
+        topic,
+        index: pick.index,
+        log_time_ns,
+    })
+}
+
+/// Reads one PointCloud2 message of the MCAP recording at `path`.
+pub fn read_recording(path: &Path, pick: Pick<'_>) -> Result<Recorded, crate::CloudError> {
+    let bytes = crate::io::read_bytes(path)?;
+    read_recording_bytes(&bytes, pick).map_err(|source| crate::CloudError::Recording {
+        path: path.to_path_buf(),
+        source,
+    })
+}
+
+/// Writes an MCAP recording of PointCloud2 messages: on each of `topics` (name, clouds) its
+/// clouds, one every 100 ms from `header.stamp_ns` (`encoding`'s schema, zstd chunks): for
+/// tests, fuzz seeds and examples. The file is written whole to memory.
+pub fn write_recording_bytes(
+    topics: &[(&str, &[Cloud])],
+    header: &Header,
+    encoding: Encoding,
+) -> Result<Vec<u8>, RecordingError> {
+    use std::borrow::Cow;
+    use std::sync::Arc;
+    let err = |e: mcap::McapError| RecordingError::Mcap(e.to_string());
+    let mut buf = Vec::new();
+    {
+        let mut w = mcap::WriteOptions::new()
+            .profile(match encoding {
+                Encoding::Cdr => "ros2",
+                Encoding::Ros1 => "ros1",
+            })
+            .create(std::io::Cursor::new(&mut buf))
+            .map_err(err)?;
+        let (name, enc, schema_enc) = match encoding {
+            Encoding::Cdr => ("sensor_msgs/msg/PointCloud2", "cdr", "ros2msg"),
+            Encoding::Ros1 => ("sensor_msgs/PointCloud2", "ros1", "ros1msg"),
+        };
+        let schema = Arc::new(mcap::Schema {
+            id: 1,
+            name: name.into(),
+            encoding: schema_enc.into(),
+            data: Cow::Borrowed(b""),
+        });
+        for (c_id, (topic, clouds)) in topics.iter().enumerate() {
+            let channel = Arc::new(mcap::Channel {
+                id: c_id as u16,
+                topic: (*topic).into(),
+                schema: Some(schema.clone()),
+                message_encoding: enc.into(),
+                metadata: BTreeMap::new(),
+            });
+            for (k, c) in clouds.iter().enumerate() {
+                let h = Header {
+                    stamp_ns: header.stamp_ns + k as i128 * 100_000_000,
+                    frame_id: header.frame_id.clone(),
+                };
+                let t = u64::try_from(h.stamp_ns).unwrap_or(0);
+                w.write(&mcap::Message {
+                    channel: channel.clone(),
+                    sequence: k as u32,
+                    log_time: t,
+                    publish_time: t,
+                    data: Cow::Owned(crate::ros::encode_pointcloud2(c, &h, encoding)),
+                })
+                .map_err(err)?;
+            }
+        }
+        w.finish().map_err(err)?;
+    }
+    Ok(buf)
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn cloud(z: f32) -> Cloud {
+        Cloud {
+            width: 2,
+            height: 2,
+            points: vec![[0.0, 0.0, z], [0.1, 0.0, z], [0.0, 0.1, z], [0.1, 0.1, z]],
+            ..Cloud::default()
+        }
+    }
+
+    fn header() -> Header {
+        Header {
+            stamp_ns: 1_000_000_000,
+            frame_id: "camera_depth_optical_frame".into(),
+        }
+    }
+
+    #[test]
+    fn the_message_asked_for_is_read_in_both_encodings() {
+        for e in [Encoding::Cdr, Encoding::Ros1] {
+            let clouds = [cloud(1.0), cloud(2.0), cloud(3.0)];
+            let b =
+                write_recording_bytes(&[("/camera/depth/points", &clouds)], &header(), e).unwrap();
+            let r = read_recording_bytes(
+                &b,
+                Pick {
+                    topic: None,
+                    index: 1,
+                },
+            )
+            .unwrap();
+            assert_eq!(r.cloud.points[0], [0.0, 0.0, 2.0], "{e:?}");
+            assert_eq!(r.topic, "/camera/depth/points");
+            assert_eq!(r.header.stamp_ns, 1_100_000_000);
+            assert_eq!(r.header.frame_id, "camera_depth_optical_frame");
+            assert_eq!((r.cloud.width, r.cloud.height), (2, 2));
+            let r = read_recording_bytes(
+                &b,
+                Pick {
+                    topic: Some("/camera/depth/points"),
+                    index: 2,
+                },
+            )
+            .unwrap();
+            assert_eq!(r.cloud.points[3], [0.1, 0.1, 3.0]);
+        }
+    }
+
+    #[test]
+    fn a_missing_topic_or_message_is_named() {
+        let one = [cloud(1.0)];
+        let b = write_recording_bytes(&[("/points", &one)], &header(), Encoding::Cdr).unwrap();
+        let e = read_recording_bytes(
+            &b,
+            Pick {
+                topic: Some("/other"),
+                index: 0,
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "no PointCloud2 topic \"/other\" in the recording (its PointCloud2 topics: /points)"
+        );
+        let e = read_recording_bytes(
+            &b,
+            Pick {
+                topic: None,
+                index: 3,
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "topic /points has 1 message; --message 3 is past the last (they count from 0)"
+        );
+        let two = write_recording_bytes(&[("/a", &one), ("/b", &one)], &header(), Encoding::Ros1)
+            .unwrap();
+        let e = read_recording_bytes(&two, Pick::default()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "/a (1 message), /b (1 message): several PointCloud2 topics; choose one with --topic"
+        );
+        let r = read_recording_bytes(
+            &two,
+            Pick {
+                topic: Some("/b"),
+                index: 0,
+            },
+        )
+        .unwrap();
+        assert_eq!(r.topic, "/b");
+        let e = read_recording_bytes(&b[..b.len() / 2], Pick::default()).unwrap_err();
+        assert!(e.to_string().starts_with("not a readable MCAP file"), "{e}");
+        let e = read_recording_bytes(b"not an mcap", Pick::default()).unwrap_err();
+        assert!(e.to_string().starts_with("not a readable MCAP file"), "{e}");
+    }
+}
