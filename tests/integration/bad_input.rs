@@ -220,10 +220,7 @@ fn fixtures(dir: &Path) {
         use primgrasp_cloud::recording::write_recording_bytes;
         use primgrasp_cloud::ros::{Encoding, Header};
         let c = primgrasp_cloud::Cloud::from_points(vec![[0.0, 0.0, 1.0]; 4]);
-        let h = Header {
-            stamp_ns: 1_700_000_000_000_000_000,
-            frame_id: "camera_depth_optical_frame".into(),
-        };
+        let h = Header::at(1_700_000_000_000_000_000, "camera_depth_optical_frame");
         let two = [c.clone(), c.clone()];
         let rec =
             write_recording_bytes(&[("/camera/depth/points", &two)], &h, Encoding::Cdr).unwrap();

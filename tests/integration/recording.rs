@@ -15,10 +15,7 @@ fn a_recorded_scan_detects_and_picks_as_its_pcd_does() {
     let scan = primgrasp_cloud::io::read_cloud(&pcd).unwrap();
     // The second message on the topic is the scan; the first an empty frame before it.
     let empty = primgrasp_cloud::Cloud::from_points(Vec::new());
-    let h = Header {
-        stamp_ns: 1_700_000_000_000_000_000,
-        frame_id: "camera_depth_optical_frame".into(),
-    };
+    let h = Header::at(1_700_000_000_000_000_000, "camera_depth_optical_frame");
     let pose = pose_arg(&truth);
     let from_pcd = run_json(
         bin()

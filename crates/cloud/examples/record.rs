@@ -20,10 +20,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .filter(|a| *a != "--ros1")
         .map(|f| primgrasp_cloud::io::read_cloud(Path::new(f)))
         .collect::<Result<Vec<_>, _>>()?;
-    let header = Header {
-        stamp_ns: 1_700_000_000_000_000_000,
-        frame_id: "camera_depth_optical_frame".into(),
-    };
+    let header = Header::at(1_700_000_000_000_000_000, "camera_depth_optical_frame");
     let encoding = if ros1 { Encoding::Ros1 } else { Encoding::Cdr };
     let bytes = if out.ends_with(".msg") {
         let first = clouds.first().ok_or("no cloud given")?;

@@ -102,7 +102,47 @@ fn cloud_encoding(ch: &mcap::Channel<'_>) -> Option<Encoding> {
 }
 
 /// Reads one PointCloud2 message of an MCAP recording held in `bytes` ([`Pick`] says which).
+///
+/// The mcap crate (0.26) can panic on a malformed chunk (a slice index past a decompressed
+/// record's end: `crates/cloud/tests/fuzz_regressions.rs`). The read runs under
+/// `catch_unwind`, with the panic hook silenced on this thread meanwhile, so such a file is an
+/// error like any other malformed one.
 pub fn read_recording_bytes(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingError> {
+    quiet_catch(|| read_unguarded(bytes, pick)).unwrap_or_else(|why| {
+        Err(RecordingError::Mcap(format!(
+            "the mcap reader failed on it ({why})"
+        )))
+    })
+}
+
+thread_local! {
+    static QUIET: std::cell::Cell<bool> = const { std::cell::Cell::new(false) };
+}
+
+/// Runs `f`, returning a panic's message instead of unwinding; the panic hook stays silent for
+/// panics on this thread while `f` runs (other threads' panics are reported as before).
+fn quiet_catch<R>(f: impl FnOnce() -> R) -> Result<R, String> {
+    static HOOK: std::sync::Once = std::sync::Once::new();
+    HOOK.call_once(|| {
+        let previous = std::panic::take_hook();
+        std::panic::set_hook(Box::new(move |info| {
+            if !QUIET.with(|q| q.get()) {
+                previous(info);
+            }
+        }));
+    });
+    QUIET.with(|q| q.set(true));
+    let r = std::panic::catch_unwind(std::panic::AssertUnwindSafe(f));
+    QUIET.with(|q| q.set(false));
+    r.map_err(|e| {
+        e.downcast_ref::<&str>()
+            .map(|s| s.to_string())
+            .or_else(|| e.downcast_ref::<String>().cloned())
+            .unwrap_or_else(|| "a panic".into())
+    })
+}
+
+fn read_unguarded(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingError> {
     let stream =
         mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
     // Every topic seen (for the messages), PointCloud2 ones with their counts, and for each
@@ -203,7 +243,7 @@ pub fn read_recording(path: &Path, pick: Pick<'_>) -> Result<Recorded, crate::Cl
 }
 
 /// Writes an MCAP recording of PointCloud2 messages: on each of `topics` (name, clouds) its
-/// clouds, one every 100 ms from `header.stamp_ns` (`encoding`'s schema, zstd chunks): for
+/// clouds, one every 100 ms from `header`'s stamp (`encoding`'s schema, zstd chunks): for
 /// tests, fuzz seeds and examples. The file is written whole to memory.
 pub fn write_recording_bytes(
     topics: &[(&str, &[Cloud])],
@@ -241,11 +281,11 @@ pub fn write_recording_bytes(
                 metadata: BTreeMap::new(),
             });
             for (k, c) in clouds.iter().enumerate() {
-                let h = Header {
-                    stamp_ns: header.stamp_ns + k as i128 * 100_000_000,
-                    frame_id: header.frame_id.clone(),
-                };
-                let t = u64::try_from(h.stamp_ns).unwrap_or(0);
+                let h = Header::at(
+                    header.stamp_ns() + k as i128 * 100_000_000,
+                    &header.frame_id,
+                );
+                let t = u64::try_from(h.stamp_ns()).unwrap_or(0);
                 w.write(&mcap::Message {
                     channel: channel.clone(),
                     sequence: k as u32,
@@ -275,10 +315,7 @@ mod tests {
     }
 
     fn header() -> Header {
-        Header {
-            stamp_ns: 1_000_000_000,
-            frame_id: "camera_depth_optical_frame".into(),
-        }
+        Header::at(1_000_000_000, "camera_depth_optical_frame")
     }
 
     #[test]
@@ -297,7 +334,7 @@ mod tests {
             .unwrap();
             assert_eq!(r.cloud.points[0], [0.0, 0.0, 2.0], "{e:?}");
             assert_eq!(r.topic, "/camera/depth/points");
-            assert_eq!(r.header.stamp_ns, 1_100_000_000);
+            assert_eq!(r.header.stamp_ns(), 1_100_000_000);
             assert_eq!(r.header.frame_id, "camera_depth_optical_frame");
             assert_eq!((r.cloud.width, r.cloud.height), (2, 2));
             let r = read_recording_bytes(

@@ -23,11 +23,29 @@ pub enum Encoding {
 /// The `std_msgs/Header` of a message.
 #[derive(Debug, Clone, PartialEq, Eq, Default)]
 pub struct Header {
-    /// The stamp, nanoseconds since the epoch (ROS 1: `secs`, `nsecs`; ROS 2: `sec`,
-    /// `nanosec`).
-    pub stamp_ns: i128,
+    /// The stamp's seconds (ROS 1: `secs`, a u32; ROS 2: `sec`, an i32), as recorded.
+    pub sec: i64,
+    /// The stamp's nanoseconds (ROS 1: `nsecs`; ROS 2: `nanosec`), as recorded (a sender may
+    /// leave it ≥ 10⁹).
+    pub nanosec: u32,
     /// The frame the points are given in.
     pub frame_id: String,
+}
+
+impl Header {
+    /// The stamp in nanoseconds since the epoch.
+    pub fn stamp_ns(&self) -> i128 {
+        self.sec as i128 * 1_000_000_000 + self.nanosec as i128
+    }
+
+    /// A header at `stamp_ns` (normalized: 0 ≤ nanosec < 10⁹) in `frame_id`.
+    pub fn at(stamp_ns: i128, frame_id: &str) -> Self {
+        Self {
+            sec: stamp_ns.div_euclid(1_000_000_000) as i64,
+            nanosec: stamp_ns.rem_euclid(1_000_000_000) as u32,
+            frame_id: frame_id.to_string(),
+        }
+    }
 }
 
 /// A `sensor_msgs/PointField` datatype: its size in bytes, or None for an unknown code.
@@ -161,20 +179,22 @@ pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Hea
     let header = match encoding {
         Encoding::Cdr => {
             let sec = r.u32("header.stamp.sec")? as i32;
-            let nsec = r.u32("header.stamp.nanosec")?;
+            let nanosec = r.u32("header.stamp.nanosec")?;
             let frame_id = r.string("header.frame_id")?;
             Header {
-                stamp_ns: sec as i128 * 1_000_000_000 + nsec as i128,
+                sec: sec as i64,
+                nanosec,
                 frame_id,
             }
         }
         Encoding::Ros1 => {
             let _seq = r.u32("header.seq")?;
             let sec = r.u32("header.stamp.secs")?;
-            let nsec = r.u32("header.stamp.nsecs")?;
+            let nanosec = r.u32("header.stamp.nsecs")?;
             let frame_id = r.string("header.frame_id")?;
             Header {
-                stamp_ns: sec as i128 * 1_000_000_000 + nsec as i128,
+                sec: sec as i64,
+                nanosec,
                 frame_id,
             }
         }
@@ -373,13 +393,13 @@ pub fn encode_pointcloud2(cloud: &Cloud, header: &Header, encoding: Encoding) ->
             out.push(0);
         }
     };
-    let sec = header.stamp_ns.div_euclid(1_000_000_000);
-    let nsec = header.stamp_ns.rem_euclid(1_000_000_000);
+    // ROS 1's secs is a u32 and ROS 2's sec an i32: the same 32 bits, as recorded.
+    let (sec, nsec) = (header.sec as u32, header.nanosec);
     if !cdr {
         u32_(&mut out, 0);
     }
-    u32_(&mut out, sec as u32);
-    u32_(&mut out, nsec as u32);
+    u32_(&mut out, sec);
+    u32_(&mut out, nsec);
     string(&mut out, &header.frame_id);
     u32_(&mut out, cloud.height as u32);
     u32_(&mut out, cloud.width as u32);
@@ -460,10 +480,7 @@ mod tests {
     #[test]
     fn both_encodings_round_trip_an_organized_cloud_with_colour_and_labels() {
         let c = sample();
-        let h = Header {
-            stamp_ns: 1_700_000_000_123_456_789,
-            frame_id: "camera_depth_optical_frame".into(),
-        };
+        let h = Header::at(1_700_000_000_123_456_789, "camera_depth_optical_frame");
         for e in [Encoding::Cdr, Encoding::Ros1] {
             let (back, hb) = decode_pointcloud2(&encode_pointcloud2(&c, &h, e), e).unwrap();
             same(&c, &back);
@@ -506,7 +523,7 @@ mod tests {
         }
         m.push(1);
         let (c, h) = decode_pointcloud2(&m, Encoding::Cdr).unwrap();
-        assert_eq!(h.stamp_ns, 5_000_000_007);
+        assert_eq!(h.stamp_ns(), 5_000_000_007);
         assert_eq!(h.frame_id, "m");
         assert_eq!(c.points, vec![[1.0, 2.0, 3.0], [-0.5, 0.25, 0.75]]);
         assert_eq!((c.width, c.height), (2, 1));

@@ -45,3 +45,29 @@ fn a_channel_claiming_a_4_gb_string_is_an_error() {
         "not a readable MCAP file: Record parse failed"
     );
 }
+
+/// `mcap`, 2026-12-22: a recording whose zstd chunk holds a record cut short. The mcap crate's
+/// linear reader indexes past the end of it and panics (mcap 0.26.0,
+/// `sans_io/linear_reader.rs:543`); the read catches it and names the file as unreadable.
+#[test]
+fn a_chunk_that_panics_the_mcap_crate_is_an_error() {
+    let data = input("mcap-chunk-slice-panic.mcap");
+    let e = read_recording_bytes(&data, Pick::default()).unwrap_err();
+    assert_eq!(
+        e.to_string(),
+        "not a readable MCAP file: the mcap reader failed on it (range start index 9 out of range for slice of length 8)"
+    );
+}
+
+/// `pointcloud2`, 2026-12-22: a ROS 1 stamp of 4294967295 s and 3271557119 ns (a sender may
+/// leave nsecs ≥ 10⁹). Summed into nanoseconds and split again it came back as 2 s: the header
+/// keeps both fields as recorded.
+#[test]
+fn an_unnormalized_stamp_round_trips() {
+    let data = input("pointcloud2-unnormalized-stamp.bin");
+    let (c, h) = decode_pointcloud2(&data, Encoding::Ros1).unwrap();
+    assert_eq!((h.sec, h.nanosec), (4_294_967_295, 3_271_557_119));
+    let (_, hb) =
+        decode_pointcloud2(&encode_pointcloud2(&c, &h, Encoding::Ros1), Encoding::Ros1).unwrap();
+    assert_eq!(hb, h);
+}
