@@ -142,7 +142,73 @@ fn quiet_catch<R>(f: impl FnOnce() -> R) -> Result<R, String> {
     })
 }
 
+/// The largest ratio of a chunk's uncompressed to compressed size believed. zstd and lz4 reach
+/// a few hundred on the most repetitive sensor data (an organized cloud that is mostly NaN);
+/// the mcap crate allocates whatever a chunk claims before decompressing it, so a claim past
+/// this is an error here rather than an allocation of exabytes.
+pub const MAX_CHUNK_RATIO: u64 = 1024;
+
+/// Checks every top-level chunk's claimed uncompressed size before the mcap crate allocates it:
+/// stored chunks must claim their own size, compressed ones at most [`MAX_CHUNK_RATIO`] times
+/// it (plus 1 MiB). Stops quietly where the framing itself breaks (the reader reports that).
+fn check_chunks(bytes: &[u8]) -> Result<(), RecordingError> {
+    const MAGIC: usize = 8;
+    let u64_at = |at: usize| -> Option<u64> {
+        Some(u64::from_le_bytes(bytes.get(at..at + 8)?.try_into().ok()?))
+    };
+    let u32_at = |at: usize| -> Option<u32> {
+        Some(u32::from_le_bytes(bytes.get(at..at + 4)?.try_into().ok()?))
+    };
+    let mut at = MAGIC;
+    while let (Some(&op), Some(len)) = (bytes.get(at), u64_at(at + 1)) {
+        let body = at + 9;
+        let Some(end) = usize::try_from(len).ok().and_then(|l| body.checked_add(l)) else {
+            return Ok(());
+        };
+        if end > bytes.len() {
+            return Ok(());
+        }
+        if op == 0x06 {
+            // Chunk: start u64, end u64, uncompressed_size u64, crc u32, compression string,
+            // records (u64 length + bytes).
+            let claimed = u64_at(body + 16);
+            let name_len = u32_at(body + 28).map(|n| n as usize);
+            if let (Some(claimed), Some(name_len)) = (claimed, name_len) {
+                let name_at = body + 32;
+                let stored = u64_at(name_at + name_len);
+                let compression = bytes.get(name_at..name_at + name_len);
+                if let (Some(stored), Some(compression)) = (stored, compression) {
+                    let bound = if compression.is_empty() {
+                        stored
+                    } else {
+                        stored
+                            .saturating_mul(MAX_CHUNK_RATIO)
+                            .saturating_add(1 << 20)
+                    };
+                    if claimed > bound {
+                        return Err(RecordingError::Mcap(format!(
+                            "the chunk at byte {at} claims {claimed} bytes uncompressed from {stored} {}",
+                            if compression.is_empty() {
+                                "stored uncompressed".to_string()
+                            } else {
+                                format!("compressed (more than {MAX_CHUNK_RATIO}×)")
+                            }
+                        )));
+                    }
+                }
+            }
+        }
+        if op == 0x02 {
+            // Footer: the data and summary sections end here.
+            return Ok(());
+        }
+        at = end;
+    }
+    Ok(())
+}
+
 fn read_unguarded(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingError> {
+    check_chunks(bytes)?;
     let stream =
         mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
     // Every topic seen (for the messages), PointCloud2 ones with their counts, and for each

@@ -71,3 +71,18 @@ fn an_unnormalized_stamp_round_trips() {
         decode_pointcloud2(&encode_pointcloud2(&c, &h, Encoding::Ros1), Encoding::Ros1).unwrap();
     assert_eq!(hb, h);
 }
+
+/// `mcap`, 2026-12-22: a zstd chunk claiming 8 EB uncompressed. The mcap crate sizes its buffer
+/// to the claim before decompressing, and the allocation fails (an abort, not a panic); the
+/// reader now checks each chunk's claim against its compressed size first.
+#[test]
+fn a_chunk_claiming_exabytes_is_an_error() {
+    let data = input("mcap-chunk-claims-exabytes.mcap");
+    let e = read_recording_bytes(&data, Pick::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("not a readable MCAP file: the chunk at byte "),
+        "{e}"
+    );
+    assert!(e.to_string().contains("(more than 1024×)"), "{e}");
+}
