@@ -162,15 +162,10 @@ fn check_chunks(bytes: &[u8]) -> Result<(), RecordingError> {
     let mut at = MAGIC;
     while let (Some(&op), Some(len)) = (bytes.get(at), u64_at(at + 1)) {
         let body = at + 9;
-        let Some(end) = usize::try_from(len).ok().and_then(|l| body.checked_add(l)) else {
-            return Ok(());
-        };
-        if end > bytes.len() {
-            return Ok(());
-        }
         if op == 0x06 {
             // Chunk: start u64, end u64, uncompressed_size u64, crc u32, compression string,
-            // records (u64 length + bytes).
+            // records (u64 length + bytes). The reader decompresses a chunk as its bytes come,
+            // even one that runs past the end of the file: bound the claim by what is there.
             let claimed = u64_at(body + 16);
             let name_len = u32_at(body + 28).map(|n| n as usize);
             if let (Some(claimed), Some(name_len)) = (claimed, name_len) {
@@ -178,22 +173,38 @@ fn check_chunks(bytes: &[u8]) -> Result<(), RecordingError> {
                 let stored = u64_at(name_at + name_len);
                 let compression = bytes.get(name_at..name_at + name_len);
                 if let (Some(stored), Some(compression)) = (stored, compression) {
+                    let there = bytes.len().saturating_sub(name_at + name_len + 8) as u64;
                     let bound = if compression.is_empty() {
                         stored
                     } else {
                         stored
+                            .min(there)
                             .saturating_mul(MAX_CHUNK_RATIO)
                             .saturating_add(1 << 20)
                     };
                     if claimed > bound {
                         return Err(RecordingError::Mcap(format!(
-                            "the chunk at byte {at} claims {claimed} bytes uncompressed from {stored} {}",
+                            "the chunk at byte {at} claims {claimed} bytes uncompressed from {} {}",
+                            stored.min(there),
                             if compression.is_empty() {
                                 "stored uncompressed".to_string()
                             } else {
                                 format!("compressed (more than {MAX_CHUNK_RATIO}×)")
                             }
                         )));
+                    }
+                    // The crate reads a chunk's records with the same reader, chunks included,
+                    // which the format does not allow there: a chunk inside one is an error.
+                    let data_at = name_at + name_len + 8;
+                    let data_end = data_at.saturating_add(stored.min(there) as usize);
+                    if let Some(data) = bytes.get(data_at..data_end.min(bytes.len())) {
+                        if let Some(inner) = decompress(compression, data, claimed) {
+                            if let Err(why) = chunk_records_fit(&inner) {
+                                return Err(RecordingError::Mcap(format!(
+                                    "the chunk at byte {at} {why}"
+                                )));
+                            }
+                        }
                     }
                 }
             }
@@ -202,7 +213,69 @@ fn check_chunks(bytes: &[u8]) -> Result<(), RecordingError> {
             // Footer: the data and summary sections end here.
             return Ok(());
         }
-        at = end;
+        match usize::try_from(len).ok().and_then(|l| body.checked_add(l)) {
+            Some(end) if end <= bytes.len() => at = end,
+            // The framing breaks here: the reader reports it.
+            _ => return Ok(()),
+        }
+    }
+    Ok(())
+}
+
+/// A chunk's records, decompressed to at most `limit` bytes (None: not decodable here; the
+/// reader reports it).
+fn decompress(compression: &[u8], data: &[u8], limit: u64) -> Option<Vec<u8>> {
+    use std::io::Read;
+    let mut out = Vec::new();
+    match compression {
+        b"" => return Some(data.to_vec()),
+        b"zstd" => {
+            zstd::stream::read::Decoder::new(data)
+                .ok()?
+                .take(limit)
+                .read_to_end(&mut out)
+                .ok()?;
+        }
+        b"lz4" => {
+            lz4::Decoder::new(data)
+                .ok()?
+                .take(limit)
+                .read_to_end(&mut out)
+                .ok()?;
+        }
+        _ => return None,
+    }
+    Some(out)
+}
+
+/// Checks a chunk's records (opcode u8, length u64, body) before the crate reads them: each
+/// ends inside the chunk (the crate sizes a buffer to a record's claim), and none is a chunk.
+fn chunk_records_fit(records: &[u8]) -> Result<(), String> {
+    let mut at = 0usize;
+    while let (Some(&op), Some(len)) = (
+        records.get(at),
+        records
+            .get(at + 1..at + 9)
+            .and_then(|b| b.try_into().ok())
+            .map(u64::from_le_bytes),
+    ) {
+        if op == 0x06 {
+            return Err(
+                "holds a chunk record (a chunk holds schemas, channels and messages only)".into(),
+            );
+        }
+        match usize::try_from(len)
+            .ok()
+            .and_then(|l| (at + 9).checked_add(l))
+        {
+            Some(end) if end <= records.len() => at = end,
+            _ => {
+                return Err(format!(
+                    "holds a record (opcode {op:#04x}) claiming {len} bytes, past the chunk's {}",
+                    records.len()
+                ))
+            }
+        }
     }
     Ok(())
 }

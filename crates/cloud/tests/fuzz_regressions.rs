@@ -86,3 +86,17 @@ fn a_chunk_claiming_exabytes_is_an_error() {
     );
     assert!(e.to_string().contains("(more than 1024×)"), "{e}");
 }
+
+/// `mcap`, 2026-12-22: a message record inside a zstd chunk claiming 7 EB; the crate sizes a
+/// buffer to it (an abort). A chunk's records are now checked to end inside it.
+#[test]
+fn a_record_running_past_its_chunk_is_an_error() {
+    let data = input("mcap-chunk-record-claims-exabytes.mcap");
+    let e = read_recording_bytes(&data, Pick::default()).unwrap_err();
+    assert!(
+        e.to_string().starts_with(
+            "not a readable MCAP file: the chunk at byte 45 holds a record (opcode 0x05) claiming "
+        ),
+        "{e}"
+    );
+}
