@@ -198,7 +198,12 @@ fn check_chunks(bytes: &[u8]) -> Result<(), RecordingError> {
                     let data_at = name_at + name_len + 8;
                     let data_end = data_at.saturating_add(stored.min(there) as usize);
                     if let Some(data) = bytes.get(data_at..data_end.min(bytes.len())) {
-                        if let Some(inner) = decompress(compression, data, claimed) {
+                        let inner = decompress(compression, data, claimed).map_err(|e| {
+                            RecordingError::Mcap(format!(
+                                "the chunk at byte {at} does not decompress ({e})"
+                            ))
+                        })?;
+                        if let Some(inner) = inner {
                             if let Err(why) = chunk_records_fit(&inner) {
                                 return Err(RecordingError::Mcap(format!(
                                     "the chunk at byte {at} {why}"
@@ -222,30 +227,21 @@ fn check_chunks(bytes: &[u8]) -> Result<(), RecordingError> {
     Ok(())
 }
 
-/// A chunk's records, decompressed to at most `limit` bytes (None: not decodable here; the
-/// reader reports it).
-fn decompress(compression: &[u8], data: &[u8], limit: u64) -> Option<Vec<u8>> {
+/// A chunk's records, decompressed to at most `limit` bytes: Ok(None) for a compression this
+/// reader does not know (the crate reports it), Err for a stream that does not decode (the
+/// crate would act on the records decoded before the fault).
+fn decompress(compression: &[u8], data: &[u8], limit: u64) -> Result<Option<Vec<u8>>, String> {
     use std::io::Read;
     let mut out = Vec::new();
-    match compression {
-        b"" => return Some(data.to_vec()),
+    let r = match compression {
+        b"" => return Ok(Some(data.to_vec())),
         b"zstd" => {
-            zstd::stream::read::Decoder::new(data)
-                .ok()?
-                .take(limit)
-                .read_to_end(&mut out)
-                .ok()?;
+            zstd::stream::read::Decoder::new(data).and_then(|d| d.take(limit).read_to_end(&mut out))
         }
-        b"lz4" => {
-            lz4::Decoder::new(data)
-                .ok()?
-                .take(limit)
-                .read_to_end(&mut out)
-                .ok()?;
-        }
-        _ => return None,
-    }
-    Some(out)
+        b"lz4" => lz4::Decoder::new(data).and_then(|d| d.take(limit).read_to_end(&mut out)),
+        _ => return Ok(None),
+    };
+    r.map(|_| Some(out)).map_err(|e| e.to_string())
 }
 
 /// Checks a chunk's records (opcode u8, length u64, body) before the crate reads them: each

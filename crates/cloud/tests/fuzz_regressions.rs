@@ -100,3 +100,17 @@ fn a_record_running_past_its_chunk_is_an_error() {
         "{e}"
     );
 }
+
+/// `mcap`, 2026-12-22: a zstd chunk whose stream breaks after a record header claiming 8 EB;
+/// the crate acts on the records decoded before the fault. A chunk that does not decompress is
+/// now an error before the crate reads it.
+#[test]
+fn a_chunk_whose_stream_breaks_is_an_error() {
+    let data = input("mcap-chunk-corrupt-stream.mcap");
+    let e = read_recording_bytes(&data, Pick::default()).unwrap_err();
+    assert!(
+        e.to_string()
+            .starts_with("not a readable MCAP file: the chunk at byte "),
+        "{e}"
+    );
+}
