@@ -53,9 +53,13 @@ fn a_channel_claiming_a_4_gb_string_is_an_error() {
 fn a_chunk_that_panics_the_mcap_crate_is_an_error() {
     let data = input("mcap-chunk-slice-panic.mcap");
     let e = read_recording_bytes(&data, Pick::default()).unwrap_err();
-    assert_eq!(
-        e.to_string(),
-        "not a readable MCAP file: the mcap reader failed on it (range start index 9 out of range for slice of length 8)"
+    // The crate's own panic message differs by profile: release indexes past the record
+    // ("range start index 9 out of range for slice of length 8"), a debug build's overflow
+    // check stops one step earlier ("attempt to add with overflow").
+    assert!(
+        e.to_string()
+            .starts_with("not a readable MCAP file: the mcap reader failed on it ("),
+        "{e}"
     );
 }
 
