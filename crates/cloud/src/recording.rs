@@ -37,16 +37,12 @@ pub struct Recorded {
     pub log_time_ns: u64,
 }
 
-/// A PointCloud2 topic of a recording.
-#[derive(Debug, Clone, PartialEq, Eq)]
-pub struct CloudTopic {
-    /// The topic name.
-    pub topic: String,
+/// A PointCloud2 topic of a recording, as the stream has seen it.
+struct CloudTopic {
     /// Its serialization.
-    pub encoding: Encoding,
-    /// How many messages it has (those read, when the stream stopped early at the one asked
-    /// for).
-    pub messages: usize,
+    encoding: Encoding,
+    /// Its messages so far (all of them, unless the stream stopped at the one asked for).
+    messages: usize,
 }
 
 /// What is wrong with a recording, or with the message asked of it.
@@ -288,21 +284,27 @@ fn read_unguarded(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingErr
     for m in stream {
         let m = m.map_err(|e| RecordingError::Mcap(e.to_string()))?;
         let ch = &m.channel;
-        all_topics.entry(ch.topic.clone()).or_insert_with(|| {
-            ch.schema
+        // Keyed by topic, inserted once: no allocation per message.
+        if !all_topics.contains_key(&ch.topic) {
+            let kind = ch
+                .schema
                 .as_ref()
-                .map_or_else(|| ch.message_encoding.clone(), |s| s.name.clone())
-        });
+                .map_or_else(|| ch.message_encoding.clone(), |s| s.name.clone());
+            all_topics.insert(ch.topic.clone(), kind);
+        }
         let Some(encoding) = cloud_encoding(ch) else {
             continue;
         };
-        let t = clouds
-            .entry(ch.topic.clone())
-            .or_insert_with(|| CloudTopic {
-                topic: ch.topic.clone(),
+        if !clouds.contains_key(&ch.topic) {
+            let t = CloudTopic {
                 encoding,
                 messages: 0,
-            });
+            };
+            clouds.insert(ch.topic.clone(), t);
+        }
+        let Some(t) = clouds.get_mut(&ch.topic) else {
+            continue;
+        };
         if t.messages == pick.index && pick.topic.is_none_or(|p| p == ch.topic) {
             wanted.insert(ch.topic.clone(), (m.data.to_vec(), m.log_time));
             if pick.topic.is_some() {
@@ -337,10 +339,10 @@ fn read_unguarded(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingErr
         }
         None if clouds.len() == 1 => clouds.keys().next().cloned().unwrap_or_default(),
         None => {
-            return Err(RecordingError::ChooseTopic(list(&mut clouds.values().map(
-                |t| {
+            return Err(RecordingError::ChooseTopic(list(&mut clouds.iter().map(
+                |(topic, t)| {
                     let s = if t.messages == 1 { "" } else { "s" };
-                    format!("{} ({} message{s})", t.topic, t.messages)
+                    format!("{topic} ({} message{s})", t.messages)
                 },
             ))))
         }

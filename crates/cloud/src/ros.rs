@@ -176,28 +176,25 @@ pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Hea
             big_endian: false,
         },
     };
-    let header = match encoding {
-        Encoding::Cdr => {
-            let sec = r.u32("header.stamp.sec")? as i32;
-            let nanosec = r.u32("header.stamp.nanosec")?;
-            let frame_id = r.string("header.frame_id")?;
-            Header {
-                sec: sec as i64,
-                nanosec,
-                frame_id,
-            }
-        }
-        Encoding::Ros1 => {
-            let _seq = r.u32("header.seq")?;
-            let sec = r.u32("header.stamp.secs")?;
-            let nanosec = r.u32("header.stamp.nsecs")?;
-            let frame_id = r.string("header.frame_id")?;
-            Header {
-                sec: sec as i64,
-                nanosec,
-                frame_id,
-            }
-        }
+    // ROS 1's header leads with a seq; its stamp's secs is a u32, ROS 2's sec an i32.
+    let ros1 = encoding == Encoding::Ros1;
+    if ros1 {
+        r.u32("header.seq")?;
+    }
+    let sec = r.u32(if ros1 {
+        "header.stamp.secs"
+    } else {
+        "header.stamp.sec"
+    })?;
+    let nanosec = r.u32(if ros1 {
+        "header.stamp.nsecs"
+    } else {
+        "header.stamp.nanosec"
+    })?;
+    let header = Header {
+        sec: if ros1 { sec as i64 } else { sec as i32 as i64 },
+        nanosec,
+        frame_id: r.string("header.frame_id")?,
     };
     let height = r.u32("height")? as usize;
     let width = r.u32("width")? as usize;
