@@ -194,10 +194,12 @@ proptest! {
         }
     }
 
+    /// Bounded by the restart count, not the clock: a 50 ms budget timed out on a CI machine
+    /// whose two cores ran four jobs (seed 130918).
     #[test]
     fn ik_solutions_reach_their_targets_within_limits(seed in 0u64..1_000_000) {
         let r = mico();
-        let mut ik = IkSolver::new(&r.arm, IkOptions { seed, budget: Duration::from_millis(50), ..IkOptions::default() });
+        let mut ik = IkSolver::new(&r.arm, IkOptions { seed, budget: Duration::from_secs(30), ..IkOptions::default() });
         let q_true = ik.random_config();
         let target = r.arm.fk(&q_true);
         let mid = r.arm.mid();
@@ -213,7 +215,8 @@ fn solve_many_returns_distinct_solutions() {
     let mut ik = IkSolver::new(
         &r.arm,
         IkOptions {
-            budget: Duration::from_millis(100),
+            // Ample on a loaded machine: each solve takes about 0.1 ms idle.
+            budget: Duration::from_secs(2),
             seed: 7,
             ..IkOptions::default()
         },
