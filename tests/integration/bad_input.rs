@@ -129,6 +129,14 @@ const CASES: &[Case] = &[
      "in/plan.json: objects: expected the output of `primgrasp detect --json`"),
     ("eval", "no catalogue entry of that name", &["eval", "grasps", "--only", "nosuch"],
      "--only \"nosuch\": no catalogue entry matches"),
+    ("eval", "--against: no such program", &["eval", "segment", "in/scan.pcd", "--against", "in/nosuch"],
+     "--against in/nosuch: cannot run it: No such file or directory (os error 2)"),
+    ("eval", "--against: the program fails", &["eval", "segment", "in/scan.pcd", "--against", "in/fails.sh"],
+     "--against in/fails.sh on in/scan.pcd: exited with exit status: 3 (cannot load in/scan.pcd)"),
+    ("eval", "--against: output without indices", &["eval", "segment", "in/scan.pcd", "--against", "in/noindices.sh"],
+     "--against in/noindices.sh on in/scan.pcd: objects[0] has no `indices` array (pass --indices)"),
+    ("eval", "--against: an index past the cloud", &["eval", "segment", "in/scan.pcd", "--against", "in/pastend.sh"],
+     "--against in/pastend.sh on in/scan.pcd: objects[0].indices[1] = 99999999: not a point index of a cloud of 307200 points"),
     ("eval", "zero soak scenes", &["eval", "soak", "--scenes", "0"],
      "--scenes must be at least 1"),
     ("bench", "zero runs", &["bench", "pick", "--runs", "0"],
@@ -213,6 +221,19 @@ fn fixtures(dir: &Path) {
         b"ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nend_header\n0\n",
     );
     w("scan.xyz", b"hello");
+    // Segmenters for `eval segment --against` that break its contract.
+    for (name, body) in [
+        ("fails.sh", "echo \"cannot load $2\" >&2; exit 3"),
+        ("noindices.sh", "echo '{\"objects\": [{\"n_points\": 3}]}'"),
+        (
+            "pastend.sh",
+            "echo '{\"objects\": [{\"indices\": [0, 99999999]}]}'",
+        ),
+    ] {
+        w(name, format!("#!/bin/sh\n{body}\n").as_bytes());
+        use std::os::unix::fs::PermissionsExt;
+        std::fs::set_permissions(i.join(name), std::fs::Permissions::from_mode(0o755)).unwrap();
+    }
     w("poses.json", br#"[{"position": [0.3, 0]}]"#);
     // ROS 2 recordings of PointCloud2 messages (four points each): two on one topic; one on
     // each of two topics; and the first one cut in half.

@@ -160,6 +160,70 @@ fn objects_seen_in_two_pieces_are_one_cluster_each() {
     }
 }
 
+/// `--against PROGRAM` scores another segmenter through `segment`'s process contract (the PCL
+/// LCCP anchor's): `primgrasp` itself, so run, scores object for object as in-process; a
+/// segmenter that returns nothing finds nothing.
+#[test]
+fn another_segmenter_is_scored_beside_ours_through_segments_contract() {
+    let dir = render_all(&repo().join("scenes/clutter"), &temp_dir("evalseg-against"));
+    let j = run_json(
+        bin()
+            .args([
+                "eval",
+                "segment",
+                "--json",
+                "--subset",
+                "clutter",
+                "--against",
+            ])
+            .arg(env!("CARGO_BIN_EXE_primgrasp"))
+            .arg(&dir),
+    );
+    let ours = j["scenes"].as_array().unwrap();
+    let theirs = j["against"]["scenes"].as_array().unwrap();
+    assert_eq!(ours.len(), 6);
+    assert_eq!(ours.len(), theirs.len());
+    for (a, b) in ours.iter().zip(theirs) {
+        assert_eq!(a["file"], b["file"]);
+        for k in [
+            "clusters",
+            "matched_clusters",
+            "under_segmented_clusters",
+            "objects",
+        ] {
+            assert_eq!(a[k], b[k], "{k} of {}", a["file"]);
+        }
+    }
+    let r = &j["against"]["summary"][0];
+    assert_eq!(
+        (r["objects"].as_u64(), r["found"].as_u64()),
+        (Some(31), Some(29)),
+        "{r}"
+    );
+    // A segmenter that finds no object: recall 0, and precision 1 of no clusters.
+    let none = dir.join("none.sh");
+    std::fs::write(&none, "#!/bin/sh\necho '{\"objects\": []}'\n").unwrap();
+    use std::os::unix::fs::PermissionsExt;
+    std::fs::set_permissions(&none, std::fs::Permissions::from_mode(0o755)).unwrap();
+    let j = run_json(
+        bin()
+            .args([
+                "eval",
+                "segment",
+                "--json",
+                "--subset",
+                "clutter",
+                "--against",
+            ])
+            .arg(&none)
+            .arg(&dir),
+    );
+    let r = &j["against"]["summary"][0];
+    assert_eq!(r["found"], 0, "{r}");
+    assert_eq!(r["clusters"], 0, "{r}");
+    assert_eq!(r["recall"], 0.0, "{r}");
+}
+
 #[test]
 fn the_mosd_learn_split_scores_as_the_lccp_anchor_reports_for_primgrasp() {
     let Some(shared) = shared_dir() else {

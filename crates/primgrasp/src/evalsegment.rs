@@ -236,35 +236,182 @@ pub fn run(
     files
         .par_iter()
         .map(|f| {
-            let cloud = primgrasp_cloud::io::read_cloud(f)
-                .with_context(|| f.display().to_string())?;
-            let truth = labelled_objects(&cloud).with_context(|| {
-                format!(
-                    "{}: no `label` field: eval segment needs per-point labels (mOSD's, or those `primgrasp synth` writes)",
-                    f.display()
-                )
-            })?;
+            let (cloud, truth) = labelled(f)?;
             let t = std::time::Instant::now();
             let scene = primgrasp_segment::segment(&cloud, None, params)
                 .with_context(|| f.display().to_string())?;
             let segment_ms = t.elapsed().as_secs_f64() * 1e3;
             let clusters: Vec<Vec<u32>> = scene.objects.into_iter().map(|o| o.indices).collect();
-            let (objects, matched_clusters, under) = score(&truth, &clusters);
-            let subset = subset
-                .map(str::to_string)
-                .or_else(|| mosd_subset(f).map(str::to_string))
-                .unwrap_or_else(|| "other".into());
-            Ok(SceneScore {
-                file: f.display().to_string(),
-                subset,
-                clusters: clusters.len(),
-                matched_clusters,
-                under_segmented_clusters: under,
-                objects,
-                segment_ms,
-            })
+            Ok(scene_score(f, subset, &truth, &clusters, segment_ms))
         })
         .collect()
+}
+
+/// A labelled cloud and its objects; an error naming the file when it has no labels.
+fn labelled(f: &Path) -> Result<(Cloud, BTreeMap<u32, Vec<u32>>)> {
+    let cloud = primgrasp_cloud::io::read_cloud(f).with_context(|| f.display().to_string())?;
+    let truth = labelled_objects(&cloud).with_context(|| {
+        format!(
+            "{}: no `label` field: eval segment needs per-point labels (mOSD's, or those `primgrasp synth` writes)",
+            f.display()
+        )
+    })?;
+    Ok((cloud, truth))
+}
+
+fn scene_score(
+    f: &Path,
+    subset: Option<&str>,
+    truth: &BTreeMap<u32, Vec<u32>>,
+    clusters: &[Vec<u32>],
+    segment_ms: f64,
+) -> SceneScore {
+    let (objects, matched_clusters, under) = score(truth, clusters);
+    let subset = subset
+        .map(str::to_string)
+        .or_else(|| mosd_subset(f).map(str::to_string))
+        .unwrap_or_else(|| "other".into());
+    SceneScore {
+        file: f.display().to_string(),
+        subset,
+        clusters: clusters.len(),
+        matched_clusters,
+        under_segmented_clusters: under,
+        objects,
+        segment_ms,
+    }
+}
+
+/// Another segmenter, scored beside `segment` on the same clouds in the same run: any program
+/// with `primgrasp segment`'s contract, `PROGRAM segment CLOUD --json --indices` printing one
+/// JSON object whose `objects[].indices` are row-major positions in the cloud (as
+/// `../shared/anchors/pcl_lccp` does). The clouds run one after another, one process each, so
+/// its times are not shared with ours; `segment_ms` is the program's own `timings_ms.total`
+/// when it reports one (loading excluded, as ours), else the process's wall time.
+pub fn run_external(
+    files: &[PathBuf],
+    subset: Option<&str>,
+    program: &Path,
+) -> Result<Vec<SceneScore>> {
+    let mut out = Vec::with_capacity(files.len());
+    for f in files {
+        let (cloud, truth) = labelled(f)?;
+        let t = std::time::Instant::now();
+        let run = std::process::Command::new(program)
+            .arg("segment")
+            .arg(f)
+            .args(["--json", "--indices"])
+            .stdin(std::process::Stdio::null())
+            .output()
+            .with_context(|| format!("--against {}: cannot run it", program.display()))?;
+        let wall_ms = t.elapsed().as_secs_f64() * 1e3;
+        if !run.status.success() {
+            let err = String::from_utf8_lossy(&run.stderr);
+            let last = err
+                .lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("");
+            bail!(
+                "--against {} on {}: exited with {} ({})",
+                program.display(),
+                f.display(),
+                run.status,
+                if last.is_empty() {
+                    "no message"
+                } else {
+                    last.trim()
+                }
+            );
+        }
+        let (clusters, own_ms) = external_clusters(&run.stdout, cloud.points.len())
+            .with_context(|| format!("--against {} on {}", program.display(), f.display()))?;
+        out.push(scene_score(
+            f,
+            subset,
+            &truth,
+            &clusters,
+            own_ms.unwrap_or(wall_ms),
+        ));
+    }
+    Ok(out)
+}
+
+/// The clusters of a segmenter's JSON (the last non-empty line of its output) and its own
+/// `timings_ms.total`, checked against the cloud's `n` points.
+pub fn external_clusters(stdout: &[u8], n: usize) -> Result<(Vec<Vec<u32>>, Option<f64>)> {
+    let text = String::from_utf8_lossy(stdout);
+    let line = text
+        .lines()
+        .rev()
+        .find(|l| !l.trim().is_empty())
+        .context("printed nothing on stdout")?;
+    let j: serde_json::Value =
+        serde_json::from_str(line).context("its output is not one JSON object")?;
+    let objects = j
+        .get("objects")
+        .and_then(|o| o.as_array())
+        .context("its JSON has no `objects` array")?;
+    let mut clusters = Vec::with_capacity(objects.len());
+    for (k, o) in objects.iter().enumerate() {
+        let idx = o
+            .get("indices")
+            .and_then(|i| i.as_array())
+            .with_context(|| format!("objects[{k}] has no `indices` array (pass --indices)"))?;
+        let mut c = Vec::with_capacity(idx.len());
+        for (m, v) in idx.iter().enumerate() {
+            match v.as_u64() {
+                Some(i) if (i as usize) < n => c.push(i as u32),
+                _ => bail!(
+                    "objects[{k}].indices[{m}] = {v}: not a point index of a cloud of {n} points"
+                ),
+            }
+        }
+        clusters.push(c);
+    }
+    let ms = j
+        .get("timings_ms")
+        .and_then(|t| t.get("total"))
+        .and_then(|t| t.as_f64());
+    Ok((clusters, ms))
+}
+
+/// Ours beside another segmenter's, per subset: recall, precision, over- and under-segmented,
+/// mean IoU and the median time per cloud.
+pub fn side_by_side(ours: &[SceneScore], theirs: &[SceneScore], name: &str) -> String {
+    let mut s = format!(
+        "| subset | scenes | objects | {name} recall | precision | over / under | mean IoU | median ms | primgrasp recall | precision | over / under | mean IoU | median ms |\n|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|\n"
+    );
+    let theirs_rows = summarise(theirs);
+    for r in summarise(ours) {
+        let Some(t) = theirs_rows.iter().find(|t| t.subset == r.subset) else {
+            continue;
+        };
+        let cell = |x: &Summary| {
+            format!(
+                "{}/{} = {:.3} | {}/{} = {:.3} | {} / {} | {:.3} | {:.1}",
+                x.found,
+                x.objects,
+                x.recall,
+                x.matched_clusters,
+                x.clusters,
+                x.precision,
+                x.over_segmented,
+                x.under_segmented,
+                x.mean_iou,
+                x.median_segment_ms
+            )
+        };
+        s += &format!(
+            "| {} | {} | {} | {} | {} |\n",
+            r.subset,
+            r.scenes,
+            r.objects,
+            cell(t),
+            cell(&r)
+        );
+    }
+    s
 }
 
 /// One row of the table: a subset, or all scenes.

@@ -608,10 +608,15 @@ enum EvalCmd {
         #[arg(long)]
         subset: Option<String>,
         #[command(flatten)]
-        params: SegParamArgs,
+        params: Box<SegParamArgs>,
         /// Print JSON (every scene and object, and the table's rows).
         #[arg(long)]
         json: bool,
+        /// Also score another segmenter on the same clouds, side by side: a program with
+        /// `segment`'s contract (`PROGRAM segment CLOUD --json --indices` printing
+        /// `objects[].indices`), such as ../shared/anchors/pcl_lccp's `pcl_lccp`.
+        #[arg(long, value_name = "PROGRAM")]
+        against: Option<PathBuf>,
     },
     /// Random pick scenes (1-4 catalogue objects, table heights, start states, continuous joints
     /// beyond ±π), every plan checked by the independent validator: planned, invalid (the target
@@ -1115,20 +1120,39 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
             subset,
             params,
             json,
+            against,
         } => {
+            use primgrasp::evalsegment as es;
             let params = params.params()?;
-            let files = primgrasp::evalsegment::cloud_files(&inputs)?;
-            let scenes = primgrasp::evalsegment::run(&files, subset.as_deref(), &params)?;
+            let files = es::cloud_files(&inputs)?;
+            let scenes = es::run(&files, subset.as_deref(), &params)?;
+            let other = match &against {
+                Some(p) => Some(es::run_external(&files, subset.as_deref(), p)?),
+                None => None,
+            };
             if json {
-                let rows = primgrasp::evalsegment::summarise(&scenes);
-                println!(
-                    "{}",
-                    serde_json::to_string(
-                        &serde_json::json!({ "summary": rows, "scenes": scenes })
-                    )?
-                );
+                let mut j =
+                    serde_json::json!({ "summary": es::summarise(&scenes), "scenes": scenes });
+                if let (Some(p), Some(o)) = (&against, &other) {
+                    j["against"] = serde_json::json!({
+                        "program": p.display().to_string(),
+                        "summary": es::summarise(o),
+                        "scenes": o,
+                    });
+                }
+                println!("{}", serde_json::to_string(&j)?);
             } else {
-                print!("{}", primgrasp::evalsegment::table(&scenes));
+                print!("{}", es::table(&scenes));
+                if let (Some(p), Some(o)) = (&against, &other) {
+                    let name = p.file_name().map_or_else(
+                        || p.display().to_string(),
+                        |n| n.to_string_lossy().into_owned(),
+                    );
+                    println!("\n{name} on the same clouds:");
+                    print!("{}", es::table(o));
+                    println!("\nside by side:");
+                    print!("{}", es::side_by_side(&scenes, o, &name));
+                }
             }
             Ok(())
         }
