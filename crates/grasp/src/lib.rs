@@ -334,6 +334,10 @@ fn depth(g: &Gripper, paper: f64, widest: f64, room: f64, width: f64) -> f64 {
     }
 }
 
+/// How far below the mean height of a box's points its top face's patch may lie, m: range
+/// noise where nearly every point is on the top (a flat box seen from above).
+pub const TOP_FACE_NOISE: f64 = 0.003;
+
 /// What a pinch grasp closes on: a cup's or bowl's wall, m (the fingers close nearly shut).
 const PINCH_WALL: f64 = 0.01;
 /// How far below the rim a pinch grasp's fingertips close ([`DepthRule::Widest`]), m: half the
@@ -493,16 +497,23 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
             }
         }
         Primitive::Box {
+            centroid,
             v0,
             v1,
             extents,
             planes,
-            ..
         } => {
             let cos30 = 30f64.to_radians().cos();
             for pl in planes {
                 let n = pl.plane.normal;
                 if n.dot(&z).abs() >= cos30 {
+                    if pl.centroid.z < centroid.z - TOP_FACE_NOISE {
+                        // A box's top face is its highest surface, so it lies above the mean
+                        // of its points wherever the camera stands. A level patch below that
+                        // mean is not a top: the floor inside a bowl or a tray fitted as a box.
+                        // Closing there would put the fingertips at the table.
+                        continue;
+                    }
                     out.extend(make(
                         GraspKind::Top,
                         "top",
