@@ -199,3 +199,25 @@ fn the_split_switches_restore_the_paper_s_clusters() {
     assert_eq!(count(&["detect", "--no-split-touching"], &t38), 2);
     assert_eq!(count(&["segment"], &t38), 2);
 }
+
+/// Piped into a reader that stops early (`primgrasp segment scan.pcd | head -1`), the command
+/// ends quietly with SIGPIPE's status (141), as Unix tools do: no panic, no backtrace.
+#[test]
+fn a_closed_stdout_pipe_ends_the_command_quietly() {
+    use std::process::Stdio;
+    let dir = temp_dir("cli-pipe");
+    let (pcd, _) = synth(&dir, &[]);
+    let mut child = bin()
+        .arg("segment")
+        .arg(&pcd)
+        .stdout(Stdio::piped())
+        .stderr(Stdio::piped())
+        .spawn()
+        .unwrap();
+    // Close the read end before the command prints.
+    drop(child.stdout.take());
+    let out = child.wait_with_output().unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(!err.contains("panicked"), "{err}");
+    assert_eq!(out.status.code(), Some(141), "{err}");
+}

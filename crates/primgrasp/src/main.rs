@@ -685,7 +685,26 @@ enum Encoding {
     BinaryCompressed,
 }
 
+/// A closed pipe on stdout (`primgrasp detect scan.pcd | head`) ends the process quietly with
+/// the status a shell reports for SIGPIPE, as Unix tools do, instead of `println!`'s panic.
+fn quiet_on_broken_pipe() {
+    let default = std::panic::take_hook();
+    std::panic::set_hook(Box::new(move |info| {
+        let msg = info
+            .payload()
+            .downcast_ref::<String>()
+            .map(String::as_str)
+            .or_else(|| info.payload().downcast_ref::<&str>().copied())
+            .unwrap_or("");
+        if msg.starts_with("failed printing to stdout") && msg.contains("Broken pipe") {
+            std::process::exit(141);
+        }
+        default(info);
+    }));
+}
+
 fn main() {
+    quiet_on_broken_pipe();
     let cli = Cli::parse();
     let quiet = cli.quiet;
     let r = match cli.cmd {
