@@ -221,3 +221,42 @@ fn a_closed_stdout_pipe_ends_the_command_quietly() {
     assert!(!err.contains("panicked"), "{err}");
     assert_eq!(out.status.code(), Some(141), "{err}");
 }
+
+/// `bench segment` times depth PNGs too (a stereo camera's, `../shared/data/depth/uoc_demo`),
+/// given their intrinsics; without them it says so once, naming the file and the flag.
+#[test]
+fn bench_segment_times_a_depth_png_given_its_intrinsics() {
+    let Some(shared) = crate::common::shared_dir() else {
+        crate::common::skip_without_shared("bench segment on a stereo depth PNG");
+        return;
+    };
+    let png = shared.join("data/depth/uoc_demo/000000-depth.png");
+    let k = "612.937,613.173,322.549,248.158";
+    let j = run_json(
+        bin()
+            .args([
+                "bench",
+                "segment",
+                "--runs",
+                "1",
+                "--json",
+                "--intrinsics",
+                k,
+            ])
+            .arg(&png),
+    );
+    // Ten objects stand on the table in the frame's colour image.
+    let objects = j["objects"].as_u64().unwrap();
+    assert!((8..=14).contains(&objects), "{j}");
+    assert!(j["total_ms"].as_f64().unwrap() > 0.0);
+    let out = bin()
+        .args(["bench", "segment", "--runs", "1"])
+        .arg(&png)
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr);
+    let last = err.lines().last().unwrap_or("");
+    assert!(!out.status.success());
+    assert_eq!(last.matches("error:").count(), 1, "{err}");
+    assert!(last.contains("--intrinsics"), "{err}");
+}

@@ -19,7 +19,7 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
             .map(|r| r.cloud),
         Some("png") => Err(CloudError::InvalidValue {
             what: format!("cloud file {}", path.display()),
-            message: "a depth PNG needs intrinsics: use depth::read_depth_png".into(),
+            message: "a depth PNG needs the camera's pinhole intrinsics (fx, fy, cx, cy in pixels) to become a cloud (depth::read_depth_png)".into(),
         }),
         _ => Err(CloudError::UnknownFormat {
             path: path.to_path_buf(),

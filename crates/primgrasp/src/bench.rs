@@ -54,6 +54,12 @@ pub struct BenchArgs {
     /// `bench ik`: robot folder (default robots/mico, else the built-in MICO).
     #[arg(long)]
     pub robot: Option<PathBuf>,
+    /// Pinhole intrinsics of depth PNG inputs: fx,fy,cx,cy (pixels).
+    #[arg(long)]
+    pub intrinsics: Option<String>,
+    /// Depth PNG units, metres per count.
+    #[arg(long, default_value_t = 0.001)]
+    pub depth_scale: f64,
 }
 
 /// The medians of one input.
@@ -122,16 +128,20 @@ fn peak_rss_mb() -> f64 {
         .map_or(f64::NAN, |kb| kb / 1024.0)
 }
 
-fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
+fn run_child(input: &str, runs: usize, target: Target, a: &BenchArgs) -> Result<BenchRow> {
+    let read = || {
+        crate::input::load_cloud(
+            Path::new(input),
+            a.intrinsics.as_deref(),
+            a.depth_scale,
+            crate::input::Pick::default(),
+        )
+    };
     let (cloud, pose, synthetic) = if input == "synthetic" {
         let scan = render(&SceneSpec::builtin("default")?, 1)?;
         (scan.cloud, Some(scan.base_from_camera), true)
     } else {
-        (
-            primgrasp_cloud::io::read_cloud(Path::new(input))?,
-            None,
-            false,
-        )
+        (read()?, None, false)
     };
     let params = SegmentParams::default();
     let shape = primgrasp_shape::classify::ShapeParams::default();
@@ -147,7 +157,7 @@ fn run_child(input: &str, runs: usize, target: Target) -> Result<BenchRow> {
             0.0
         } else {
             let s = Instant::now();
-            let c = primgrasp_cloud::io::read_cloud(Path::new(input))?;
+            let c = read()?;
             std::hint::black_box(&c);
             s.elapsed().as_secs_f64() * 1e3
         };
@@ -229,7 +239,7 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
         let input = a.inputs.first().context("--child needs one input")?;
         println!(
             "{}",
-            serde_json::to_string(&run_child(input, a.runs, a.target)?)?
+            serde_json::to_string(&run_child(input, a.runs, a.target, &a)?)?
         );
         return Ok(());
     }
@@ -269,19 +279,32 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
     );
     for input in &inputs {
         progress.inc();
-        let out = std::process::Command::new(&exe)
-            .args([
-                "bench",
-                target,
-                input,
-                "--child",
-                "--runs",
-                &a.runs.to_string(),
-            ])
+        let mut cmd = std::process::Command::new(&exe);
+        cmd.args([
+            "bench",
+            target,
+            input,
+            "--child",
+            "--runs",
+            &a.runs.to_string(),
+            "--depth-scale",
+            &a.depth_scale.to_string(),
+        ]);
+        if let Some(k) = &a.intrinsics {
+            cmd.args(["--intrinsics", k]);
+        }
+        let out = cmd
             .output()
             .with_context(|| format!("running the benchmark child for {input}"))?;
         if !out.status.success() {
-            bail!("{input}: {}", String::from_utf8_lossy(&out.stderr).trim());
+            // The child's own `error:` sentence, once.
+            let err = String::from_utf8_lossy(&out.stderr);
+            let last = err
+                .lines()
+                .rev()
+                .find(|l| !l.trim().is_empty())
+                .unwrap_or("");
+            bail!("{}", last.trim().trim_start_matches("error: "));
         }
         let row: BenchRow = serde_json::from_slice(&out.stdout)
             .with_context(|| format!("{input}: child output"))?;
