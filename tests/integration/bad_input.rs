@@ -76,7 +76,7 @@ const CASES: &[Case] = &[
     ("synth", "unknown object kind", &["synth", "in/pyr.toml", "--out", "out/x.pcd"],
      "in/pyr.toml: line 2, column 8: unknown variant `pyramid`, expected one of `sphere`, `cylinder`, `box`, `mug`, `bowl`, `mesh`"),
     ("synth", "misspelt field", &["synth", "in/unk.toml", "--out", "out/x.pcd"],
-     "in/unk.toml: line 1, column 1: unknown field `colour`, expected one of `position`, `elevation`, `mass`, `size`, `yaw_deg`"),
+     "in/unk.toml: line 1, column 1: unknown field `colour`, expected one of `position`, `elevation`, `mass`, `rgb`, `size`, `yaw_deg`"),
     ("synth", "output into a missing folder", &["synth", "--builtin", "default", "--out", "out/nodir/x.pcd"],
      "out/nodir/x.pcd: the folder out/nodir does not exist"),
     ("pick", "missing scene file", &["pick", "in/nope.toml", "--out", "out/plan.json"],

@@ -65,19 +65,13 @@ fn every_object_of_the_separated_synthetic_scenes_is_found_once() {
 /// why), seed 1. A regression guard: a new miss fails, a fixed one is reported so the entry goes.
 /// Without the concave split (`--no-split-concave`) four more merge: the can against the box's
 /// front, the can against the cereal box, the can against the flat box's stack and the biscuit
-/// box against the cereal box.
-const CLUTTER_MISSES: &[(&str, u32, &str)] = &[
-    (
-        "can_against_box",
-        5,
-        "the lying can against the second box's side: one cluster with it",
-    ),
-    (
-        "touching_boxes",
-        3,
-        "the tea box beside the cereal box: one cluster with it",
-    ),
-];
+/// box against the cereal box; with depth alone (`--no-colour-creases`) one more: the tea box
+/// beside the cereal box.
+const CLUTTER_MISSES: &[(&str, u32, &str)] = &[(
+    "can_against_box",
+    5,
+    "the lying can against the second box's side: one cluster with it",
+)];
 
 #[test]
 fn synthetic_clutter_is_scored_and_its_known_merges_are_the_only_misses() {
@@ -116,6 +110,63 @@ fn synthetic_clutter_is_scored_and_its_known_merges_are_the_only_misses() {
     assert!(new.is_empty(), "objects no longer found: {new:?}");
     // Precision stays 1: the merges are the only errors, no cluster is a fragment.
     assert_eq!(r["precision"], 1.0, "{r}");
+}
+
+/// Colour where the depth is ambiguous: the tea box's front stands 1.5 cm proud of the cereal
+/// box's beside it, a crease too shallow for depth alone. In their own colours (the renderer's
+/// palette: red and blue) the tea box is its own cluster; with depth alone, or both boxes one
+/// colour, it merges with the cereal box.
+#[test]
+fn colour_separates_boxes_that_touch_nearly_flush() {
+    let dir = temp_dir("evalseg-colour");
+    let scene = std::fs::read_to_string(repo().join("scenes/clutter/touching_boxes.toml")).unwrap();
+    let one_colour = dir.join("one_colour.toml");
+    std::fs::write(
+        &one_colour,
+        scene.replace("kind = \"box\"\n", "kind = \"box\"\nrgb = [200, 40, 40]\n"),
+    )
+    .unwrap();
+    let tea = |toml: &Path, extra: &[&str]| -> serde_json::Value {
+        let cloud = dir.join(toml.with_extension("pcd").file_name().unwrap());
+        run_ok(
+            bin()
+                .arg("synth")
+                .arg(toml)
+                .arg("--out")
+                .arg(&cloud)
+                .args(["--seed", "1", "--quiet"]),
+        );
+        let j = run_json(
+            bin()
+                .args(["eval", "segment", "--json", "--subset", "clutter"])
+                .args(extra)
+                .arg(&cloud),
+        );
+        // The scene's second object, the tea box: id 3.
+        j["scenes"][0]["objects"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .find(|o| o["id"] == 3)
+            .unwrap()
+            .clone()
+    };
+    let own = repo().join("scenes/clutter/touching_boxes.toml");
+    let t = tea(&own, &[]);
+    assert_eq!(t["found"], true, "{t}");
+    assert!(t["best_iou"].as_f64().unwrap() > 0.8, "{t}");
+    let t = tea(&own, &["--no-colour-creases"]);
+    assert_eq!(
+        (&t["found"], &t["under_segmented"]),
+        (&false.into(), &true.into()),
+        "{t}"
+    );
+    let t = tea(&one_colour, &[]);
+    assert_eq!(
+        (&t["found"], &t["under_segmented"]),
+        (&false.into(), &true.into()),
+        "{t}"
+    );
 }
 
 /// An object seen in two pieces is one object (the renderer's labels, like mOSD's, count it
@@ -197,7 +248,7 @@ fn another_segmenter_is_scored_beside_ours_through_segments_contract() {
     let r = &j["against"]["summary"][0];
     assert_eq!(
         (r["objects"].as_u64(), r["found"].as_u64()),
-        (Some(31), Some(29)),
+        (Some(31), Some(30)),
         "{r}"
     );
     // A segmenter that finds no object: recall 0, and precision 1 of no clusters.

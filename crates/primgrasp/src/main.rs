@@ -406,6 +406,16 @@ struct SegParamArgs {
     /// Each part of a concave split holds at least this fraction of its cluster.
     #[arg(long, conflicts_with = "no_split_concave")]
     concave_min_fraction: Option<f64>,
+    /// Depth alone decides the concave creases: colour (when the cloud has it) adds none.
+    #[arg(long, conflicts_with = "no_split_concave")]
+    no_colour_creases: bool,
+    /// A shallow concave edge with a colour change across it is a crease from this angle
+    /// between its normals on, degrees.
+    #[arg(long, conflicts_with_all = ["no_split_concave", "no_colour_creases"])]
+    colour_crease_deg: Option<f64>,
+    /// ... and from this colour difference across it (CIE76 ΔE, lightness at half weight).
+    #[arg(long, conflicts_with_all = ["no_split_concave", "no_colour_creases"])]
+    colour_delta_e: Option<f64>,
     /// Keep apart the parts of one object seen in two pieces (by default they are joined: the
     /// two sides of an object seen past a nearer one, and a bowl's near outer and far inner
     /// wall).
@@ -464,6 +474,18 @@ impl SegParamArgs {
             }
             if let Some(v) = self.concave_min_fraction {
                 c.min_fraction = v;
+            }
+            if self.no_colour_creases {
+                c.colour = None;
+            } else {
+                let mut cc = c.colour.unwrap_or_default();
+                if let Some(v) = self.colour_crease_deg {
+                    cc.crease_deg = v;
+                }
+                if let Some(v) = self.colour_delta_e {
+                    cc.delta_e = v;
+                }
+                c.colour = Some(cc);
             }
             p.split_concave = Some(c);
         }

@@ -21,10 +21,18 @@
 //!    `min_height` along the table normal (a can's recessed lid); a hollow's inside (a cup's, a
 //!    bowl's: most of its bent edges concave); and two parts between which fewer than
 //!    `min_crease_share` of the edges turn inward (no real crease).
+//! 4. **Colour**, where the cloud has it and the depth is ambiguous ([`ColourCrease`]): a concave
+//!    edge shallower than `crease_deg` is still a seam when the colour changes across it by
+//!    more than ΔE, and an edge with that colour change counts with the concave ones in the
+//!    last guard (two objects that touch nearly flush meet in a crease whose edges are only
+//!    about half concave at the voxels' scale; noise scatters neither concave turns nor colour
+//!    changes along a line).
 //!
 //! The defaults were chosen by leave-one-scene-out cross-validation over the 45 mOSD learn
 //! scans (`crates/primgrasp/examples/concave_cv.rs`; the README gives the tables); the guards'
-//! thresholds are the majority rules and the stack split's 2 cm, not fitted.
+//! thresholds are the majority rules and the stack split's 2 cm, not fitted. The colour
+//! creases' two thresholds: the middle of the settings that tie on the learn scans under
+//! leave-one-scene-out (`examples/colour_cv.rs`; shallower or lower ones over-split there).
 
 use nalgebra::{Point3, Vector3};
 use primgrasp_cloud::geom::{sym3_eigen, Moments};
@@ -52,6 +60,71 @@ pub struct ConcaveSplit {
     pub max_concave_fraction: f64,
     /// Two parts stay apart only when at least this share of the edges between them is concave.
     pub min_crease_share: f64,
+    /// Colour creases where the depth is ambiguous (`None`: depth alone): a concave edge whose
+    /// normals differ by less than `crease_deg` is still a crease when the colour changes
+    /// across it. Used only when the cloud has colour.
+    pub colour: Option<ColourCrease>,
+}
+
+/// A shallow concave edge with a colour change across it is a crease ([`ConcaveSplit::colour`]):
+/// two objects that touch nearly flush (a box whose front stands a little proud of its
+/// neighbour's) meet in a crease too shallow for depth alone, and they mostly differ in colour.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct ColourCrease {
+    /// Such an edge's normals must still differ by more than this, degrees (a flat printed face
+    /// is never a crease, whatever its colours).
+    pub crease_deg: f64,
+    /// The colour difference across the edge, CIE76 ΔE in L*a*b* with lightness at half weight
+    /// (shading changes lightness between an object's faces).
+    pub delta_e: f64,
+}
+
+impl Default for ColourCrease {
+    fn default() -> Self {
+        Self {
+            crease_deg: 12.0,
+            delta_e: 30.0,
+        }
+    }
+}
+
+/// CIE L*a*b* (D65) of a packed `0xAARRGGBB` sRGB colour.
+pub fn lab(rgba: u32) -> [f32; 3] {
+    let lin = |c: u32| {
+        let v = (c & 0xFF) as f64 / 255.0;
+        if v <= 0.04045 {
+            v / 12.92
+        } else {
+            ((v + 0.055) / 1.055).powf(2.4)
+        }
+    };
+    let (r, g, b) = (lin(rgba >> 16), lin(rgba >> 8), lin(rgba));
+    let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.95047;
+    let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
+    let z = (0.0193 * r + 0.1192 * g + 0.9505 * b) / 1.08883;
+    let f = |t: f64| {
+        if t > 216.0 / 24389.0 {
+            t.cbrt()
+        } else {
+            (24389.0 / 27.0 * t + 16.0) / 116.0
+        }
+    };
+    let (fx, fy, fz) = (f(x), f(y), f(z));
+    [
+        (116.0 * fy - 16.0) as f32,
+        (500.0 * (fx - fy)) as f32,
+        (200.0 * (fy - fz)) as f32,
+    ]
+}
+
+/// The colour difference [`ColourCrease::delta_e`] measures: CIE76 with lightness at half weight.
+pub fn colour_difference(a: &[f32; 3], b: &[f32; 3]) -> f64 {
+    let d = [
+        0.5 * (a[0] - b[0]) as f64,
+        (a[1] - b[1]) as f64,
+        (a[2] - b[2]) as f64,
+    ];
+    (d[0] * d[0] + d[1] * d[1] + d[2] * d[2]).sqrt()
 }
 
 impl Default for ConcaveSplit {
@@ -64,6 +137,7 @@ impl Default for ConcaveSplit {
             min_width: 0.025,
             max_concave_fraction: 0.5,
             min_crease_share: 0.5,
+            colour: Some(ColourCrease::default()),
         }
     }
 }
@@ -89,8 +163,12 @@ fn find(parent: &mut [u32], mut i: u32) -> u32 {
 /// their edges into components, and each seam voxel then joins the component of its nearest
 /// non-seam neighbour (breadth-first over the edges), so one noisy edge across a crease does not
 /// join the two sides.
+///
+/// `colours` (each voxel's L*a*b*, [`lab`]), when given, add the colour creases of
+/// [`ConcaveSplit::colour`].
 pub fn split_concave(
     points: &[Point3<f64>],
+    colours: Option<&[[f32; 3]]>,
     viewpoint: &Point3<f64>,
     up: &Vector3<f64>,
     params: &ConcaveSplit,
@@ -146,6 +224,12 @@ pub fn split_concave(
             };
         }
     }
+    let colour = match (colours, &params.colour) {
+        (Some(c), Some(cc)) if c.len() == n => {
+            Some((c, cc.crease_deg.to_radians().cos(), cc.delta_e))
+        }
+        _ => None,
+    };
     let mut seam = vec![false; n];
     for i in 0..n {
         for &j in &adj[i] {
@@ -154,12 +238,20 @@ pub fn split_concave(
             if j <= i || ni.norm_squared() == 0.0 || nj.norm_squared() == 0.0 {
                 continue;
             }
-            if (ni - nj).dot(&(points[i] - points[j])) < 0.0 && ni.dot(&nj) < cos_crease {
+            if (ni - nj).dot(&(points[i] - points[j])) >= 0.0 {
+                continue;
+            }
+            let cos = ni.dot(&nj);
+            let by_colour = colour.is_some_and(|(c, cos_colour, de)| {
+                cos < cos_colour && colour_difference(&c[i], &c[j]) > de
+            });
+            if cos < cos_crease || by_colour {
                 seam[i] = true;
                 seam[j] = true;
             }
         }
     }
+
     let mut parent: Vec<u32> = all.clone();
     for i in 0..n {
         if seam[i] {
@@ -378,7 +470,11 @@ pub fn split_concave(
                 }
                 let e = across.entry((a.min(b), a.max(b))).or_default();
                 e.1 += 1;
-                if (ni - nj).dot(&(points[i] - points[j])) < 0.0 {
+                // A colour change across the edge is evidence of a boundary as a concave turn
+                // is: noise scatters neither along a line.
+                if (ni - nj).dot(&(points[i] - points[j])) < 0.0
+                    || colour.is_some_and(|(c, _, de)| colour_difference(&c[i], &c[j]) > de)
+                {
                     e.0 += 1;
                 }
             }
@@ -442,6 +538,7 @@ mod tests {
         let p: Vec<_> = pts.iter().map(|x| x.0).collect();
         split_concave(
             &p,
+            None,
             &Point3::from(eye),
             &Vector3::z(),
             &ConcaveSplit::default(),
@@ -502,6 +599,7 @@ mod tests {
             let p: Vec<Point3<f64>> = pts.iter().map(|&(x, y, z)| Point3::new(x, y, z)).collect();
             let parts = split_concave(
                 &p,
+                None,
                 &Point3::new(eye.0, eye.1, eye.2),
                 &Vector3::z(),
                 &ConcaveSplit::default(),

@@ -564,12 +564,42 @@ pub fn segment_with(
         let parts = match &params.split_concave {
             Some(cp) => {
                 let eye = Point3::from(base_from_camera.translation.vector);
+                // Each kept voxel's mean colour, when the cloud has colour and colour creases
+                // are on.
+                let colours: Option<Vec<[f32; 3]>> = match (&cloud.rgba, &cp.colour) {
+                    (Some(rgba), Some(_)) => {
+                        let mut sum = vec![[0u32; 4]; keep.len()];
+                        for (m, &k) in members.iter().enumerate() {
+                            let c = rgba[prism[k as usize] as usize];
+                            let s = &mut sum[grid.voxel_of[m] as usize];
+                            s[0] += (c >> 16) & 0xFF;
+                            s[1] += (c >> 8) & 0xFF;
+                            s[2] += c & 0xFF;
+                            s[3] += 1;
+                        }
+                        Some(
+                            sum.iter()
+                                .zip(&keep)
+                                .filter(|(_, k)| **k)
+                                .map(|(s, _)| {
+                                    let n = s[3].max(1);
+                                    let avg = |v: u32| (v + n / 2) / n;
+                                    concave::lab(avg(s[0]) << 16 | avg(s[1]) << 8 | avg(s[2]))
+                                })
+                                .collect(),
+                        )
+                    }
+                    _ => None,
+                };
                 parts
                     .into_iter()
                     .flat_map(|part| {
                         let pv: Vec<Point3<f64>> =
                             part.iter().map(|&i| voxels[i as usize]).collect();
-                        concave::split_concave(&pv, &eye, &plane.normal, cp)
+                        let pc: Option<Vec<[f32; 3]>> = colours
+                            .as_ref()
+                            .map(|c| part.iter().map(|&i| c[i as usize]).collect());
+                        concave::split_concave(&pv, pc.as_deref(), &eye, &plane.normal, cp)
                             .into_iter()
                             .map(|sub| {
                                 let mut v: Vec<u32> =

@@ -205,6 +205,9 @@ pub enum ObjectSpec {
         /// [`ObjectSpec::default_density`]).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         mass: Option<f64>,
+        /// Colour, sRGB 0-255 (default: the scene's palette by object index, [`PALETTE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rgb: Option<[u8; 3]>,
         /// Radius, m.
         radius: f64,
     },
@@ -220,6 +223,9 @@ pub enum ObjectSpec {
         /// [`ObjectSpec::default_density`]).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         mass: Option<f64>,
+        /// Colour, sRGB 0-255 (default: the scene's palette by object index, [`PALETTE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rgb: Option<[u8; 3]>,
         /// Radius, m.
         radius: f64,
         /// Height (length along the axis), m.
@@ -243,6 +249,9 @@ pub enum ObjectSpec {
         /// [`ObjectSpec::default_density`]).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         mass: Option<f64>,
+        /// Colour, sRGB 0-255 (default: the scene's palette by object index, [`PALETTE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rgb: Option<[u8; 3]>,
         /// Size along its x, y, z, m.
         size: [f64; 3],
         /// Yaw, degrees.
@@ -261,6 +270,9 @@ pub enum ObjectSpec {
         /// [`ObjectSpec::default_density`]).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         mass: Option<f64>,
+        /// Colour, sRGB 0-255 (default: the scene's palette by object index, [`PALETTE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rgb: Option<[u8; 3]>,
         /// Outer radius of the body, m.
         radius: f64,
         /// Height, m.
@@ -284,6 +296,9 @@ pub enum ObjectSpec {
         /// [`ObjectSpec::default_density`]).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         mass: Option<f64>,
+        /// Colour, sRGB 0-255 (default: the scene's palette by object index, [`PALETTE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rgb: Option<[u8; 3]>,
         /// Rim radius, m.
         radius: f64,
         /// Height, m.
@@ -301,6 +316,9 @@ pub enum ObjectSpec {
         /// [`ObjectSpec::default_density`]).
         #[serde(default, skip_serializing_if = "Option::is_none")]
         mass: Option<f64>,
+        /// Colour, sRGB 0-255 (default: the scene's palette by object index, [`PALETTE`]).
+        #[serde(default, skip_serializing_if = "Option::is_none")]
+        rgb: Option<[u8; 3]>,
         /// Path, relative to the scene file.
         path: PathBuf,
         /// Uniform scale.
@@ -324,6 +342,18 @@ impl ObjectSpec {
             | Self::Mug { elevation, .. }
             | Self::Bowl { elevation, .. }
             | Self::Mesh { elevation, .. } => *elevation,
+        }
+    }
+
+    /// The colour given in the scene file, sRGB.
+    pub fn rgb(&self) -> Option<[u8; 3]> {
+        match self {
+            Self::Sphere { rgb, .. }
+            | Self::Cylinder { rgb, .. }
+            | Self::Box { rgb, .. }
+            | Self::Mug { rgb, .. }
+            | Self::Bowl { rgb, .. }
+            | Self::Mesh { rgb, .. } => *rgb,
         }
     }
 
@@ -377,12 +407,14 @@ impl SceneSpec {
                     position: [0.42, 0.18],
                     elevation: 0.0,
                     mass: None,
+                    rgb: None,
                     radius: 0.035,
                 },
                 ObjectSpec::Cylinder {
                     position: [0.45, 0.0],
                     elevation: 0.0,
                     mass: None,
+                    rgb: None,
                     radius: 0.033,
                     height: 0.12,
                     lying: false,
@@ -392,6 +424,7 @@ impl SceneSpec {
                     position: [0.40, -0.20],
                     elevation: 0.0,
                     mass: None,
+                    rgb: None,
                     size: [0.06, 0.16, 0.20],
                     yaw_deg: 20.0,
                 },
@@ -400,6 +433,7 @@ impl SceneSpec {
                 position: [0.45, 0.0],
                 elevation: 0.0,
                 mass: None,
+                rgb: None,
                 radius: 0.04,
                 height: 0.10,
                 handle: true,
@@ -410,12 +444,14 @@ impl SceneSpec {
                     position: [0.40, 0.22],
                     elevation: 0.0,
                     mass: None,
+                    rgb: None,
                     radius: 0.04,
                 },
                 ObjectSpec::Cylinder {
                     position: [0.50, 0.08],
                     elevation: 0.0,
                     mass: None,
+                    rgb: None,
                     radius: 0.035,
                     height: 0.13,
                     lying: false,
@@ -425,6 +461,7 @@ impl SceneSpec {
                     position: [0.38, -0.06],
                     elevation: 0.0,
                     mass: None,
+                    rgb: None,
                     radius: 0.03,
                     height: 0.14,
                     lying: true,
@@ -434,6 +471,7 @@ impl SceneSpec {
                     position: [0.50, -0.22],
                     elevation: 0.0,
                     mass: None,
+                    rgb: None,
                     size: [0.05, 0.12, 0.18],
                     yaw_deg: -30.0,
                 },
@@ -642,6 +680,28 @@ struct Body {
     label: u32,
 }
 
+/// The colours objects get when the scene file gives none, by object index (sRGB): ten
+/// distinct household hues, so that neighbouring objects differ as they mostly do on a real
+/// table (an object's `rgb` overrides it; give two objects one colour to test depth alone).
+pub const PALETTE: [[u8; 3]; 10] = [
+    [200, 40, 40],
+    [40, 90, 190],
+    [230, 190, 40],
+    [40, 150, 70],
+    [235, 235, 225],
+    [130, 60, 150],
+    [230, 120, 30],
+    [60, 170, 180],
+    [120, 80, 40],
+    [60, 60, 60],
+];
+/// The table's colour (a light wood), sRGB.
+pub const TABLE_RGB: [u8; 3] = [176, 132, 88];
+/// The floor's colour, sRGB.
+pub const FLOOR_RGB: [u8; 3] = [110, 110, 115];
+/// The colour sensor's noise, sRGB units (σ per channel).
+const COLOUR_NOISE: f64 = 2.0;
+
 /// Baseline × focal length of the Kinect v1, for disparity (m·px): 0.075 m × 525 px.
 const KINECT_BF: f64 = 0.075 * 525.0;
 
@@ -692,6 +752,25 @@ pub fn render(spec: &SceneSpec, seed: u64) -> Result<Scan, SynthError> {
     let origin = point_to_parry(&Point3::from(base_from_camera.translation.vector));
     let mut points = Vec::with_capacity(c.width * c.height);
     let mut labels = Vec::with_capacity(c.width * c.height);
+    let mut rgba = Vec::with_capacity(c.width * c.height);
+    // The colour noise has its own stream, so the depth noise is the same with or without it.
+    let mut colour_rng = Pcg64::seed_from_u64(seed ^ 0xC010_5EED);
+    let colours: Vec<[u8; 3]> = spec
+        .objects
+        .iter()
+        .enumerate()
+        .map(|(i, o)| o.rgb().unwrap_or(PALETTE[i % PALETTE.len()]))
+        .collect();
+    let shade = |base: [u8; 3], cos_inc: f64, rng: &mut Pcg64| -> u32 {
+        // Lambertian with ambient light, and the sensor's noise.
+        let k = 0.55 + 0.45 * cos_inc;
+        let ch = |v: u8, rng: &mut Pcg64| -> u32 {
+            let n: f64 = unit.sample(rng);
+            (v as f64 * k + COLOUR_NOISE * n).round().clamp(0.0, 255.0) as u32
+        };
+        let (r, g, b) = (ch(base[0], rng), ch(base[1], rng), ch(base[2], rng));
+        0xFF00_0000 | r << 16 | g << 8 | b
+    };
     let mut sums = vec![(Vector3::zeros(), 0usize); truths.len()];
     for r in 0..c.height {
         for col in 0..c.width {
@@ -712,6 +791,7 @@ pub fn render(spec: &SceneSpec, seed: u64) -> Result<Scan, SynthError> {
             let Some((toi, normal, label)) = best else {
                 points.push([f32::NAN; 3]);
                 labels.push(0);
+                rgba.push(0);
                 continue;
             };
             let dir = d_base.normalize();
@@ -719,6 +799,7 @@ pub fn render(spec: &SceneSpec, seed: u64) -> Result<Scan, SynthError> {
             if u_drop < spec.noise.dropout || cos_inc < cos_graze {
                 points.push([f32::NAN; 3]);
                 labels.push(0);
+                rgba.push(0);
                 continue;
             }
             let z_true = toi / d_base.norm(); // optical depth: d_cam has z = 1
@@ -738,6 +819,12 @@ pub fn render(spec: &SceneSpec, seed: u64) -> Result<Scan, SynthError> {
             let p = d_cam * z;
             points.push([p.x as f32, p.y as f32, p.z as f32]);
             labels.push(label);
+            let base = match label {
+                1 => TABLE_RGB,
+                l if l >= 20 => colours[(l / 10 - 2) as usize],
+                _ => FLOOR_RGB,
+            };
+            rgba.push(shade(base, cos_inc, &mut colour_rng));
         }
     }
     for (k, tr) in truths.iter_mut().enumerate() {
@@ -753,7 +840,7 @@ pub fn render(spec: &SceneSpec, seed: u64) -> Result<Scan, SynthError> {
         width: c.width,
         height: c.height,
         points,
-        rgba: None,
+        rgba: Some(rgba),
         label: Some(labels),
         ..Cloud::default()
     };
