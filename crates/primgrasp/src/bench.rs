@@ -298,13 +298,8 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
             .with_context(|| format!("running the benchmark child for {input}"))?;
         if !out.status.success() {
             // The child's own `error:` sentence, once.
-            let err = String::from_utf8_lossy(&out.stderr);
-            let last = err
-                .lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("");
-            bail!("{}", last.trim().trim_start_matches("error: "));
+            let last = crate::process::last_line(&out.stderr);
+            bail!("{}", last.trim_start_matches("error: "));
         }
         let row: BenchRow = serde_json::from_slice(&out.stdout)
             .with_context(|| format!("{input}: child output"))?;

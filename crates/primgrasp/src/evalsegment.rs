@@ -306,22 +306,13 @@ pub fn run_external(
             .with_context(|| format!("--against {}: cannot run it", program.display()))?;
         let wall_ms = t.elapsed().as_secs_f64() * 1e3;
         if !run.status.success() {
-            let err = String::from_utf8_lossy(&run.stderr);
-            let last = err
-                .lines()
-                .rev()
-                .find(|l| !l.trim().is_empty())
-                .unwrap_or("");
+            let last = crate::process::last_line(&run.stderr);
             bail!(
                 "--against {} on {}: exited with {} ({})",
                 program.display(),
                 f.display(),
                 run.status,
-                if last.is_empty() {
-                    "no message"
-                } else {
-                    last.trim()
-                }
+                if last.is_empty() { "no message" } else { &last }
             );
         }
         let (clusters, own_ms) = external_clusters(&run.stdout, cloud.points.len())
@@ -340,14 +331,12 @@ pub fn run_external(
 /// The clusters of a segmenter's JSON (the last non-empty line of its output) and its own
 /// `timings_ms.total`, checked against the cloud's `n` points.
 pub fn external_clusters(stdout: &[u8], n: usize) -> Result<(Vec<Vec<u32>>, Option<f64>)> {
-    let text = String::from_utf8_lossy(stdout);
-    let line = text
-        .lines()
-        .rev()
-        .find(|l| !l.trim().is_empty())
-        .context("printed nothing on stdout")?;
+    let line = crate::process::last_line(stdout);
+    if line.is_empty() {
+        bail!("printed nothing on stdout");
+    }
     let j: serde_json::Value =
-        serde_json::from_str(line).context("its output is not one JSON object")?;
+        serde_json::from_str(&line).context("its output is not one JSON object")?;
     let objects = j
         .get("objects")
         .and_then(|o| o.as_array())

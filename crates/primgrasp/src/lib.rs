@@ -18,6 +18,7 @@ pub mod intentcmd;
 pub mod pickcmd;
 pub mod pictures;
 pub mod pipeline;
+pub mod process;
 pub mod progress;
 pub mod report;
 pub mod robotcmd;
