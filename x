@@ -30,8 +30,8 @@ setup() {
   fi
 }
 
-# The Python package: a virtual environment in target/pyenv with maturin, numpy and pytest from
-# PyPI, then `pip install ./python`, the wheel maturin builds, as a user gets it. $1 is its Cargo
+# The Python package: a virtual environment in target/pyenv with maturin, numpy, pytest (and
+# rosbags, for the tests) from PyPI, then `pip install ./python`, the wheel maturin builds, as a user gets it. $1 is its Cargo
 # profile: `release` (what a user's `pip install ./python` builds) for the benchmarks; `dev` for
 # the tests, whose settings are the test profile's (Cargo.toml), so the wheel reuses every crate
 # `cargo test --workspace` compiled (python/Cargo.toml asks for the same dependency features)
@@ -43,7 +43,8 @@ python_env() {
   command -v python3 >/dev/null || { echo "x: python3 not found: the Python package needs CPython >= 3.9" >&2; exit 1; }
   local venv=target/pyenv
   [ -x "$venv/bin/python" ] || python3 -m venv "$venv"
-  "$venv/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7"
+  "$venv/bin/python" -m pip install -q --disable-pip-version-check "maturin>=1.9,<2" "numpy>=1.21" "pytest>=7" \
+    "rosbags>=0.10; python_version >= '3.10'"  # a third party's ROS 1 bag reader and writer, for the tests
   PATH="$PWD/$venv/bin:$PATH" MATURIN_PEP517_ARGS="--profile $profile" \
     "$venv/bin/python" -m pip install -q --disable-pip-version-check --no-build-isolation ./python
 }
@@ -58,7 +59,7 @@ python_tests() {
 # Seeds for the fuzzers' corpora, from the project's own files (fuzz/corpus is not committed).
 fuzz_seeds() {
   local c=fuzz/corpus
-  mkdir -p $c/{pcd,ply,scene_toml,mesh,urdf,robot_toml,pick_scene,plan_json,intent_inputs,mcap,pointcloud2}
+  mkdir -p $c/{pcd,ply,scene_toml,mesh,urdf,robot_toml,pick_scene,plan_json,intent_inputs,mcap,pointcloud2,bag}
   cp scenes/*.toml $c/scene_toml/
   cp scenes/pick/*.toml $c/pick_scene/
   cp robots/mico/robot.toml $c/robot_toml/
@@ -90,6 +91,14 @@ PY
     $rec $c/pointcloud2/cdr.msg $c/pcd/ascii.pcd 2>/dev/null
     $rec $c/pointcloud2/ros1.msg --ros1 $c/pcd/ascii.pcd 2>/dev/null
   fi
+  if [ ! -s "$c/bag/stored.bag" ]; then
+    # ROS 1 bags of the same two clouds: a stored chunk, a bz2 one and an lz4 one; one with /tf_static.
+    local rec="cargo run --release -q -p primgrasp-cloud --example record --"
+    $rec $c/bag/stored.bag $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
+    $rec $c/bag/bz2.bag --bz2 $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
+    $rec $c/bag/lz4.bag --lz4 $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
+    $rec $c/bag/tf.bag --tf 0.1,0,0.7,0,0.7071068,0,0.7071068 $c/pcd/ascii.pcd 2>/dev/null
+  fi
   if [ ! -s "$c/intent_inputs/detect.json" ]; then
     cargo run --release -q -p primgrasp -- detect "$(synth_default)" --json --quiet > $c/intent_inputs/detect.json
     printf 't,x,y,z,qx,qy,qz,qw\n0,0.2,0,0.4,0,0,0,1\n0.1,0.25,0.01,0.38,0,0,0.0998,0.995\n' > $c/intent_inputs/poses.csv
@@ -109,7 +118,7 @@ fuzz() {
   command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
   local runs="${FUZZ_RUNS:-10000000}" secs="${FUZZ_SECONDS:-3600}" failed=0
   local targets=("$@")
-  [ ${#targets[@]} -gt 0 ] || targets=(pcd ply scene_toml mesh pick_scene intent_inputs plan_json robot_toml urdf mcap pointcloud2)
+  [ ${#targets[@]} -gt 0 ] || targets=(pcd ply scene_toml mesh pick_scene intent_inputs plan_json robot_toml urdf mcap pointcloud2 bag)
   fuzz_seeds
   mkdir -p target/tmp
   local table=target/tmp/fuzz-table.md

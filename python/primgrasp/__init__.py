@@ -20,6 +20,8 @@ a :class:`Error` carrying the CLI's one-sentence message: :class:`FileError` (an
 
 from __future__ import annotations
 
+import os
+
 import json as _json
 from dataclasses import dataclass, field
 from typing import Any, Dict, List, Optional, Sequence, Tuple, Union
@@ -45,6 +47,7 @@ __all__ = [
     "InputError",
     "PlanningError",
     "load_cloud",
+    "camera_pose_from_tf",
     "detect",
     "feasible",
     "pick",
@@ -63,8 +66,8 @@ def load_cloud(
     topic: Optional[str] = None,
     message: int = 0,
 ) -> Cloud:
-    """Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, an .mcap ROS
-    recording (message ``message``, counting from 0, of the sensor_msgs/PointCloud2 topic
+    """Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, a ROS recording
+    (.mcap, or a ROS 1 .bag: message ``message``, counting from 0, of the sensor_msgs/PointCloud2 topic
     ``topic``, which may be left out when the recording has only one), or a 16-bit depth .png
     with ``intrinsics`` ("fx,fy,cx,cy") and ``depth_scale`` (metres per unit).
 
@@ -72,6 +75,24 @@ def load_cloud(
     or has no such topic or message.
     """
     return _core.load_cloud(str(path), intrinsics, depth_scale, topic, message)
+
+
+def camera_pose_from_tf(
+    path: Union[str, "os.PathLike[str]"],
+    frame: Optional[str] = None,
+    topic: Optional[str] = None,
+    message: int = 0,
+) -> List[float]:
+    """The camera's pose from a recording's /tf_static and /tf (.mcap or ROS 1 .bag):
+    ``frame`` (default: the robot's base link, ``root`` for the MICO) ← the frame of the
+    PointCloud2 message ``load_cloud(path, topic=topic, message=message)`` reads, at its stamp,
+    as [x, y, z, qx, qy, qz, qw] (m; quaternion x y z w): the ``base_from_camera`` of
+    ``detect`` and ``plan_pick``. A /tf edge is taken at its sample nearest the stamp.
+
+    Raises InputError when the file is not a recording or no chain joins the two frames (the
+    message names the frames it has).
+    """
+    return list(_core.camera_pose_from_tf(str(path), frame, topic, message))
 
 
 def _arr(v: Any) -> np.ndarray:

@@ -240,8 +240,8 @@ fn points_from_numpy(xyz: &Bound<'_, PyAny>) -> R<(Vec<[f32; 3]>, usize, usize)>
     Ok((points, width, height))
 }
 
-/// Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, an .mcap ROS recording
-/// (message `message`, from 0, of the sensor_msgs/PointCloud2 topic `topic`, which may be left
+/// Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, a ROS recording (.mcap,
+/// or a ROS 1 .bag; message `message`, from 0, of the sensor_msgs/PointCloud2 topic `topic`, which may be left
 /// out when there is only one), or a 16-bit depth .png with `intrinsics` ("fx,fy,cx,cy") and
 /// `depth_scale` (metres per unit).
 #[pyfunction]
@@ -264,6 +264,36 @@ fn load_cloud(
         })
         .map_err(py_err)?;
     Ok(Cloud { inner: Arc::new(c) })
+}
+
+/// The camera's pose from a recording's /tf_static and /tf: `frame` (None: the robot's base
+/// link, `root` for the MICO) ← the frame of the PointCloud2 message that `load_cloud` would
+/// read (`topic`, `message`), at its stamp; [x, y, z, qx, qy, qz, qw] (m; quaternion x y z w).
+#[pyfunction]
+#[pyo3(signature = (path, frame=None, topic=None, message=0))]
+fn camera_pose_from_tf(
+    py: Python<'_>,
+    path: PathBuf,
+    frame: Option<String>,
+    topic: Option<String>,
+    message: usize,
+) -> R<[f64; 7]> {
+    let pose = py
+        .detach(|| {
+            let pick = primgrasp::input::Pick {
+                topic: topic.as_deref(),
+                index: message,
+            };
+            let arg = match &frame {
+                Some(f) => format!("tf:{f}"),
+                None => "tf".to_string(),
+            };
+            primgrasp::input::load_cloud_and_pose(&path, None, 0.001, pick, Some(&arg), None)
+                .map(|(_, p)| p)
+        })
+        .and_then(|p| p.ok_or_else(|| anyhow::anyhow!("{}: no camera pose", path.display())))
+        .map_err(py_err)?;
+    Ok(primgrasp_cloud::frames::pose_to_xyz_xyzw(&pose))
 }
 
 /// A robot: its URDF, joint limits, named configurations and gripper.
@@ -778,6 +808,7 @@ fn _core(m: &Bound<'_, PyModule>) -> PyResult<()> {
     m.add_class::<Scene>()?;
     m.add_class::<IntentTracker>()?;
     m.add_function(wrap_pyfunction!(load_cloud, m)?)?;
+    m.add_function(wrap_pyfunction!(camera_pose_from_tf, m)?)?;
     m.add_function(wrap_pyfunction!(detect, m)?)?;
     m.add_function(wrap_pyfunction!(feasible, m)?)?;
     m.add_function(wrap_pyfunction!(pick, m)?)?;

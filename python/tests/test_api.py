@@ -5,6 +5,7 @@ from __future__ import annotations
 import concurrent.futures
 import json
 import math
+import os
 import time
 from pathlib import Path
 
@@ -258,3 +259,148 @@ def test_a_ros_recording_loads_and_detects_as_its_pcd(synthetic, tmp_path):
     with pytest.raises(pg.InputError) as e:
         pg.load_cloud(str(rec), topic="/other")
     assert "no PointCloud2 topic \"/other\"" in str(e.value)
+
+
+def _rosbags():
+    """The `rosbags` package (PyPI; pure Python; installed by ./x test): a third party's ROS 1
+    bag reader and writer, to check ours against."""
+    try:
+        from rosbags.rosbag1 import Reader, Writer
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError as e:  # pragma: no cover - the test environment installs it
+        msg = f"the rosbags package is not installed ({e}); ./x test installs it"
+        if os.environ.get("CI") == "true":
+            pytest.fail(msg)
+        pytest.skip(msg)
+    return Reader, Writer, get_typestore(Stores.ROS1_NOETIC)
+
+
+def test_a_ros1_bag_written_by_rosbags_loads_as_its_pcd(synthetic, tmp_path):
+    """A bag a third party wrote (the `rosbags` library, as `rosbag record` lays it out), with
+    stored, bz2 and lz4 chunks, loads point for point as the PCD it was made from; and the bag
+    our `record` example writes reads back through `rosbags`, message for message."""
+    Reader, Writer, ts = _rosbags()
+    name, pcd, pose = synthetic[1]
+    cloud = pg.load_cloud(str(pcd))
+    PC2 = ts.types["sensor_msgs/msg/PointCloud2"]
+    PF = ts.types["sensor_msgs/msg/PointField"]
+    Header = ts.types["std_msgs/msg/Header"]
+    Time = ts.types["builtin_interfaces/msg/Time"]
+    xyz = np.ascontiguousarray(cloud.xyz, dtype=np.float32)
+    fields = [PF(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
+    for comp in (None, "bz2", "lz4"):
+        bag = tmp_path / f"scan-{comp}.bag"
+        w = Writer(bag)
+        if comp:
+            w.set_compression(getattr(Writer.CompressionFormat, comp.upper()))
+        with w:
+            conn = w.add_connection("/camera/depth/points", PC2.__msgtype__, typestore=ts)
+            for k, pts in enumerate((xyz[:10], xyz)):
+                h, wd = (1, 10) if k == 0 else (cloud.height, cloud.width)
+                msg = PC2(
+                    header=Header(seq=k, stamp=Time(sec=100 + k, nanosec=0), frame_id="camera_depth_optical_frame"),
+                    height=h, width=wd, fields=fields, is_bigendian=False, point_step=12, row_step=12 * wd,
+                    data=np.frombuffer(pts.tobytes(), dtype=np.uint8), is_dense=False,
+                )
+                w.write(conn, (100 + k) * 10**9, ts.serialize_ros1(msg, PC2.__msgtype__))
+        got = pg.load_cloud(str(bag), message=1)
+        assert (got.width, got.height) == (cloud.width, cloud.height), comp
+        assert np.array_equal(np.nan_to_num(got.xyz, nan=-9.0), np.nan_to_num(cloud.xyz, nan=-9.0)), comp
+        first = pg.load_cloud(str(bag))
+        assert (first.width, first.height) == (10, 1), comp
+        with pytest.raises(pg.InputError) as e:
+            pg.load_cloud(str(bag), message=2)
+        assert str(e.value) == f"{bag}: topic /camera/depth/points has 2 messages; --message 2 is past the last (they count from 0)"
+        a = strip_times(pg.detect(got, base_from_camera=pose).to_dict())
+        b = strip_times(pg.detect(cloud, base_from_camera=pose).to_dict())
+        assert a == b, comp
+    # Ours, read by theirs.
+    ours = tmp_path / "ours.bag"
+    import subprocess
+
+    subprocess.run([str(_record_example()), str(ours), "--bz2", str(pcd), str(pcd)], check=True, capture_output=True)
+    with Reader(ours) as r:
+        assert [(c.topic, c.msgtype, c.digest) for c in r.connections] == [
+            ("/camera/depth/points", "sensor_msgs/msg/PointCloud2", "1158d486dd51d683ce2f1be655c3c181")
+        ]
+        msgs = [ts.deserialize_ros1(raw, c.msgtype) for c, _, raw in r.messages()]
+    assert len(msgs) == 2
+    m = msgs[1]
+    assert (m.width, m.height, m.header.frame_id) == (cloud.width, cloud.height, "camera_depth_optical_frame")
+    assert (m.header.stamp.sec, m.header.stamp.nanosec) == (1_700_000_000, 100_000_000)
+    theirs = np.frombuffer(m.data.tobytes(), dtype=np.uint8).reshape(-1, m.point_step)
+    x = theirs[:, :12].copy().view(np.float32).reshape(-1, 3)
+    assert np.array_equal(np.nan_to_num(x, nan=-9.0), np.nan_to_num(xyz.reshape(-1, 3), nan=-9.0))
+
+
+def _quat_mul(a, b):
+    ax, ay, az, aw = a
+    bx, by, bz, bw = b
+    return [aw * bx + ax * bw + ay * bz - az * by, aw * by - ax * bz + ay * bw + az * bx,
+            aw * bz + ax * by - ay * bx + az * bw, aw * bw - ax * bx - ay * by - az * bz]
+
+
+def _rotate(q, v):
+    p = _quat_mul(_quat_mul(q, [v[0], v[1], v[2], 0.0]), [-q[0], -q[1], -q[2], q[3]])
+    return p[:3]
+
+
+def test_the_camera_pose_comes_from_a_bags_tf_static_written_by_rosbags(synthetic, tmp_path):
+    """/tf_static as `rosbags` serializes a tf2_msgs/TFMessage: root → camera_link →
+    camera_depth_optical_frame, whose product is the scan's ground-truth pose; the pose read
+    back is that product, and detection with it finds what the ground-truth pose finds."""
+    Reader, Writer, ts = _rosbags()
+    name, pcd, pose = synthetic[0]
+    cloud = pg.load_cloud(str(pcd))
+    from rosbags.typesys import get_types_from_msg
+
+    if "tf2_msgs/msg/TFMessage" not in ts.types:  # its ROS 1 store lacks tf2_msgs
+        ts.register(get_types_from_msg("geometry_msgs/TransformStamped[] transforms\n", "tf2_msgs/msg/TFMessage"))
+    T = ts.types
+    Header, Time = T["std_msgs/msg/Header"], T["builtin_interfaces/msg/Time"]
+    TS, TF = T["geometry_msgs/msg/TransformStamped"], T["tf2_msgs/msg/TFMessage"]
+    V3, Q = T["geometry_msgs/msg/Vector3"], T["geometry_msgs/msg/Quaternion"]
+    Tr = T["geometry_msgs/msg/Transform"]
+    PC2, PF = T["sensor_msgs/msg/PointCloud2"], T["sensor_msgs/msg/PointField"]
+    # link_from_optical: the optical frame's usual rotation under a camera_link, 15 mm aside.
+    s = math.sqrt(0.5)
+    q_lo = _quat_mul([0.0, 0.0, -s, s], [-s, 0.0, 0.0, s])
+    t_lo = [0.0, 0.015, 0.0]
+    # root_from_link = base_from_optical · optical_from_link.
+    q_bo, t_bo = list(pose[3:]), list(pose[:3])
+    q_ol = [-q_lo[0], -q_lo[1], -q_lo[2], q_lo[3]]
+    t_ol = [-c for c in _rotate(q_ol, t_lo)]
+    q_rl = _quat_mul(q_bo, q_ol)
+    t_rl = [a + b for a, b in zip(t_bo, _rotate(q_bo, t_ol))]
+    stamp = Time(sec=200, nanosec=0)
+
+    def ts_(parent, child, t, q):
+        return TS(header=Header(seq=0, stamp=stamp, frame_id=parent), child_frame_id=child,
+                  transform=Tr(translation=V3(x=t[0], y=t[1], z=t[2]), rotation=Q(x=q[0], y=q[1], z=q[2], w=q[3])))
+
+    bag = tmp_path / "tf.bag"
+    xyz = np.ascontiguousarray(cloud.xyz, dtype=np.float32)
+    fields = [PF(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
+    with Writer(bag) as w:
+        ctf = w.add_connection("/tf_static", TF.__msgtype__, typestore=ts, latching=1)
+        cpc = w.add_connection("/camera/depth/points", PC2.__msgtype__, typestore=ts)
+        msg = TF(transforms=[ts_("root", "camera_link", t_rl, q_rl),
+                             ts_("camera_link", "camera_depth_optical_frame", t_lo, q_lo)])
+        w.write(ctf, 200 * 10**9, ts.serialize_ros1(msg, TF.__msgtype__))
+        pc = PC2(header=Header(seq=0, stamp=stamp, frame_id="camera_depth_optical_frame"),
+                 height=cloud.height, width=cloud.width, fields=fields, is_bigendian=False, point_step=12,
+                 row_step=12 * cloud.width, data=np.frombuffer(xyz.tobytes(), dtype=np.uint8), is_dense=False)
+        w.write(cpc, 200 * 10**9, ts.serialize_ros1(pc, PC2.__msgtype__))
+    got = pg.camera_pose_from_tf(str(bag))
+    assert np.allclose(got[:3], pose[:3], atol=1e-9), (got, pose)
+    # The same rotation (q and −q are one).
+    assert abs(abs(float(np.dot(got[3:], pose[3:]))) - 1.0) < 1e-9, (got, pose)
+    a = pg.detect(pg.load_cloud(str(bag)), base_from_camera=got).to_dict()
+    b = pg.detect(cloud, base_from_camera=pose).to_dict()
+    assert [o["primitive"] for o in a["objects"]] == [o["primitive"] for o in b["objects"]]
+    with pytest.raises(pg.InputError) as e:
+        pg.camera_pose_from_tf(str(bag), frame="world")
+    assert "no /tf or /tf_static chain from world to camera_depth_optical_frame" in str(e.value)
+    with pytest.raises(pg.InputError) as e:
+        pg.camera_pose_from_tf(str(pcd))
+    assert "this is not a recording (.mcap or .bag)" in str(e.value)

@@ -34,7 +34,7 @@ const CASES: &[Case] = &[
     ("segment", "PLY vertex without z", &["segment", "in/bad.ply"],
      "in/bad.ply: line 5: vertex element lacks x, y or z"),
     ("segment", "unknown cloud format", &["segment", "in/scan.xyz"],
-     "in/scan.xyz: unknown cloud format (expected .pcd, .ply, .mcap or .png)"),
+     "in/scan.xyz: unknown cloud format (expected .pcd, .ply, .mcap, .bag or .png)"),
     ("segment", "MCAP recording: message past the last", &["segment", "in/rec.mcap", "--message", "5"],
      "in/rec.mcap: topic /camera/depth/points has 2 messages; --message 5 is past the last (they count from 0)"),
     ("segment", "MCAP recording: no such topic", &["segment", "in/rec.mcap", "--topic", "/camera/points"],
@@ -43,8 +43,18 @@ const CASES: &[Case] = &[
      "in/two.mcap: /camera/left/points (1 message), /camera/right/points (1 message): several PointCloud2 topics; choose one with --topic"),
     ("segment", "MCAP recording cut short", &["segment", "in/cut.mcap"],
      "in/cut.mcap: not a readable MCAP file: MCAP file ended in the middle of a record"),
+    ("segment", "ROS 1 bag: message past the last", &["segment", "in/rec.bag", "--message", "2"],
+     "in/rec.bag: topic /camera/depth/points has 2 messages; --message 2 is past the last (they count from 0)"),
+    ("segment", "ROS 1 bag cut short", &["segment", "in/cut.bag"],
+     "in/cut.bag: not a readable ROS bag: the record at byte 4109 claims 1176 bytes of data, past the end (42 bytes left)"),
+    ("segment", "ROS 1 bag: a bz2 chunk claiming more than it holds", &["segment", "in/lie.bag"],
+     "in/lie.bag: not a readable ROS bag: the chunk at byte 4109 decompresses to 1176 bytes, not the 1177 it claims"),
+    ("segment", "--camera-pose tf on a PCD", &["segment", "in/scan.pcd", "--camera-pose", "tf"],
+     "in/scan.pcd: --camera-pose tf reads a recording's /tf and /tf_static; this is not a recording (.mcap or .bag)"),
+    ("segment", "--camera-pose tf, a recording without /tf", &["segment", "in/rec.bag", "--camera-pose", "tf:root"],
+     "in/rec.bag: --camera-pose tf: the recording has no /tf or /tf_static transforms"),
     ("segment", "--topic on a PCD", &["segment", "in/scan.pcd", "--topic", "/camera/depth/points"],
-     "in/scan.pcd: --topic and --message choose a message of an .mcap recording; this is not one"),
+     "in/scan.pcd: --topic and --message choose a message of a recording (.mcap or .bag); this is not one"),
     ("segment", "NaN in --camera-pose", &["segment", "in/scan.pcd", "--camera-pose", "0,0,1,0,0,nan,1"],
      "invalid --camera-pose: qz = NaN is not a finite number"),
     ("segment", "non-unit quaternion", &["segment", "in/scan.pcd", "--camera-pose", "0,0,1,0,0,0,3"],
@@ -94,7 +104,7 @@ const CASES: &[Case] = &[
     ("pick", "every grasp out of reach", &["pick", "{repo}/scenes/pick/out_of_reach.toml", "--out", "out/plan.json"],
      "{repo}/scenes/pick/out_of_reach.toml: nothing can be picked (2 grasps of 2 objects tried; reasons above)"),
     ("pick", "a cloud without its camera pose", &["pick", "--cloud", "in/scan.pcd", "--out", "out/plan.json"],
-     "--cloud needs --camera-pose x,y,z,qx,qy,qz,qw (base_from_camera)"),
+     "--cloud needs --camera-pose x,y,z,qx,qy,qz,qw (base_from_camera), or --camera-pose tf for a recording with the camera's /tf"),
     ("pick", "a cloud with no table", &["pick", "--cloud", "in/noplane.pcd", "--camera-pose", "0,0,1,0,0,0,1", "--out", "out/plan.json"],
      "in/noplane.pcd: no support plane: 3000 candidate points, planes tilted more than 15° from base z ignored; best plane has 127 inliers, fewer than 1000"),
     ("validate", "plan for another robot", &["validate", "{repo}/scenes/pick/sphere.toml", "in/other_robot.json"],
@@ -260,6 +270,31 @@ fn fixtures(dir: &Path) {
             )
             .unwrap(),
         );
+    }
+    // ROS 1 bags of the same messages: stored; cut inside its chunk; bz2 with a false size.
+    {
+        use primgrasp_cloud::bag::{write_bag_bytes, BagMessage, Compression};
+        use primgrasp_cloud::ros::{encode_pointcloud2, Encoding, Header};
+        let c = primgrasp_cloud::Cloud::from_points(vec![[0.0, 0.0, 1.0]; 4]);
+        let msgs: Vec<BagMessage<'_>> = (0..2u64)
+            .map(|k| {
+                let t = 1_700_000_000_000_000_000 + k * 100_000_000;
+                let h = Header::at(t as i128, "camera_depth_optical_frame");
+                BagMessage::pointcloud2(
+                    "/camera/depth/points",
+                    encode_pointcloud2(&c, &h, Encoding::Ros1),
+                    t,
+                )
+            })
+            .collect();
+        let rec = write_bag_bytes(&msgs, Compression::None).unwrap();
+        w("rec.bag", &rec);
+        w("cut.bag", &rec[..4200]);
+        let mut lie = write_bag_bytes(&msgs, Compression::Bz2).unwrap();
+        let at = lie.windows(5).position(|w| w == b"size=").unwrap() + 5;
+        let size = u32::from_le_bytes(lie[at..at + 4].try_into().unwrap());
+        lie[at..at + 4].copy_from_slice(&(size + 1).to_le_bytes());
+        w("lie.bag", &lie);
     }
     let mico = repo().join("robots/mico");
     let urdf = std::fs::read_to_string(mico.join("mico.urdf")).unwrap();

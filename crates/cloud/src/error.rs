@@ -73,7 +73,7 @@ pub enum CloudError {
         source: crate::recording::RecordingError,
     },
     /// The file's extension names no format this crate reads.
-    #[error("{}: unknown cloud format (expected .pcd, .ply, .mcap or .png)", path.display())]
+    #[error("{}: unknown cloud format (expected .pcd, .ply, .mcap, .bag or .png)", path.display())]
     UnknownFormat {
         /// The file.
         path: PathBuf,

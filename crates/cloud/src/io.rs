@@ -4,8 +4,8 @@ use crate::{depth, pcd, ply, Cloud, CloudError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Reads a `.pcd` or `.ply` cloud, or the first PointCloud2 message of an `.mcap` recording's
-/// only PointCloud2 topic ([`crate::recording::read_recording`] picks another), chosen by the
+/// Reads a `.pcd` or `.ply` cloud, or the first PointCloud2 message of an `.mcap` or ROS 1 `.bag`
+/// recording's only PointCloud2 topic ([`crate::recording::read_recording`] picks another), chosen by the
 /// file's extension.
 pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let ext = path
@@ -15,8 +15,10 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     match ext.as_deref() {
         Some("pcd") => pcd::read_pcd(path),
         Some("ply") => ply::read_ply(path),
-        Some("mcap") => crate::recording::read_recording(path, crate::recording::Pick::default())
-            .map(|r| r.cloud),
+        Some("mcap" | "bag") => {
+            crate::recording::read_recording(path, crate::recording::Pick::default())
+                .map(|r| r.cloud)
+        }
         Some("png") => Err(CloudError::InvalidValue {
             what: format!("cloud file {}", path.display()),
             message: "a depth PNG needs the camera's pinhole intrinsics (fx, fy, cx, cy in pixels) to become a cloud (depth::read_depth_png)".into(),

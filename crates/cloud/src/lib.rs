@@ -21,6 +21,7 @@
 //! ```
 #![deny(missing_docs)]
 
+pub mod bag;
 pub mod depth;
 mod error;
 pub mod filters;
@@ -36,6 +37,7 @@ pub mod ply;
 pub mod recording;
 pub mod ros;
 pub mod textpos;
+pub mod tf;
 
 pub use error::{CloudError, Location, ParseError};
 

@@ -1,16 +1,18 @@
-//! Clouds from ROS recordings: MCAP files (ROS 2's default bag format since Iron, and what
-//! `mcap convert` makes of a ROS 1 `.bag`), read with the `mcap` crate.
+//! Clouds from ROS recordings: MCAP files (ROS 2's default bag format since Iron, read with the
+//! `mcap` crate) and ROS 1 bags (format 2.0, [`crate::bag`]), told apart by their first bytes.
 //!
 //! A recording's `sensor_msgs/PointCloud2` channels are found by their schema name
 //! (`sensor_msgs/msg/PointCloud2` with message encoding `cdr`, or `sensor_msgs/PointCloud2`
-//! with `ros1`); one message of one of them is decoded ([`crate::ros`]). Which: the `topic`
-//! (needed when the recording has more than one such topic) and the 0-based `index` of the
-//! message on it, in log-time order as recorded. The whole file is read into memory; chunks are
-//! decompressed (zstd, lz4) as the stream reaches them.
+//! with `ros1`; a bag's connections by their type); one message of one of them is decoded
+//! ([`crate::ros`]). Which: the `topic` (needed when the recording has more than one such
+//! topic) and the 0-based `index` of the message on it, in the order recorded. The whole file is
+//! read into memory; chunks are decompressed (zstd, lz4; a bag's bz2, lz4) as the reader
+//! reaches them.
 
 use crate::ros::{decode_pointcloud2, Encoding, Header};
 use crate::{Cloud, ParseError};
 use std::collections::BTreeMap;
+use std::ops::ControlFlow;
 use std::path::Path;
 
 /// Which message of a recording to read.
@@ -52,6 +54,9 @@ pub enum RecordingError {
     /// The MCAP container is malformed or truncated.
     #[error("not a readable MCAP file: {0}")]
     Mcap(String),
+    /// The ROS 1 bag container is malformed or truncated.
+    #[error("not a readable ROS bag: {0}")]
+    Bag(String),
     /// No channel carries PointCloud2 messages.
     #[error("no sensor_msgs/PointCloud2 topic in the recording (its topics: {0})")]
     NoCloudTopic(String),
@@ -88,26 +93,58 @@ pub enum RecordingError {
     },
 }
 
-fn cloud_encoding(ch: &mcap::Channel<'_>) -> Option<Encoding> {
-    let schema = ch.schema.as_ref()?;
-    match (ch.message_encoding.as_str(), schema.name.as_str()) {
-        ("cdr", "sensor_msgs/msg/PointCloud2") => Some(Encoding::Cdr),
-        ("ros1", "sensor_msgs/PointCloud2") => Some(Encoding::Ros1),
-        _ => None,
+/// What a channel carries, as far as reading a cloud goes.
+#[derive(Debug, Clone, Copy, PartialEq, Eq)]
+enum Carries {
+    /// `sensor_msgs/PointCloud2`.
+    Cloud(Encoding),
+    /// `tf2_msgs/TFMessage` (or ROS 1's older `tf/tfMessage`, the same layout).
+    Tf(Encoding),
+    /// Anything else.
+    Other,
+}
+
+fn carries(encoding: Encoding, type_name: &str) -> Carries {
+    match type_name {
+        "sensor_msgs/msg/PointCloud2" | "sensor_msgs/PointCloud2" => Carries::Cloud(encoding),
+        "tf2_msgs/msg/TFMessage" | "tf2_msgs/TFMessage" | "tf/tfMessage" => Carries::Tf(encoding),
+        _ => Carries::Other,
     }
 }
 
-/// Reads one PointCloud2 message of an MCAP recording held in `bytes` ([`Pick`] says which).
+fn mcap_carries(ch: &mcap::Channel<'_>) -> Carries {
+    let Some(schema) = ch.schema.as_ref() else {
+        return Carries::Other;
+    };
+    match ch.message_encoding.as_str() {
+        "cdr" if schema.name.contains("/msg/") => carries(Encoding::Cdr, &schema.name),
+        "ros1" if !schema.name.contains("/msg/") => carries(Encoding::Ros1, &schema.name),
+        _ => Carries::Other,
+    }
+}
+
+/// Reads one PointCloud2 message of a recording held in `bytes`, MCAP or a ROS 1 bag ([`Pick`]
+/// says which).
 ///
 /// The mcap crate (0.26) can panic on a malformed chunk (a slice index past a decompressed
 /// record's end: `crates/cloud/tests/fuzz_regressions.rs`). The read runs under
 /// `catch_unwind`, with the panic hook silenced on this thread meanwhile, so such a file is an
 /// error like any other malformed one.
 pub fn read_recording_bytes(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingError> {
-    quiet_catch(|| read_unguarded(bytes, pick)).unwrap_or_else(|why| {
-        Err(RecordingError::Mcap(format!(
-            "the mcap reader failed on it ({why})"
-        )))
+    guarded(bytes, || read_unguarded(bytes, pick, false).map(|r| r.0))
+}
+
+/// Runs a read of `bytes` under [`quiet_catch`], a panic becoming the container's error.
+fn guarded<R>(
+    bytes: &[u8],
+    read: impl FnOnce() -> Result<R, RecordingError>,
+) -> Result<R, RecordingError> {
+    quiet_catch(read).unwrap_or_else(|why| {
+        Err(if bytes.starts_with(crate::bag::MAGIC) {
+            RecordingError::Bag(format!("the bag reader failed on it ({why})"))
+        } else {
+            RecordingError::Mcap(format!("the mcap reader failed on it ({why})"))
+        })
     })
 }
 
@@ -272,105 +309,233 @@ fn chunk_records_fit(records: &[u8]) -> Result<(), String> {
     Ok(())
 }
 
-fn read_unguarded(bytes: &[u8], pick: Pick<'_>) -> Result<Recorded, RecordingError> {
-    check_chunks(bytes)?;
-    let stream =
-        mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
-    // Every topic seen (for the messages), PointCloud2 ones with their counts, and for each
-    // of those its `index`-th message once seen.
-    let mut all_topics: BTreeMap<String, String> = BTreeMap::new();
-    let mut clouds: BTreeMap<String, CloudTopic> = BTreeMap::new();
-    let mut wanted: BTreeMap<String, (Vec<u8>, u64)> = BTreeMap::new();
-    for m in stream {
-        let m = m.map_err(|e| RecordingError::Mcap(e.to_string()))?;
-        let ch = &m.channel;
-        // Keyed by topic, inserted once: no allocation per message.
-        if !all_topics.contains_key(&ch.topic) {
-            let kind = ch
-                .schema
-                .as_ref()
-                .map_or_else(|| ch.message_encoding.clone(), |s| s.name.clone());
-            all_topics.insert(ch.topic.clone(), kind);
+/// The message selection both containers share: every topic seen (for the messages),
+/// PointCloud2 ones with their counts, and for each of those its `index`-th message once seen.
+struct Selector<'p> {
+    pick: Pick<'p>,
+    /// Also gather `/tf` and `/tf_static` (and read to the end of the recording for them).
+    tf: Option<crate::tf::TfTree>,
+    /// The count of transform messages per topic, for errors.
+    tf_messages: BTreeMap<String, usize>,
+    /// The first transform message that does not decode.
+    tf_error: Option<RecordingError>,
+    all_topics: BTreeMap<String, String>,
+    clouds: BTreeMap<String, CloudTopic>,
+    wanted: BTreeMap<String, (Vec<u8>, u64)>,
+}
+
+impl<'p> Selector<'p> {
+    fn new(pick: Pick<'p>) -> Self {
+        Selector {
+            pick,
+            tf: None,
+            tf_messages: BTreeMap::new(),
+            tf_error: None,
+            all_topics: BTreeMap::new(),
+            clouds: BTreeMap::new(),
+            wanted: BTreeMap::new(),
         }
-        let Some(encoding) = cloud_encoding(ch) else {
-            continue;
+    }
+
+    /// One message of the recording, in its order; Break once the message asked for is seen
+    /// on the topic asked for.
+    fn offer(
+        &mut self,
+        topic: &str,
+        kind: &dyn Fn() -> String,
+        what: Carries,
+        data: &[u8],
+        log_time: u64,
+    ) -> ControlFlow<()> {
+        // Keyed by topic, inserted once: no allocation per message.
+        if !self.all_topics.contains_key(topic) {
+            self.all_topics.insert(topic.to_string(), kind());
+        }
+        let encoding = match what {
+            Carries::Cloud(e) => e,
+            Carries::Tf(e) => {
+                if let Some(tree) = self.tf.as_mut() {
+                    let n = self.tf_messages.entry(topic.to_string()).or_insert(0);
+                    match crate::tf::decode_tf_message(data, e) {
+                        Ok(t) => tree.add(&t, topic.ends_with("tf_static")),
+                        Err(source) => {
+                            self.tf_error.get_or_insert(RecordingError::Message {
+                                topic: topic.to_string(),
+                                index: *n,
+                                source,
+                            });
+                        }
+                    }
+                    *n += 1;
+                }
+                return ControlFlow::Continue(());
+            }
+            Carries::Other => return ControlFlow::Continue(()),
         };
-        if !clouds.contains_key(&ch.topic) {
+        if !self.clouds.contains_key(topic) {
             let t = CloudTopic {
                 encoding,
                 messages: 0,
             };
-            clouds.insert(ch.topic.clone(), t);
+            self.clouds.insert(topic.to_string(), t);
         }
-        let Some(t) = clouds.get_mut(&ch.topic) else {
-            continue;
+        let Some(t) = self.clouds.get_mut(topic) else {
+            return ControlFlow::Continue(());
         };
-        if t.messages == pick.index && pick.topic.is_none_or(|p| p == ch.topic) {
-            wanted.insert(ch.topic.clone(), (m.data.to_vec(), m.log_time));
-            if pick.topic.is_some() {
+        let pick = self.pick;
+        if t.messages == pick.index && pick.topic.is_none_or(|p| p == topic) {
+            self.wanted
+                .insert(topic.to_string(), (data.to_vec(), log_time));
+            if pick.topic.is_some() && self.tf.is_none() {
                 t.messages += 1;
-                break;
+                return ControlFlow::Break(());
             }
         }
         t.messages += 1;
+        ControlFlow::Continue(())
     }
-    let list = |it: &mut dyn Iterator<Item = String>| {
-        let v: Vec<String> = it.collect();
-        if v.is_empty() {
-            "none".to_string()
-        } else {
-            v.join(", ")
+
+    fn finish(mut self) -> Result<(Recorded, crate::tf::TfTree), RecordingError> {
+        if let Some(e) = self.tf_error.take() {
+            return Err(e);
         }
-    };
-    if clouds.is_empty() {
-        return Err(RecordingError::NoCloudTopic(list(
-            &mut all_topics.iter().map(|(t, s)| format!("{t} ({s})")),
-        )));
-    }
-    let topic = match pick.topic {
-        Some(t) => {
-            if !clouds.contains_key(t) {
-                return Err(RecordingError::NoSuchTopic {
-                    topic: t.to_string(),
-                    have: list(&mut clouds.keys().cloned()),
-                });
+        let tree = self.tf.take().unwrap_or_default();
+        let pick = self.pick;
+        let list = |it: &mut dyn Iterator<Item = String>| {
+            let v: Vec<String> = it.collect();
+            if v.is_empty() {
+                "none".to_string()
+            } else {
+                v.join(", ")
             }
-            t.to_string()
+        };
+        if self.clouds.is_empty() {
+            return Err(RecordingError::NoCloudTopic(list(
+                &mut self.all_topics.iter().map(|(t, s)| format!("{t} ({s})")),
+            )));
         }
-        None if clouds.len() == 1 => clouds.keys().next().cloned().unwrap_or_default(),
-        None => {
-            return Err(RecordingError::ChooseTopic(list(&mut clouds.iter().map(
-                |(topic, t)| {
-                    let s = if t.messages == 1 { "" } else { "s" };
-                    format!("{topic} ({} message{s})", t.messages)
-                },
-            ))))
+        let topic = match pick.topic {
+            Some(t) => {
+                if !self.clouds.contains_key(t) {
+                    return Err(RecordingError::NoSuchTopic {
+                        topic: t.to_string(),
+                        have: list(&mut self.clouds.keys().cloned()),
+                    });
+                }
+                t.to_string()
+            }
+            None if self.clouds.len() == 1 => {
+                self.clouds.keys().next().cloned().unwrap_or_default()
+            }
+            None => {
+                return Err(RecordingError::ChooseTopic(list(
+                    &mut self.clouds.iter().map(|(topic, t)| {
+                        let s = if t.messages == 1 { "" } else { "s" };
+                        format!("{topic} ({} message{s})", t.messages)
+                    }),
+                )))
+            }
+        };
+        let info = &self.clouds[&topic];
+        let Some((data, log_time_ns)) = self.wanted.remove(&topic) else {
+            return Err(RecordingError::NoSuchMessage {
+                topic,
+                count: info.messages,
+                index: pick.index,
+            });
+        };
+        let (cloud, header) =
+            decode_pointcloud2(&data, info.encoding).map_err(|source| RecordingError::Message {
+                topic: topic.clone(),
+                index: pick.index,
+                source,
+            })?;
+        Ok((
+            Recorded {
+                cloud,
+                header,
+                topic,
+                index: pick.index,
+                log_time_ns,
+            },
+            tree,
+        ))
+    }
+}
+
+fn read_unguarded(
+    bytes: &[u8],
+    pick: Pick<'_>,
+    tf: bool,
+) -> Result<(Recorded, crate::tf::TfTree), RecordingError> {
+    if bytes.starts_with(crate::bag::MAGIC) {
+        return read_bag(bytes, pick, tf);
+    }
+    check_chunks(bytes)?;
+    let stream =
+        mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
+    let mut sel = Selector::new(pick);
+    if tf {
+        sel.tf = Some(crate::tf::TfTree::default());
+    }
+    for m in stream {
+        let m = m.map_err(|e| RecordingError::Mcap(e.to_string()))?;
+        let ch = &m.channel;
+        let kind = || {
+            ch.schema
+                .as_ref()
+                .map_or_else(|| ch.message_encoding.clone(), |s| s.name.clone())
+        };
+        if sel
+            .offer(&ch.topic, &kind, mcap_carries(ch), &m.data, m.log_time)
+            .is_break()
+        {
+            break;
         }
-    };
-    let info = &clouds[&topic];
-    let Some((data, log_time_ns)) = wanted.remove(&topic) else {
-        return Err(RecordingError::NoSuchMessage {
-            topic,
-            count: info.messages,
-            index: pick.index,
-        });
-    };
-    let (cloud, header) =
-        decode_pointcloud2(&data, info.encoding).map_err(|source| RecordingError::Message {
-            topic: topic.clone(),
-            index: pick.index,
-            source,
-        })?;
-    Ok(Recorded {
-        cloud,
-        header,
-        topic,
-        index: pick.index,
-        log_time_ns,
+    }
+    sel.finish()
+}
+
+/// A ROS 1 bag ([`crate::bag`]): its `sensor_msgs/PointCloud2` connections, ROS 1 serialized.
+fn read_bag(
+    bytes: &[u8],
+    pick: Pick<'_>,
+    tf: bool,
+) -> Result<(Recorded, crate::tf::TfTree), RecordingError> {
+    let mut sel = Selector::new(pick);
+    if tf {
+        sel.tf = Some(crate::tf::TfTree::default());
+    }
+    crate::bag::for_each_message(bytes, |c, data, time| {
+        let what = carries(Encoding::Ros1, &c.type_name);
+        sel.offer(&c.topic, &|| c.type_name.clone(), what, data, time)
+    })
+    .map_err(RecordingError::Bag)?;
+    sel.finish()
+}
+
+/// Reads one PointCloud2 message of a recording held in `bytes` ([`Pick`] says which), and every
+/// `/tf` and `/tf_static` transform of the recording (the whole file is read for them).
+pub fn read_recording_tf_bytes(
+    bytes: &[u8],
+    pick: Pick<'_>,
+) -> Result<(Recorded, crate::tf::TfTree), RecordingError> {
+    guarded(bytes, || read_unguarded(bytes, pick, true))
+}
+
+/// [`read_recording_tf_bytes`] of the file at `path`.
+pub fn read_recording_tf(
+    path: &Path,
+    pick: Pick<'_>,
+) -> Result<(Recorded, crate::tf::TfTree), crate::CloudError> {
+    let bytes = crate::io::read_bytes(path)?;
+    read_recording_tf_bytes(&bytes, pick).map_err(|source| crate::CloudError::Recording {
+        path: path.to_path_buf(),
+        source,
     })
 }
 
-/// Reads one PointCloud2 message of the MCAP recording at `path`.
+/// Reads one PointCloud2 message of the recording (MCAP or ROS 1 bag) at `path`.
 pub fn read_recording(path: &Path, pick: Pick<'_>) -> Result<Recorded, crate::CloudError> {
     let bytes = crate::io::read_bytes(path)?;
     read_recording_bytes(&bytes, pick).map_err(|source| crate::CloudError::Recording {
@@ -534,5 +699,179 @@ mod tests {
         assert!(e.to_string().starts_with("not a readable MCAP file"), "{e}");
         let e = read_recording_bytes(b"not an mcap", Pick::default()).unwrap_err();
         assert!(e.to_string().starts_with("not a readable MCAP file"), "{e}");
+    }
+}
+
+#[cfg(test)]
+mod bag_tests {
+    use super::*;
+    use crate::bag::{write_bag_bytes, BagMessage, Compression};
+
+    fn cloud(z: f32) -> Cloud {
+        Cloud {
+            width: 2,
+            height: 1,
+            points: vec![[0.0, 0.0, z], [0.1, 0.0, z]],
+            ..Cloud::default()
+        }
+    }
+
+    fn bag(topics: &[(&'static str, usize)]) -> Vec<u8> {
+        let mut msgs = Vec::new();
+        // Interleaved, as a recorder receives them: message k of every topic at 10 s + k·0.1 s.
+        let most = topics.iter().map(|t| t.1).max().unwrap_or(0);
+        for k in 0..most {
+            for (topic, n) in topics {
+                if k < *n {
+                    let t = 10_000_000_000 + k as u64 * 100_000_000;
+                    let h = Header::at(t as i128, "camera_depth_optical_frame");
+                    let data =
+                        crate::ros::encode_pointcloud2(&cloud(1.0 + k as f32), &h, Encoding::Ros1);
+                    msgs.push(BagMessage::pointcloud2(topic, data, t));
+                }
+            }
+        }
+        write_bag_bytes(&msgs, Compression::None).unwrap()
+    }
+
+    #[test]
+    fn a_bag_reads_the_message_asked_for_like_an_mcap() {
+        let b = bag(&[("/camera/depth/points", 3)]);
+        for k in 0..3 {
+            let r = read_recording_bytes(
+                &b,
+                Pick {
+                    topic: None,
+                    index: k,
+                },
+            )
+            .unwrap();
+            assert_eq!(r.cloud.points[1], [0.1, 0.0, 1.0 + k as f32]);
+            assert_eq!(r.topic, "/camera/depth/points");
+            assert_eq!(r.header.frame_id, "camera_depth_optical_frame");
+            assert_eq!(
+                r.header.stamp_ns(),
+                10_000_000_000 + k as i128 * 100_000_000
+            );
+            assert_eq!(r.log_time_ns, 10_000_000_000 + k as u64 * 100_000_000);
+        }
+        let e = read_recording_bytes(
+            &b,
+            Pick {
+                topic: None,
+                index: 3,
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "topic /camera/depth/points has 3 messages; --message 3 is past the last (they count from 0)"
+        );
+        let two = bag(&[("/a", 2), ("/b", 1)]);
+        let e = read_recording_bytes(&two, Pick::default()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "/a (2 messages), /b (1 message): several PointCloud2 topics; choose one with --topic"
+        );
+        let r = read_recording_bytes(
+            &two,
+            Pick {
+                topic: Some("/a"),
+                index: 1,
+            },
+        )
+        .unwrap();
+        assert_eq!(r.cloud.points[0], [0.0, 0.0, 2.0]);
+    }
+
+    #[test]
+    fn compressed_chunks_read_as_stored_ones_and_a_false_size_is_named() {
+        let h = Header::at(5, "cam");
+        let data = crate::ros::encode_pointcloud2(&cloud(2.5), &h, Encoding::Ros1);
+        let msgs = [BagMessage::pointcloud2("/points", data, 5)];
+        let plain = write_bag_bytes(&msgs, Compression::None).unwrap();
+        let want = read_recording_bytes(&plain, Pick::default()).unwrap();
+        for c in [Compression::Bz2, Compression::Lz4] {
+            let b = write_bag_bytes(&msgs, c).unwrap();
+            assert_ne!(b, plain, "{c:?}");
+            assert_eq!(
+                read_recording_bytes(&b, Pick::default()).unwrap(),
+                want,
+                "{c:?}"
+            );
+            // The chunk's claimed size, one byte more than it holds.
+            let mut lie = b.clone();
+            let at = lie.windows(5).position(|w| w == b"size=").unwrap() + 5;
+            let size = u32::from_le_bytes(lie[at..at + 4].try_into().unwrap());
+            lie[at..at + 4].copy_from_slice(&(size + 1).to_le_bytes());
+            let e = read_recording_bytes(&lie, Pick::default()).unwrap_err();
+            assert_eq!(
+                e.to_string(),
+                format!("not a readable ROS bag: the chunk at byte 4109 decompresses to {size} bytes, not the {} it claims", size + 1),
+                "{c:?}"
+            );
+            // A claim past 1024× the compressed bytes is refused before any decompression.
+            lie[at..at + 4].copy_from_slice(&u32::MAX.to_le_bytes());
+            let e = read_recording_bytes(&lie, Pick::default()).unwrap_err();
+            assert!(e.to_string().contains("(more than 1024×)"), "{c:?}: {e}");
+        }
+    }
+
+    #[test]
+    fn an_unindexed_bag_reads_to_its_end_and_a_cut_one_names_the_record() {
+        let b = bag(&[("/points", 2)]);
+        // index_pos 0: a recording cut short before rosbag wrote its index.
+        let mut unindexed = b.clone();
+        let at = unindexed
+            .windows(10)
+            .position(|w| w == b"index_pos=")
+            .unwrap()
+            + 10;
+        unindexed[at..at + 8].copy_from_slice(&0u64.to_le_bytes());
+        let r = read_recording_bytes(
+            &unindexed,
+            Pick {
+                topic: None,
+                index: 1,
+            },
+        )
+        .unwrap();
+        assert_eq!(r.cloud.points[0], [0.0, 0.0, 2.0]);
+        // Cut inside the chunk: an error naming where, never a panic.
+        let cut = &b[..4200];
+        let e = read_recording_bytes(cut, Pick::default()).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("not a readable ROS bag: the record at byte 4109 claims"),
+            "{e}"
+        );
+        let e = read_recording_bytes(b"#ROSBAG V2.0\n", Pick::default()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "not a readable ROS bag: the record at byte 13 is cut short (its header length is past the end)"
+        );
+        let e = read_recording_bytes(b"#ROSBAG V1.2\n", Pick::default()).unwrap_err();
+        assert!(e.to_string().starts_with("not a readable MCAP file"), "{e}");
+    }
+
+    #[test]
+    fn a_bag_without_clouds_lists_its_topics() {
+        let msgs = [BagMessage {
+            topic: "/joint_states",
+            type_name: "sensor_msgs/JointState",
+            md5sum: "3066dcd76a6cfaef579bd0f34173e9fd",
+            definition: "",
+            data: std::borrow::Cow::Borrowed(&[0u8; 4][..]),
+            time_ns: 1,
+        }];
+        let e = read_recording_bytes(
+            &write_bag_bytes(&msgs, Compression::None).unwrap(),
+            Pick::default(),
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "no sensor_msgs/PointCloud2 topic in the recording (its topics: /joint_states (sensor_msgs/JointState))"
+        );
     }
 }

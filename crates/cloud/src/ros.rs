@@ -60,7 +60,7 @@ fn datatype_size(t: u8) -> Option<usize> {
 }
 
 /// A cursor over a serialized message.
-struct Reader<'a> {
+pub(crate) struct Reader<'a> {
     data: &'a [u8],
     pos: usize,
     /// CDR aligns each primitive to its size, counted from `origin` (after the 4-byte header).
@@ -96,11 +96,24 @@ impl<'a> Reader<'a> {
         }
     }
 
+    pub(crate) fn f64(&mut self, what: &str) -> Result<f64, ParseError> {
+        self.pad(8);
+        let b: [u8; 8] = self
+            .take(8, what)?
+            .try_into()
+            .map_err(|_| self.err(format!("`{what}`: 8 bytes expected")))?;
+        Ok(if self.big_endian {
+            f64::from_be_bytes(b)
+        } else {
+            f64::from_le_bytes(b)
+        })
+    }
+
     fn u8(&mut self, what: &str) -> Result<u8, ParseError> {
         Ok(self.take(1, what)?[0])
     }
 
-    fn u32(&mut self, what: &str) -> Result<u32, ParseError> {
+    pub(crate) fn u32(&mut self, what: &str) -> Result<u32, ParseError> {
         self.pad(4);
         let b: [u8; 4] = self
             .take(4, what)?
@@ -113,7 +126,7 @@ impl<'a> Reader<'a> {
         })
     }
 
-    fn string(&mut self, what: &str) -> Result<String, ParseError> {
+    pub(crate) fn string(&mut self, what: &str) -> Result<String, ParseError> {
         let n = self.u32(what)? as usize;
         let at = self.pos;
         let b = self.take(n, what)?;
@@ -138,11 +151,9 @@ struct Field {
     count: u32,
 }
 
-/// Decodes one `sensor_msgs/PointCloud2` message into a cloud (and its header). Every length
-/// is checked against the message before use: a truncated or inconsistent message is an error
-/// naming the field, never a panic.
-pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Header), ParseError> {
-    let mut r = match encoding {
+/// A reader at the start of a message's fields (past CDR's encapsulation header).
+pub(crate) fn reader(data: &[u8], encoding: Encoding) -> Result<Reader<'_>, ParseError> {
+    Ok(match encoding {
         Encoding::Cdr => {
             if data.len() < 4 {
                 return Err(ParseError::byte(
@@ -175,27 +186,39 @@ pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Hea
             origin: 0,
             big_endian: false,
         },
-    };
-    // ROS 1's header leads with a seq; its stamp's secs is a u32, ROS 2's sec an i32.
-    let ros1 = encoding == Encoding::Ros1;
-    if ros1 {
-        r.u32("header.seq")?;
+    })
+}
+
+impl Reader<'_> {
+    /// A `std_msgs/Header` (ROS 1's leads with a seq; its stamp's secs is a u32, ROS 2's sec an
+    /// i32); `what` names it in errors (`header`, `transforms[3].header`).
+    pub(crate) fn header(&mut self, what: &str) -> Result<Header, ParseError> {
+        let ros1 = !self.align;
+        if ros1 {
+            self.u32(&format!("{what}.seq"))?;
+        }
+        let sec = self.u32(&format!(
+            "{what}.stamp.{}",
+            if ros1 { "secs" } else { "sec" }
+        ))?;
+        let nanosec = self.u32(&format!(
+            "{what}.stamp.{}",
+            if ros1 { "nsecs" } else { "nanosec" }
+        ))?;
+        Ok(Header {
+            sec: if ros1 { sec as i64 } else { sec as i32 as i64 },
+            nanosec,
+            frame_id: self.string(&format!("{what}.frame_id"))?,
+        })
     }
-    let sec = r.u32(if ros1 {
-        "header.stamp.secs"
-    } else {
-        "header.stamp.sec"
-    })?;
-    let nanosec = r.u32(if ros1 {
-        "header.stamp.nsecs"
-    } else {
-        "header.stamp.nanosec"
-    })?;
-    let header = Header {
-        sec: if ros1 { sec as i64 } else { sec as i32 as i64 },
-        nanosec,
-        frame_id: r.string("header.frame_id")?,
-    };
+}
+
+/// Decodes one `sensor_msgs/PointCloud2` message into a cloud (and its header). Every length
+/// is checked against the message before use: a truncated or inconsistent message is an error
+/// naming the field, never a panic.
+pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Header), ParseError> {
+    let mut r = reader(data, encoding)?;
+    let header = r.header("header")?;
     let height = r.u32("height")? as usize;
     let width = r.u32("width")? as usize;
     let n_fields = r.u32("fields")? as usize;
@@ -366,40 +389,10 @@ pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Hea
 /// 0x00RRGGBB and `label` UINT32 when the cloud has them), little-endian: what a ROS driver
 /// records. For tests, fuzz seeds and examples.
 pub fn encode_pointcloud2(cloud: &Cloud, header: &Header, encoding: Encoding) -> Vec<u8> {
-    let mut out = Vec::new();
-    let cdr = encoding == Encoding::Cdr;
-    let origin = if cdr { 4 } else { 0 };
-    if cdr {
-        out.extend_from_slice(&[0, 1, 0, 0]);
-    }
-    let pad = |out: &mut Vec<u8>, size: usize| {
-        if cdr {
-            while (out.len() - origin) % size != 0 {
-                out.push(0);
-            }
-        }
-    };
-    let u32_ = |out: &mut Vec<u8>, v: u32| {
-        pad(out, 4);
-        out.extend_from_slice(&v.to_le_bytes());
-    };
-    let string = |out: &mut Vec<u8>, s: &str| {
-        u32_(out, (s.len() + usize::from(cdr)) as u32);
-        out.extend_from_slice(s.as_bytes());
-        if cdr {
-            out.push(0);
-        }
-    };
-    // ROS 1's secs is a u32 and ROS 2's sec an i32: the same 32 bits, as recorded.
-    let (sec, nsec) = (header.sec as u32, header.nanosec);
-    if !cdr {
-        u32_(&mut out, 0);
-    }
-    u32_(&mut out, sec);
-    u32_(&mut out, nsec);
-    string(&mut out, &header.frame_id);
-    u32_(&mut out, cloud.height as u32);
-    u32_(&mut out, cloud.width as u32);
+    let mut w = Writer::new(encoding);
+    w.header(header);
+    w.u32(cloud.height as u32);
+    w.u32(cloud.width as u32);
     let mut fields = vec![("x", 0u32, 7u8), ("y", 4, 7), ("z", 8, 7)];
     let mut step = 12u32;
     if cloud.rgba.is_some() {
@@ -410,30 +403,86 @@ pub fn encode_pointcloud2(cloud: &Cloud, header: &Header, encoding: Encoding) ->
         fields.push(("label", step, 6));
         step += 4;
     }
-    u32_(&mut out, fields.len() as u32);
+    w.u32(fields.len() as u32);
     for (name, offset, datatype) in &fields {
-        string(&mut out, name);
-        u32_(&mut out, *offset);
-        out.push(*datatype);
-        u32_(&mut out, 1);
+        w.string(name);
+        w.u32(*offset);
+        w.out.push(*datatype);
+        w.u32(1);
     }
-    out.push(0); // is_bigendian
-    u32_(&mut out, step);
-    u32_(&mut out, step * cloud.width as u32);
-    u32_(&mut out, step * cloud.points.len() as u32);
+    w.out.push(0); // is_bigendian
+    w.u32(step);
+    w.u32(step * cloud.width as u32);
+    w.u32(step * cloud.points.len() as u32);
     for (i, p) in cloud.points.iter().enumerate() {
         for v in p {
-            out.extend_from_slice(&v.to_le_bytes());
+            w.out.extend_from_slice(&v.to_le_bytes());
         }
         if let Some(c) = &cloud.rgba {
-            out.extend_from_slice(&(c[i] & 0x00ff_ffff).to_le_bytes());
+            w.out.extend_from_slice(&(c[i] & 0x00ff_ffff).to_le_bytes());
         }
         if let Some(l) = &cloud.label {
-            out.extend_from_slice(&l[i].to_le_bytes());
+            w.out.extend_from_slice(&l[i].to_le_bytes());
         }
     }
-    out.push(1); // is_dense (not read)
-    out
+    w.out.push(1); // is_dense (not read)
+    w.out
+}
+
+/// A little-endian serializer: ROS 2's CDR (its encapsulation header, then every primitive
+/// aligned to its size from there) or ROS 1's (packed). For the encoders of tests and seeds.
+pub(crate) struct Writer {
+    /// The bytes so far.
+    pub(crate) out: Vec<u8>,
+    cdr: bool,
+}
+
+impl Writer {
+    pub(crate) fn new(encoding: Encoding) -> Self {
+        let cdr = encoding == Encoding::Cdr;
+        Writer {
+            out: if cdr { vec![0, 1, 0, 0] } else { Vec::new() },
+            cdr,
+        }
+    }
+
+    fn pad(&mut self, size: usize) {
+        if self.cdr {
+            while (self.out.len() - 4) % size != 0 {
+                self.out.push(0);
+            }
+        }
+    }
+
+    pub(crate) fn u32(&mut self, v: u32) {
+        self.pad(4);
+        self.out.extend_from_slice(&v.to_le_bytes());
+    }
+
+    pub(crate) fn f64(&mut self, v: f64) {
+        self.pad(8);
+        self.out.extend_from_slice(&v.to_le_bytes());
+    }
+
+    /// CDR strings count a terminating NUL; ROS 1's have none.
+    pub(crate) fn string(&mut self, s: &str) {
+        self.u32((s.len() + usize::from(self.cdr)) as u32);
+        self.out.extend_from_slice(s.as_bytes());
+        if self.cdr {
+            self.out.push(0);
+        }
+    }
+
+    /// A `std_msgs/Header`: ROS 1's leads with a seq (0); its secs and ROS 2's sec are the same
+    /// 32 bits, as recorded.
+    pub(crate) fn header(&mut self, h: &Header) {
+        if !self.cdr {
+            self.u32(0);
+        }
+        self.u32(h.sec as u32);
+        self.u32(h.nanosec);
+        self.string(&h.frame_id);
+    }
 }
 
 #[cfg(test)]

@@ -1,5 +1,5 @@
 //! Loading a cloud from the command line's arguments: a PCD/PLY file, a PointCloud2 message of
-//! an MCAP recording, or a depth PNG with intrinsics.
+//! a ROS recording (MCAP or a ROS 1 bag), or a depth PNG with intrinsics.
 
 use anyhow::{bail, Context, Result};
 use primgrasp_cloud::depth::Intrinsics;
@@ -8,7 +8,7 @@ pub use primgrasp_cloud::recording::Pick;
 use primgrasp_cloud::Cloud;
 use std::path::Path;
 
-/// Reads `path` (.pcd, .ply, .mcap with `pick` choosing the message, or .png with
+/// Reads `path` (.pcd, .ply, .mcap or .bag with `pick` choosing the message, or .png with
 /// `intrinsics`); a cloud without points is an error naming the file.
 pub fn load_cloud(
     path: &Path,
@@ -34,12 +34,12 @@ fn read_any(
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case(x))
     };
-    if ext("mcap") {
+    if ext("mcap") || ext("bag") {
         return Ok(primgrasp_cloud::recording::read_recording(path, pick)?.cloud);
     }
     if pick != Pick::default() {
         bail!(
-            "{}: --topic and --message choose a message of an .mcap recording; this is not one",
+            "{}: --topic and --message choose a message of a recording (.mcap or .bag); this is not one",
             path.display()
         );
     }
@@ -65,6 +65,59 @@ fn read_any(
         )?);
     }
     Ok(primgrasp_cloud::io::read_cloud(path)?)
+}
+
+/// The cloud at `path` and its camera pose: `pose_arg` as [`camera_pose`] parses it, or `tf` /
+/// `tf:FRAME`, read from the recording's `/tf_static` and `/tf`: FRAME ← the cloud's
+/// `header.frame_id` at its stamp, FRAME the robot's base link (robot.toml `[robot] base_link`
+/// of `robot_dir`, else robots/mico's: `root`) unless given. The recording is read once.
+pub fn load_cloud_and_pose(
+    path: &Path,
+    intrinsics: Option<&str>,
+    depth_scale: f64,
+    pick: Pick<'_>,
+    pose_arg: Option<&str>,
+    robot_dir: Option<&Path>,
+) -> Result<(Cloud, Option<Pose>)> {
+    let Some(frame) = pose_arg.and_then(|a| a.strip_prefix("tf")) else {
+        let cloud = load_cloud(path, intrinsics, depth_scale, pick)?;
+        return Ok((cloud, camera_pose(pose_arg)?));
+    };
+    let frame = match frame.strip_prefix(':') {
+        Some(f) if !f.is_empty() => f.to_string(),
+        None if frame.is_empty() => crate::robotcmd::load_robot(robot_dir)?
+            .config
+            .robot
+            .base_link
+            .clone(),
+        _ => bail!("--camera-pose tf{frame}: expected tf or tf:FRAME (the frame to give the camera's pose in)"),
+    };
+    let is_recording = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("mcap") || e.eq_ignore_ascii_case("bag"));
+    if !is_recording {
+        bail!(
+            "{}: --camera-pose tf reads a recording's /tf and /tf_static; this is not a recording (.mcap or .bag)",
+            path.display()
+        );
+    }
+    let (rec, tree) = primgrasp_cloud::recording::read_recording_tf(path, pick)?;
+    if rec.cloud.is_empty() {
+        bail!("{}: the cloud has no points", path.display());
+    }
+    let camera = rec.header.frame_id.as_str();
+    let (pose, dt_ns) = tree
+        .lookup(&frame, camera, rec.header.stamp_ns())
+        .map_err(|e| anyhow::anyhow!("{}: --camera-pose tf: {e}", path.display()))?;
+    if dt_ns > 50_000_000 {
+        eprintln!(
+            "warning: {}: the /tf sample nearest the cloud's stamp on the chain {frame} ← {camera} is {:.0} ms from it",
+            path.display(),
+            dt_ns as f64 / 1e6
+        );
+    }
+    Ok((rec.cloud, Some(pose)))
 }
 
 /// Parses an optional `--camera-pose`, printing a normalisation warning to stderr.

@@ -1,7 +1,7 @@
 //! The `primgrasp` command line.
 use anyhow::{Context, Result};
 use clap::{Args, Parser, Subcommand, ValueEnum};
-use primgrasp::input::{camera_pose, load_cloud, parse_numbers};
+use primgrasp::input::{load_cloud_and_pose, parse_numbers};
 use primgrasp::pictures::VizArgs;
 use primgrasp::report::SegmentJson;
 use primgrasp_cloud::filters::MlsParams;
@@ -99,17 +99,19 @@ struct RenderArgs {
 struct PickSource {
     /// A pick scene file (scenes/pick/*.toml).
     scene: Option<PathBuf>,
-    /// Instead of a scene: a cloud (.pcd, .ply, or an .mcap recording's PointCloud2 message),
-    /// with --camera-pose.
+    /// Instead of a scene: a cloud (.pcd, .ply, or a PointCloud2 message of a ROS recording,
+    /// .mcap or ROS 1 .bag), with --camera-pose.
     #[arg(long)]
     cloud: Option<PathBuf>,
-    /// The PointCloud2 topic of an .mcap --cloud (needed when it has more than one).
+    /// The PointCloud2 topic of a recorded --cloud, .mcap or .bag (needed when it has more than
+    /// one).
     #[arg(long, requires = "cloud")]
     topic: Option<String>,
     /// Which message of that topic, counting from 0 in recorded order.
     #[arg(long, default_value_t = 0)]
     message: usize,
-    /// base_from_camera for --cloud: x,y,z,qx,qy,qz,qw.
+    /// base_from_camera for --cloud: x,y,z,qx,qy,qz,qw; or `tf` (`tf:FRAME`) for a recording: from
+    /// its /tf_static and /tf, the robot's base link (FRAME) ← the cloud's frame at its stamp.
     #[arg(long, allow_hyphen_values = true)]
     camera_pose: Option<String>,
     /// Start configuration q1,…,q6 (rad) or a [named] one (default: the scene's, else Home).
@@ -315,17 +317,19 @@ struct FeasibleArgs {
 
 #[derive(Args)]
 struct CloudArgs {
-    /// The cloud: .pcd, .ply, an .mcap ROS recording (a sensor_msgs/PointCloud2 message), or a
-    /// 16-bit depth .png (with --intrinsics).
+    /// The cloud: .pcd, .ply, a ROS recording (a sensor_msgs/PointCloud2 message of an .mcap or
+    /// a ROS 1 .bag), or a 16-bit depth .png (with --intrinsics).
     cloud: PathBuf,
-    /// The PointCloud2 topic of an .mcap recording (needed when it has more than one).
+    /// The PointCloud2 topic of an .mcap or .bag recording (needed when it has more than one).
     #[arg(long)]
     topic: Option<String>,
     /// Which message of that topic, counting from 0 in recorded order.
     #[arg(long, default_value_t = 0)]
     message: usize,
-    /// Camera pose in the robot base frame: x,y,z,qx,qy,qz,qw (m; quaternion x y z w). Without
-    /// it a gravity-aligned frame is estimated from the support plane.
+    /// Camera pose in the robot base frame: x,y,z,qx,qy,qz,qw (m; quaternion x y z w); or `tf`
+    /// (`tf:FRAME`) for a recording: from its /tf_static and /tf, the robot's base link (or
+    /// FRAME) ← the cloud's header.frame_id at its stamp. Without it a gravity-aligned frame is
+    /// estimated from the support plane.
     #[arg(long, allow_hyphen_values = true)]
     camera_pose: Option<String>,
     /// Pinhole intrinsics of a depth PNG: fx,fy,cx,cy (pixels).
@@ -775,14 +779,15 @@ fn run_segment(a: SegmentArgs, quiet: bool) -> Result<()> {
     let params = a.params.params()?;
     a.viz.check()?;
     let t = Instant::now();
-    let cloud = load_cloud(
+    let (cloud, pose) = load_cloud_and_pose(
         &a.input.cloud,
         a.input.intrinsics.as_deref(),
         a.input.depth_scale,
         a.input.pick(),
+        a.input.camera_pose.as_deref(),
+        None,
     )?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
-    let pose = camera_pose(a.input.camera_pose.as_deref())?;
     let scene = segment(&cloud, pose.as_ref(), &params)
         .with_context(|| a.input.cloud.display().to_string())?;
     if a.viz.wanted() {
@@ -811,14 +816,15 @@ fn run_detect(a: DetectArgs, quiet: bool) -> Result<()> {
     let shape = a.shape.params();
     let gripper = primgrasp::pipeline::load_gripper(a.shape.robot.as_deref())?;
     let t = Instant::now();
-    let cloud = load_cloud(
+    let (cloud, pose) = load_cloud_and_pose(
         &a.input.cloud,
         a.input.intrinsics.as_deref(),
         a.input.depth_scale,
         a.input.pick(),
+        a.input.camera_pose.as_deref(),
+        a.shape.robot.as_deref(),
     )?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
-    let pose = camera_pose(a.input.camera_pose.as_deref())?;
     let (scene, det, detect_ms) =
         primgrasp::pipeline::detect(&cloud, pose.as_ref(), &params, &shape, &gripper)
             .with_context(|| a.input.cloud.display().to_string())?;
@@ -868,15 +874,23 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
         (Some(_), Some(_)) => anyhow::bail!("give a pick scene file or --cloud, not both"),
         (Some(p), _) => scene_input(p, s.seed)?.0,
         (None, Some(c)) => {
-            let camera = camera_pose(s.camera_pose.as_deref())?
-                .context("--cloud needs --camera-pose x,y,z,qx,qy,qz,qw (base_from_camera)")?;
-            let robot = primgrasp::robotcmd::load_robot(s.robot.as_deref())?;
-            let gripper = primgrasp::pipeline::load_gripper(s.robot.as_deref())?;
             let pick = primgrasp::input::Pick {
                 topic: s.topic.as_deref(),
                 index: s.message,
             };
-            let cloud = load_cloud(c, None, 0.001, pick)?;
+            let (cloud, camera) = load_cloud_and_pose(
+                c,
+                None,
+                0.001,
+                pick,
+                s.camera_pose.as_deref(),
+                s.robot.as_deref(),
+            )?;
+            let camera = camera.context(
+                "--cloud needs --camera-pose x,y,z,qx,qy,qz,qw (base_from_camera), or --camera-pose tf for a recording with the camera's /tf",
+            )?;
+            let robot = primgrasp::robotcmd::load_robot(s.robot.as_deref())?;
+            let gripper = primgrasp::pipeline::load_gripper(s.robot.as_deref())?;
             let start = resolve_start(&robot, None, "start")?;
             primgrasp::pickcmd::PickInput {
                 cloud,

@@ -1,6 +1,5 @@
 //! `primgrasp ik` and `primgrasp feasible`.
 
-use crate::input::{camera_pose, load_cloud};
 use crate::report::{FeasibilityJson, RobotJson, SegmentJson};
 use anyhow::{bail, Context, Result};
 use primgrasp_cloud::frames::pose_from_xyz_xyzw;
@@ -282,9 +281,15 @@ pub fn run_feasible(
     let robot = load_robot(robot_dir)?;
     let gripper = crate::pipeline::load_gripper(robot_dir)?;
     let t = Instant::now();
-    let cloud = load_cloud(cloud_path, intrinsics, depth_scale, pick)?;
+    let (cloud, pose) = crate::input::load_cloud_and_pose(
+        cloud_path,
+        intrinsics,
+        depth_scale,
+        pick,
+        camera,
+        robot_dir,
+    )?;
     let load_ms = t.elapsed().as_secs_f64() * 1e3;
-    let pose = camera_pose(camera)?;
     let (scene, det, detect_ms) =
         crate::pipeline::detect(&cloud, pose.as_ref(), seg, shape, &gripper)
             .with_context(|| cloud_path.display().to_string())?;
