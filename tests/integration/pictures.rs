@@ -396,17 +396,20 @@ fn progress_lines_without_a_terminal_and_quiet_silences_them() {
         "--quiet still printed progress: {err_q}"
     );
     // The same table either way: every line's first cell (the row names, the header and its
-    // rule; the whole line where it has no cells), figures masked: only the timings may differ.
+    // rule; the whole line where it has no cells), each number masked as one '#' (a timing can
+    // gain a digit on a loaded machine): only the timings may differ.
     let cells = |s: &str| -> Vec<String> {
         s.lines()
             .map(|l| {
-                l.split('|')
-                    .nth(1)
-                    .unwrap_or(l)
-                    .trim()
-                    .chars()
-                    .map(|c| if c.is_ascii_digit() { '#' } else { c })
-                    .collect()
+                let mut out = String::new();
+                for c in l.split('|').nth(1).unwrap_or(l).trim().chars() {
+                    if !c.is_ascii_digit() {
+                        out.push(c);
+                    } else if !out.ends_with('#') {
+                        out.push('#');
+                    }
+                }
+                out
             })
             .collect()
     };
