@@ -59,7 +59,7 @@ python_tests() {
 # Seeds for the fuzzers' corpora, from the project's own files (fuzz/corpus is not committed).
 fuzz_seeds() {
   local c=fuzz/corpus
-  mkdir -p $c/{pcd,ply,scene_toml,mesh,urdf,robot_toml,pick_scene,plan_json,intent_inputs,mcap,pointcloud2,bag}
+  mkdir -p $c/{pcd,ply,scene_toml,mesh,urdf,robot_toml,pick_scene,plan_json,intent_inputs,mcap,pointcloud2,bag,db3}
   cp scenes/*.toml $c/scene_toml/
   cp scenes/pick/*.toml $c/pick_scene/
   cp robots/mico/robot.toml $c/robot_toml/
@@ -99,6 +99,10 @@ PY
     $rec $c/bag/lz4.bag --lz4 $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
     $rec $c/bag/tf.bag --tf 0.1,0,0.7,0,0.7071068,0,0.7071068 $c/pcd/ascii.pcd 2>/dev/null
   fi
+  if [ ! -s "$c/db3/two.db3" ]; then
+    # A ROS 2 bag's SQLite storage with the same two clouds.
+    cargo run --release -q -p primgrasp-cloud --example record -- $c/db3/two.db3 $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
+  fi
   if [ ! -s "$c/intent_inputs/detect.json" ]; then
     cargo run --release -q -p primgrasp -- detect "$(synth_default)" --json --quiet > $c/intent_inputs/detect.json
     printf 't,x,y,z,qx,qy,qz,qw\n0,0.2,0,0.4,0,0,0,1\n0.1,0.25,0.01,0.38,0,0,0.0998,0.995\n' > $c/intent_inputs/poses.csv
@@ -118,7 +122,7 @@ fuzz() {
   command -v cargo-fuzz >/dev/null || cargo install cargo-fuzz --locked
   local runs="${FUZZ_RUNS:-10000000}" secs="${FUZZ_SECONDS:-3600}" failed=0
   local targets=("$@")
-  [ ${#targets[@]} -gt 0 ] || targets=(pcd ply scene_toml mesh pick_scene intent_inputs plan_json robot_toml urdf mcap pointcloud2 bag)
+  [ ${#targets[@]} -gt 0 ] || targets=(pcd ply scene_toml mesh pick_scene intent_inputs plan_json robot_toml urdf mcap pointcloud2 bag db3)
   fuzz_seeds
   mkdir -p target/tmp
   local table=target/tmp/fuzz-table.md

@@ -241,7 +241,7 @@ fn points_from_numpy(xyz: &Bound<'_, PyAny>) -> R<(Vec<[f32; 3]>, usize, usize)>
 }
 
 /// Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, a ROS recording (.mcap,
-/// or a ROS 1 .bag; message `message`, from 0, of the sensor_msgs/PointCloud2 topic `topic`, which may be left
+/// a ROS 1 .bag, a ROS 2 .db3 or bag folder; message `message`, from 0, of the sensor_msgs/PointCloud2 topic `topic`, which may be left
 /// out when there is only one), or a 16-bit depth .png with `intrinsics` ("fx,fy,cx,cy") and
 /// `depth_scale` (metres per unit).
 #[pyfunction]

@@ -403,4 +403,54 @@ def test_the_camera_pose_comes_from_a_bags_tf_static_written_by_rosbags(syntheti
     assert "no /tf or /tf_static chain from world to camera_depth_optical_frame" in str(e.value)
     with pytest.raises(pg.InputError) as e:
         pg.camera_pose_from_tf(str(pcd))
-    assert "this is not a recording (.mcap or .bag)" in str(e.value)
+    assert "this is not a recording (.mcap, .bag, .db3 or a ROS 2 bag folder)" in str(e.value)
+
+
+def test_a_ros2_bag_folder_written_by_rosbags_loads_as_its_pcd(synthetic, tmp_path):
+    """ROS 2 bags as `ros2 bag record` lays them out, written by `rosbags`: a folder with
+    metadata.yaml and its storage file, SQLite (.db3, Humble's default) or MCAP (Jazzy's), with
+    messages stored plain or each zstd-compressed; the folder, or its .db3 alone, loads point for
+    point as the PCD."""
+    try:
+        from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
+        from rosbags.typesys import Stores, get_typestore
+    except ImportError as e:  # pragma: no cover - the test environment installs it
+        if os.environ.get("CI") == "true":
+            pytest.fail(f"the rosbags package is not installed ({e})")
+        pytest.skip(f"the rosbags package is not installed ({e})")
+    ts = get_typestore(Stores.ROS2_HUMBLE)
+    name, pcd, pose = synthetic[2]
+    cloud = pg.load_cloud(str(pcd))
+    PC2, PF = ts.types["sensor_msgs/msg/PointCloud2"], ts.types["sensor_msgs/msg/PointField"]
+    Header, Time = ts.types["std_msgs/msg/Header"], ts.types["builtin_interfaces/msg/Time"]
+    xyz = np.ascontiguousarray(cloud.xyz, dtype=np.float32)
+    fields = [PF(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
+    want = np.nan_to_num(cloud.xyz, nan=-9.0)
+    for storage in (StoragePlugin.SQLITE3, StoragePlugin.MCAP):
+        for compressed in (False, True):
+            if compressed and storage == StoragePlugin.MCAP:
+                continue  # MCAP storage compresses its chunks instead (read as any MCAP)
+            folder = tmp_path / f"run-{storage.name}-{compressed}"
+            w = Writer(folder, version=8, storage_plugin=storage)
+            if compressed:
+                w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+            with w:
+                c = w.add_connection("/camera/depth/points", PC2.__msgtype__, typestore=ts)
+                for k in range(2):
+                    msg = PC2(
+                        header=Header(stamp=Time(sec=300 + k, nanosec=0), frame_id="camera_depth_optical_frame"),
+                        height=cloud.height, width=cloud.width, fields=fields, is_bigendian=False, point_step=12,
+                        row_step=12 * cloud.width, data=np.frombuffer((xyz + k).tobytes(), dtype=np.uint8), is_dense=False,
+                    )
+                    w.write(c, (300 + k) * 10**9, ts.serialize_cdr(msg, PC2.__msgtype__))
+            got = pg.load_cloud(str(folder))
+            assert np.array_equal(np.nan_to_num(got.xyz, nan=-9.0), want), (storage, compressed)
+            second = pg.load_cloud(str(folder), message=1)
+            assert np.allclose(np.nan_to_num(second.xyz, nan=-8.0), np.nan_to_num(cloud.xyz + 1, nan=-8.0)), (storage, compressed)
+            files = sorted(p for p in folder.iterdir() if p.suffix in (".db3", ".mcap"))
+            assert len(files) == 1, files
+            alone = pg.load_cloud(str(files[0]))
+            assert np.array_equal(np.nan_to_num(alone.xyz, nan=-9.0), want), (storage, compressed)
+            a = strip_times(pg.detect(got, base_from_camera=pose).to_dict())
+            b = strip_times(pg.detect(cloud, base_from_camera=pose).to_dict())
+            assert a == b, (storage, compressed)

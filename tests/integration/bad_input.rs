@@ -34,7 +34,7 @@ const CASES: &[Case] = &[
     ("segment", "PLY vertex without z", &["segment", "in/bad.ply"],
      "in/bad.ply: line 5: vertex element lacks x, y or z"),
     ("segment", "unknown cloud format", &["segment", "in/scan.xyz"],
-     "in/scan.xyz: unknown cloud format (expected .pcd, .ply, .mcap, .bag or .png)"),
+     "in/scan.xyz: unknown cloud format (expected .pcd, .ply, .png, or a ROS recording: .mcap, .bag, .db3 or a ROS 2 bag folder)"),
     ("segment", "MCAP recording: message past the last", &["segment", "in/rec.mcap", "--message", "5"],
      "in/rec.mcap: topic /camera/depth/points has 2 messages; --message 5 is past the last (they count from 0)"),
     ("segment", "MCAP recording: no such topic", &["segment", "in/rec.mcap", "--topic", "/camera/points"],
@@ -49,12 +49,16 @@ const CASES: &[Case] = &[
      "in/cut.bag: not a readable ROS bag: the record at byte 4109 claims 1176 bytes of data, past the end (42 bytes left)"),
     ("segment", "ROS 1 bag: a bz2 chunk claiming more than it holds", &["segment", "in/lie.bag"],
      "in/lie.bag: not a readable ROS bag: the chunk at byte 4109 decompresses to 1176 bytes, not the 1177 it claims"),
+    ("segment", "ROS 2 bag (.db3) cut short", &["segment", "in/cut.db3"],
+     "in/cut.db3: not a readable ROS 2 bag (SQLite): SQLite cannot read it (database disk image is malformed)"),
+    ("segment", "a folder that is not a ROS 2 bag", &["segment", "in/notabag"],
+     "in/notabag: a folder, but not a ROS 2 bag: no metadata.yaml listing its files, and no .db3 or .mcap file in it"),
     ("segment", "--camera-pose tf on a PCD", &["segment", "in/scan.pcd", "--camera-pose", "tf"],
-     "in/scan.pcd: --camera-pose tf reads a recording's /tf and /tf_static; this is not a recording (.mcap or .bag)"),
+     "in/scan.pcd: --camera-pose tf reads a recording's /tf and /tf_static; this is not a recording (.mcap, .bag, .db3 or a ROS 2 bag folder)"),
     ("segment", "--camera-pose tf, a recording without /tf", &["segment", "in/rec.bag", "--camera-pose", "tf:root"],
      "in/rec.bag: --camera-pose tf: the recording has no /tf or /tf_static transforms"),
     ("segment", "--topic on a PCD", &["segment", "in/scan.pcd", "--topic", "/camera/depth/points"],
-     "in/scan.pcd: --topic and --message choose a message of a recording (.mcap or .bag); this is not one"),
+     "in/scan.pcd: --topic and --message choose a message of a recording (.mcap, .bag, .db3 or a ROS 2 bag folder); this is not one"),
     ("segment", "NaN in --camera-pose", &["segment", "in/scan.pcd", "--camera-pose", "0,0,1,0,0,nan,1"],
      "invalid --camera-pose: qz = NaN is not a finite number"),
     ("segment", "non-unit quaternion", &["segment", "in/scan.pcd", "--camera-pose", "0,0,1,0,0,0,3"],
@@ -295,6 +299,23 @@ fn fixtures(dir: &Path) {
         let size = u32::from_le_bytes(lie[at..at + 4].try_into().unwrap());
         lie[at..at + 4].copy_from_slice(&(size + 1).to_le_bytes());
         w("lie.bag", &lie);
+    }
+    // A ROS 2 bag's SQLite storage cut to its first page and a half; a folder of other files.
+    {
+        use primgrasp_cloud::ros::{encode_pointcloud2, Encoding, Header};
+        let c = primgrasp_cloud::Cloud::from_points(vec![[0.0, 0.0, 1.0]; 4]);
+        let h = Header::at(1_700_000_000_000_000_000, "camera_depth_optical_frame");
+        let m = encode_pointcloud2(&c, &h, Encoding::Cdr);
+        let db = primgrasp_cloud::rosbag2::write_db3_bytes(&[(
+            "/camera/depth/points",
+            "sensor_msgs/msg/PointCloud2",
+            &m,
+            1,
+        )])
+        .unwrap();
+        w("cut.db3", &db[..6144]);
+        std::fs::create_dir_all(i.join("notabag")).unwrap();
+        std::fs::write(i.join("notabag/readme.txt"), "not a bag").unwrap();
     }
     let mico = repo().join("robots/mico");
     let urdf = std::fs::read_to_string(mico.join("mico.urdf")).unwrap();

@@ -2,12 +2,12 @@
 //! sensor_msgs/PointCloud2 message on `/camera/depth/points` (frame
 //! `camera_depth_optical_frame`, 10 Hz), in an MCAP file with ROS 2's CDR serialization, or
 //! ROS 1's with `--ros1`. An OUT ending in `.bag` gets a ROS 1 bag (format 2.0, indexed; its chunk
-//! compressed with `--bz2` or `--lz4`) instead,
-//! and one ending in `.msg` the first cloud's bare message. The fuzzers' seeds, and a way to try
+//! compressed with `--bz2` or `--lz4`) instead, one ending in `.db3` a ROS 2 bag's SQLite storage
+//! file (CDR), and one ending in `.msg` the first cloud's bare message. The fuzzers' seeds, and a way to try
 //! `--topic`/`--message` on a scan. A bag with `--tf x,y,z,qx,qy,qz,qw` also gets that pose on
 //! `/tf_static` (`root` ← `camera_depth_optical_frame`), for `--camera-pose tf`.
 //!
-//! `cargo run --release -p primgrasp-cloud --example record -- OUT.mcap|OUT.bag [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD...`
+//! `cargo run --release -p primgrasp-cloud --example record -- OUT.mcap|OUT.bag|OUT.db3 [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD...`
 use primgrasp_cloud::recording::write_recording_bytes;
 use primgrasp_cloud::ros::{Encoding, Header};
 use std::path::Path;
@@ -16,7 +16,8 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some((out, rest)) = args.split_first() else {
         return Err(
-            "usage: record OUT.mcap|OUT.bag [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD...".into(),
+            "usage: record OUT.mcap|OUT.bag|OUT.db3 [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD..."
+                .into(),
         );
     };
     let ros1 = rest.iter().any(|a| a == "--ros1");
@@ -43,7 +44,35 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect::<Result<Vec<_>, _>>()?;
     let header = Header::at(1_700_000_000_000_000_000, "camera_depth_optical_frame");
     let encoding = if ros1 { Encoding::Ros1 } else { Encoding::Cdr };
-    let bytes = if out.ends_with(".bag") {
+    let bytes = if out.ends_with(".db3") {
+        let messages: Vec<(Vec<u8>, u64)> = clouds
+            .iter()
+            .enumerate()
+            .map(|(k, c)| {
+                let h = Header::at(
+                    header.stamp_ns() + k as i128 * 100_000_000,
+                    &header.frame_id,
+                );
+                let t = u64::try_from(h.stamp_ns()).unwrap_or(0);
+                (
+                    primgrasp_cloud::ros::encode_pointcloud2(c, &h, Encoding::Cdr),
+                    t,
+                )
+            })
+            .collect();
+        let rows: Vec<(&str, &str, &[u8], u64)> = messages
+            .iter()
+            .map(|(d, t)| {
+                (
+                    "/camera/depth/points",
+                    "sensor_msgs/msg/PointCloud2",
+                    &d[..],
+                    *t,
+                )
+            })
+            .collect();
+        primgrasp_cloud::rosbag2::write_db3_bytes(&rows)?
+    } else if out.ends_with(".bag") {
         let mut messages: Vec<_> = clouds
             .iter()
             .enumerate()

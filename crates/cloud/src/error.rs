@@ -73,7 +73,7 @@ pub enum CloudError {
         source: crate::recording::RecordingError,
     },
     /// The file's extension names no format this crate reads.
-    #[error("{}: unknown cloud format (expected .pcd, .ply, .mcap, .bag or .png)", path.display())]
+    #[error("{}: unknown cloud format (expected .pcd, .ply, .png, or a ROS recording: .mcap, .bag, .db3 or a ROS 2 bag folder)", path.display())]
     UnknownFormat {
         /// The file.
         path: PathBuf,

@@ -4,8 +4,8 @@ use crate::{depth, pcd, ply, Cloud, CloudError};
 use std::io::Write;
 use std::path::{Path, PathBuf};
 
-/// Reads a `.pcd` or `.ply` cloud, or the first PointCloud2 message of an `.mcap` or ROS 1 `.bag`
-/// recording's only PointCloud2 topic ([`crate::recording::read_recording`] picks another), chosen by the
+/// Reads a `.pcd` or `.ply` cloud, or the first PointCloud2 message of a recording's (`.mcap`, ROS 1
+/// `.bag`, ROS 2 `.db3` or bag folder) only PointCloud2 topic ([`crate::recording::read_recording`] picks another), chosen by the
 /// file's extension.
 pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     let ext = path
@@ -15,7 +15,11 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     match ext.as_deref() {
         Some("pcd") => pcd::read_pcd(path),
         Some("ply") => ply::read_ply(path),
-        Some("mcap" | "bag") => {
+        _ if path.is_dir() => {
+            crate::recording::read_recording(path, crate::recording::Pick::default())
+                .map(|r| r.cloud)
+        }
+        Some("mcap" | "bag" | "db3") => {
             crate::recording::read_recording(path, crate::recording::Pick::default())
                 .map(|r| r.cloud)
         }

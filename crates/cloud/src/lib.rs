@@ -36,6 +36,7 @@ pub mod pcd;
 pub mod ply;
 pub mod recording;
 pub mod ros;
+pub mod rosbag2;
 pub mod textpos;
 pub mod tf;
 

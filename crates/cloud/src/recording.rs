@@ -57,6 +57,9 @@ pub enum RecordingError {
     /// The ROS 1 bag container is malformed or truncated.
     #[error("not a readable ROS bag: {0}")]
     Bag(String),
+    /// The ROS 2 bag's SQLite database is malformed, or not rosbag2's.
+    #[error("not a readable ROS 2 bag (SQLite): {0}")]
+    Db3(String),
     /// No channel carries PointCloud2 messages.
     #[error("no sensor_msgs/PointCloud2 topic in the recording (its topics: {0})")]
     NoCloudTopic(String),
@@ -319,6 +322,8 @@ struct Selector<'p> {
     tf_messages: BTreeMap<String, usize>,
     /// The first transform message that does not decode.
     tf_error: Option<RecordingError>,
+    /// The message asked for is in hand: no more files to read.
+    done: bool,
     all_topics: BTreeMap<String, String>,
     clouds: BTreeMap<String, CloudTopic>,
     wanted: BTreeMap<String, (Vec<u8>, u64)>,
@@ -331,6 +336,7 @@ impl<'p> Selector<'p> {
             tf: None,
             tf_messages: BTreeMap::new(),
             tf_error: None,
+            done: false,
             all_topics: BTreeMap::new(),
             clouds: BTreeMap::new(),
             wanted: BTreeMap::new(),
@@ -388,6 +394,7 @@ impl<'p> Selector<'p> {
                 .insert(topic.to_string(), (data.to_vec(), log_time));
             if pick.topic.is_some() && self.tf.is_none() {
                 t.messages += 1;
+                self.done = true;
                 return ControlFlow::Break(());
             }
         }
@@ -468,16 +475,41 @@ fn read_unguarded(
     pick: Pick<'_>,
     tf: bool,
 ) -> Result<(Recorded, crate::tf::TfTree), RecordingError> {
-    if bytes.starts_with(crate::bag::MAGIC) {
-        return read_bag(bytes, pick, tf);
-    }
-    check_chunks(bytes)?;
-    let stream =
-        mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
     let mut sel = Selector::new(pick);
     if tf {
         sel.tf = Some(crate::tf::TfTree::default());
     }
+    feed(bytes, &mut sel)?;
+    sel.finish()
+}
+
+/// Offers every message of one recording file (MCAP, ROS 1 bag or rosbag2 SQLite, told apart by
+/// their first bytes) to `sel`, until it has what it asked for.
+fn feed(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), RecordingError> {
+    if sel.done {
+        return Ok(());
+    }
+    if bytes.starts_with(crate::bag::MAGIC) {
+        return crate::bag::for_each_message(bytes, |c, data, time| {
+            let what = carries(Encoding::Ros1, &c.type_name);
+            sel.offer(&c.topic, &|| c.type_name.clone(), what, data, time)
+        })
+        .map_err(RecordingError::Bag);
+    }
+    if bytes.starts_with(crate::rosbag2::MAGIC) {
+        return crate::rosbag2::for_each_message(bytes, |t, data, time| {
+            let what = if t.serialization == "cdr" {
+                carries(Encoding::Cdr, &t.type_name)
+            } else {
+                Carries::Other
+            };
+            sel.offer(&t.name, &|| t.type_name.clone(), what, data, time)
+        })
+        .map_err(RecordingError::Db3);
+    }
+    check_chunks(bytes)?;
+    let stream =
+        mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
     for m in stream {
         let m = m.map_err(|e| RecordingError::Mcap(e.to_string()))?;
         let ch = &m.channel;
@@ -493,25 +525,99 @@ fn read_unguarded(
             break;
         }
     }
-    sel.finish()
+    Ok(())
 }
 
-/// A ROS 1 bag ([`crate::bag`]): its `sensor_msgs/PointCloud2` connections, ROS 1 serialized.
-fn read_bag(
-    bytes: &[u8],
+/// The storage files of a ROS 2 bag folder, in recorded order: `metadata.yaml`'s
+/// `relative_file_paths` when it lists them, else its `*.db3` and `*.mcap` files by their split
+/// number (`name_0`, `name_1`, …, `name_10`).
+pub fn bag_folder_files(dir: &Path) -> Result<Vec<std::path::PathBuf>, crate::CloudError> {
+    let listed: Vec<std::path::PathBuf> = std::fs::read_to_string(dir.join("metadata.yaml"))
+        .map(|m| {
+            let mut out = Vec::new();
+            let mut inside = false;
+            for line in m.lines() {
+                let t = line.trim();
+                if t.starts_with("relative_file_paths:") {
+                    inside = true;
+                } else if inside {
+                    match t.strip_prefix("- ") {
+                        Some(f) => out.push(dir.join(f.trim().trim_matches(['"', '\''].as_ref()))),
+                        None => inside = false,
+                    }
+                }
+            }
+            out
+        })
+        .unwrap_or_default();
+    if !listed.is_empty() {
+        return Ok(listed);
+    }
+    let io = |source| crate::CloudError::Io {
+        path: dir.to_path_buf(),
+        source,
+    };
+    let mut files: Vec<(u64, String, std::path::PathBuf)> = Vec::new();
+    for e in std::fs::read_dir(dir).map_err(io)? {
+        let p = e.map_err(io)?.path();
+        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
+        if ext.eq_ignore_ascii_case("db3") || ext.eq_ignore_ascii_case("mcap") {
+            let stem = p
+                .file_stem()
+                .and_then(|s| s.to_str())
+                .unwrap_or("")
+                .to_string();
+            let split = stem
+                .rsplit('_')
+                .next()
+                .and_then(|n| n.parse().ok())
+                .unwrap_or(0);
+            files.push((split, stem, p));
+        }
+    }
+    files.sort();
+    if files.is_empty() {
+        return Err(crate::CloudError::Io {
+            path: dir.to_path_buf(),
+            source: std::io::Error::new(
+                std::io::ErrorKind::NotFound,
+                "a folder, but not a ROS 2 bag: no metadata.yaml listing its files, and no .db3 or .mcap file in it",
+            ),
+        });
+    }
+    Ok(files.into_iter().map(|f| f.2).collect())
+}
+
+/// Reads one PointCloud2 message (and with `tf`, every transform) of the recording at `path`:
+/// a file, or a ROS 2 bag folder read file after file, the message counted across them. An
+/// error names the file it is in.
+fn read_path(
+    path: &Path,
     pick: Pick<'_>,
     tf: bool,
-) -> Result<(Recorded, crate::tf::TfTree), RecordingError> {
+) -> Result<(Recorded, crate::tf::TfTree), crate::CloudError> {
+    let files = if path.is_dir() {
+        bag_folder_files(path)?
+    } else {
+        vec![path.to_path_buf()]
+    };
     let mut sel = Selector::new(pick);
     if tf {
         sel.tf = Some(crate::tf::TfTree::default());
     }
-    crate::bag::for_each_message(bytes, |c, data, time| {
-        let what = carries(Encoding::Ros1, &c.type_name);
-        sel.offer(&c.topic, &|| c.type_name.clone(), what, data, time)
+    for f in &files {
+        let bytes = crate::io::read_bytes(f)?;
+        guarded(&bytes, || feed(&bytes, &mut sel)).map_err(|source| {
+            crate::CloudError::Recording {
+                path: f.clone(),
+                source,
+            }
+        })?;
+    }
+    sel.finish().map_err(|source| crate::CloudError::Recording {
+        path: path.to_path_buf(),
+        source,
     })
-    .map_err(RecordingError::Bag)?;
-    sel.finish()
 }
 
 /// Reads one PointCloud2 message of a recording held in `bytes` ([`Pick`] says which), and every
@@ -523,25 +629,18 @@ pub fn read_recording_tf_bytes(
     guarded(bytes, || read_unguarded(bytes, pick, true))
 }
 
-/// [`read_recording_tf_bytes`] of the file at `path`.
+/// [`read_recording_tf_bytes`] of the recording at `path` (a file, or a ROS 2 bag folder).
 pub fn read_recording_tf(
     path: &Path,
     pick: Pick<'_>,
 ) -> Result<(Recorded, crate::tf::TfTree), crate::CloudError> {
-    let bytes = crate::io::read_bytes(path)?;
-    read_recording_tf_bytes(&bytes, pick).map_err(|source| crate::CloudError::Recording {
-        path: path.to_path_buf(),
-        source,
-    })
+    read_path(path, pick, true)
 }
 
-/// Reads one PointCloud2 message of the recording (MCAP or ROS 1 bag) at `path`.
+/// Reads one PointCloud2 message of the recording at `path`: an MCAP file, a ROS 1 bag, a
+/// rosbag2 SQLite database (`.db3`), or a ROS 2 bag folder (its files in order).
 pub fn read_recording(path: &Path, pick: Pick<'_>) -> Result<Recorded, crate::CloudError> {
-    let bytes = crate::io::read_bytes(path)?;
-    read_recording_bytes(&bytes, pick).map_err(|source| crate::CloudError::Recording {
-        path: path.to_path_buf(),
-        source,
-    })
+    read_path(path, pick, false).map(|r| r.0)
 }
 
 /// Writes an MCAP recording of PointCloud2 messages: on each of `topics` (name, clouds) its
@@ -872,6 +971,142 @@ mod bag_tests {
         assert_eq!(
             e.to_string(),
             "no sensor_msgs/PointCloud2 topic in the recording (its topics: /joint_states (sensor_msgs/JointState))"
+        );
+    }
+}
+
+#[cfg(test)]
+mod db3_tests {
+    use super::*;
+    use crate::rosbag2::write_db3_bytes;
+
+    fn msg(z: f32, stamp: u64) -> Vec<u8> {
+        let c = Cloud {
+            width: 1,
+            height: 1,
+            points: vec![[0.0, 0.0, z]],
+            ..Cloud::default()
+        };
+        crate::ros::encode_pointcloud2(&c, &Header::at(stamp as i128, "cam"), Encoding::Cdr)
+    }
+
+    const PC2: &str = "sensor_msgs/msg/PointCloud2";
+
+    #[test]
+    fn a_db3_reads_like_an_mcap_and_a_folder_counts_across_its_files() {
+        let (a, b, c) = (msg(1.0, 10), msg(2.0, 20), msg(3.0, 30));
+        let odom = [0u8, 1, 0, 0, 7, 7];
+        let one = write_db3_bytes(&[
+            ("/points", PC2, &a, 10),
+            ("/odom", "nav_msgs/msg/Odometry", &odom, 15),
+            ("/points", PC2, &b, 20),
+        ])
+        .unwrap();
+        let r = read_recording_bytes(
+            &one,
+            Pick {
+                topic: None,
+                index: 1,
+            },
+        )
+        .unwrap();
+        assert_eq!(
+            (r.cloud.points[0][2], r.log_time_ns, r.topic.as_str()),
+            (2.0, 20, "/points")
+        );
+        let e = read_recording_bytes(
+            &one,
+            Pick {
+                topic: None,
+                index: 2,
+            },
+        )
+        .unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "topic /points has 2 messages; --message 2 is past the last (they count from 0)"
+        );
+        // A folder split in two files, the second named _10 (after _2 in number, not in text),
+        // without metadata.yaml: read in split order, the count running on across files.
+        let dir = std::env::temp_dir().join(format!("pg-db3-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(dir.join("run_2.db3"), &one).unwrap();
+        let two = write_db3_bytes(&[("/points", PC2, &c, 30)]).unwrap();
+        std::fs::write(dir.join("run_10.db3"), &two).unwrap();
+        let r = read_recording(
+            &dir,
+            Pick {
+                topic: Some("/points"),
+                index: 2,
+            },
+        )
+        .unwrap();
+        assert_eq!(r.cloud.points[0][2], 3.0);
+        // metadata.yaml's order wins.
+        std::fs::write(
+            dir.join("metadata.yaml"),
+            "rosbag2_bagfile_information:\n  version: 5\n  relative_file_paths:\n    - run_10.db3\n    - run_2.db3\n  duration:\n    nanoseconds: 1\n",
+        )
+        .unwrap();
+        let r = read_recording(
+            &dir,
+            Pick {
+                topic: None,
+                index: 0,
+            },
+        )
+        .unwrap();
+        assert_eq!(r.cloud.points[0][2], 3.0);
+        // A broken file in the folder is named.
+        std::fs::write(dir.join("run_10.db3"), &two[..two.len() / 3]).unwrap();
+        let e = read_recording(&dir, Pick::default())
+            .unwrap_err()
+            .to_string();
+        assert!(
+            e.starts_with(&format!(
+                "{}: not a readable ROS 2 bag (SQLite): ",
+                dir.join("run_10.db3").display()
+            )),
+            "{e}"
+        );
+        let empty = dir.join("empty");
+        std::fs::create_dir_all(&empty).unwrap();
+        let e = read_recording(&empty, Pick::default())
+            .unwrap_err()
+            .to_string();
+        assert!(e.ends_with("a folder, but not a ROS 2 bag: no metadata.yaml listing its files, and no .db3 or .mcap file in it"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn zstd_compressed_messages_and_foreign_databases() {
+        let a = msg(4.0, 1);
+        let z = zstd::encode_all(&a[..], 3).unwrap();
+        let db = write_db3_bytes(&[("/points", PC2, &z, 1)]).unwrap();
+        let r = read_recording_bytes(&db, Pick::default()).unwrap();
+        assert_eq!(r.cloud.points[0][2], 4.0);
+        // A SQLite database that is not a rosbag2 one.
+        let mut other = rusqlite::Connection::open_in_memory().unwrap();
+        other.execute_batch("CREATE TABLE t(x INTEGER);").unwrap();
+        let bytes = other.serialize(rusqlite::MAIN_DB).unwrap().to_vec();
+        let e = read_recording_bytes(&bytes, Pick::default()).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("not a readable ROS 2 bag (SQLite): it has no rosbag2 topics table"),
+            "{e}"
+        );
+        // A message on a topic the topics table lacks.
+        let db = write_db3_bytes(&[("/points", PC2, &a, 1)]).unwrap();
+        let mut c = rusqlite::Connection::open_in_memory().unwrap();
+        c.deserialize_read_exact(rusqlite::MAIN_DB, &db[..], db.len(), false)
+            .unwrap();
+        c.execute("UPDATE messages SET topic_id = 9", []).unwrap();
+        let bytes = c.serialize(rusqlite::MAIN_DB).unwrap().to_vec();
+        let e = read_recording_bytes(&bytes, Pick::default()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            "not a readable ROS 2 bag (SQLite): message 1 is on topic 9, which its topics table lacks"
         );
     }
 }

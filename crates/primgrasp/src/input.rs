@@ -8,7 +8,7 @@ pub use primgrasp_cloud::recording::Pick;
 use primgrasp_cloud::Cloud;
 use std::path::Path;
 
-/// Reads `path` (.pcd, .ply, .mcap or .bag with `pick` choosing the message, or .png with
+/// Reads `path` (.pcd, .ply, a recording with `pick` choosing the message, or .png with
 /// `intrinsics`); a cloud without points is an error naming the file.
 pub fn load_cloud(
     path: &Path,
@@ -34,12 +34,12 @@ fn read_any(
             .and_then(|e| e.to_str())
             .is_some_and(|e| e.eq_ignore_ascii_case(x))
     };
-    if ext("mcap") || ext("bag") {
+    if ext("mcap") || ext("bag") || ext("db3") || path.is_dir() {
         return Ok(primgrasp_cloud::recording::read_recording(path, pick)?.cloud);
     }
     if pick != Pick::default() {
         bail!(
-            "{}: --topic and --message choose a message of a recording (.mcap or .bag); this is not one",
+            "{}: --topic and --message choose a message of a recording (.mcap, .bag, .db3 or a ROS 2 bag folder); this is not one",
             path.display()
         );
     }
@@ -92,13 +92,14 @@ pub fn load_cloud_and_pose(
             .clone(),
         _ => bail!("--camera-pose tf{frame}: expected tf or tf:FRAME (the frame to give the camera's pose in)"),
     };
-    let is_recording = path
-        .extension()
-        .and_then(|e| e.to_str())
-        .is_some_and(|e| e.eq_ignore_ascii_case("mcap") || e.eq_ignore_ascii_case("bag"));
+    let is_recording = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+        ["mcap", "bag", "db3"]
+            .iter()
+            .any(|x| e.eq_ignore_ascii_case(x))
+    }) || path.is_dir();
     if !is_recording {
         bail!(
-            "{}: --camera-pose tf reads a recording's /tf and /tf_static; this is not a recording (.mcap or .bag)",
+            "{}: --camera-pose tf reads a recording's /tf and /tf_static; this is not a recording (.mcap, .bag, .db3 or a ROS 2 bag folder)",
             path.display()
         );
     }

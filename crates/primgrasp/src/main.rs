@@ -99,12 +99,11 @@ struct RenderArgs {
 struct PickSource {
     /// A pick scene file (scenes/pick/*.toml).
     scene: Option<PathBuf>,
-    /// Instead of a scene: a cloud (.pcd, .ply, or a PointCloud2 message of a ROS recording,
-    /// .mcap or ROS 1 .bag), with --camera-pose.
+    /// Instead of a scene: a cloud (.pcd, .ply, or a PointCloud2 message of a ROS recording:
+    /// .mcap, ROS 1 .bag, ROS 2 .db3 or bag folder), with --camera-pose.
     #[arg(long)]
     cloud: Option<PathBuf>,
-    /// The PointCloud2 topic of a recorded --cloud, .mcap or .bag (needed when it has more than
-    /// one).
+    /// The PointCloud2 topic of a recorded --cloud (needed when it has more than one).
     #[arg(long, requires = "cloud")]
     topic: Option<String>,
     /// Which message of that topic, counting from 0 in recorded order.
@@ -317,10 +316,10 @@ struct FeasibleArgs {
 
 #[derive(Args)]
 struct CloudArgs {
-    /// The cloud: .pcd, .ply, a ROS recording (a sensor_msgs/PointCloud2 message of an .mcap or
-    /// a ROS 1 .bag), or a 16-bit depth .png (with --intrinsics).
+    /// The cloud: .pcd, .ply, a ROS recording (a sensor_msgs/PointCloud2 message of an .mcap, a
+    /// ROS 1 .bag, a ROS 2 .db3 or bag folder), or a 16-bit depth .png (with --intrinsics).
     cloud: PathBuf,
-    /// The PointCloud2 topic of an .mcap or .bag recording (needed when it has more than one).
+    /// The PointCloud2 topic of a recording (needed when it has more than one).
     #[arg(long)]
     topic: Option<String>,
     /// Which message of that topic, counting from 0 in recorded order.

@@ -1,0 +1,18 @@
+//! ROS 2 bags' SQLite storage (.db3): any bytes given as a database give a cloud (and its
+//! transforms) or an error naming what is wrong, never a panic; a cloud read is the size its
+//! message says. (SQLite's own parsing is fuzzed upstream; this is our use of its rows.)
+#![no_main]
+use libfuzzer_sys::fuzz_target;
+use primgrasp_cloud::recording::{read_recording_bytes, read_recording_tf_bytes, Pick};
+use primgrasp_cloud::rosbag2::MAGIC;
+
+fuzz_target!(|data: &[u8]| {
+    let mut bytes = MAGIC.to_vec();
+    bytes.extend_from_slice(data.strip_prefix(MAGIC).unwrap_or(data));
+    if let Ok(r) = read_recording_bytes(&bytes, Pick { topic: None, index: 0 }) {
+        assert_eq!(r.cloud.points.len(), r.cloud.width * r.cloud.height);
+    }
+    if let Ok((r, tree)) = read_recording_tf_bytes(&bytes, Pick::default()) {
+        let _ = tree.lookup("root", &r.header.frame_id, r.header.stamp_ns());
+    }
+});
