@@ -134,10 +134,12 @@ fuzz() {
     # mcap: the mcap crate allocates what a record claims (up to 4 GB for a string) before
     # reading it; Linux never backs the untouched pages, so only libFuzzer's 2 GB malloc limit
     # trips on it (crates/cloud/tests/fuzz_regressions.rs). Look past it to what follows.
-    local extra=()
+    local extra=() maxlen=16384
     [ "$t" = mcap ] && extra=(-malloc_limit_mb=8192)
+    # db3: a SQLite database is whole pages (4 KB); the smallest rosbag2 one is six of them.
+    [ "$t" = db3 ] && maxlen=32768
     RUSTC_BOOTSTRAP=1 cargo fuzz run -O "$t" -- -runs="$runs" -max_total_time="$secs" \
-      -max_len=16384 -print_final_stats=1 "${extra[@]}" > "$log" 2>&1 || rc=$?
+      -max_len="$maxlen" -print_final_stats=1 "${extra[@]}" > "$log" 2>&1 || rc=$?
     local done_line execs s
     done_line=$(grep -E '^Done [0-9]+ runs in [0-9]+ second' "$log" | tail -1 || true)
     execs=$(grep -E '^stat::number_of_executed_units:' "$log" | tail -1 | awk '{print $2}')
