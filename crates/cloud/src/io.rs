@@ -15,11 +15,7 @@ pub fn read_cloud(path: &Path) -> Result<Cloud, CloudError> {
     match ext.as_deref() {
         Some("pcd") => pcd::read_pcd(path),
         Some("ply") => ply::read_ply(path),
-        _ if path.is_dir() => {
-            crate::recording::read_recording(path, crate::recording::Pick::default())
-                .map(|r| r.cloud)
-        }
-        Some("mcap" | "bag" | "db3") => {
+        _ if crate::recording::is_recording(path) => {
             crate::recording::read_recording(path, crate::recording::Pick::default())
                 .map(|r| r.cloud)
         }

@@ -637,6 +637,17 @@ pub fn read_recording_tf(
     read_path(path, pick, true)
 }
 
+/// Whether `path` names a recording [`read_recording`] reads: an `.mcap`, `.bag` or `.db3` file, or
+/// a folder (a ROS 2 bag's).
+pub fn is_recording(path: &Path) -> bool {
+    path.is_dir()
+        || path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
+            ["mcap", "bag", "db3"]
+                .iter()
+                .any(|x| e.eq_ignore_ascii_case(x))
+        })
+}
+
 /// Reads one PointCloud2 message of the recording at `path`: an MCAP file, a ROS 1 bag, a
 /// rosbag2 SQLite database (`.db3`), or a ROS 2 bag folder (its files in order).
 pub fn read_recording(path: &Path, pick: Pick<'_>) -> Result<Recorded, crate::CloudError> {

@@ -29,12 +29,7 @@ fn read_any(
     depth_scale: f64,
     pick: Pick<'_>,
 ) -> Result<Cloud> {
-    let ext = |x: &str| {
-        path.extension()
-            .and_then(|e| e.to_str())
-            .is_some_and(|e| e.eq_ignore_ascii_case(x))
-    };
-    if ext("mcap") || ext("bag") || ext("db3") || path.is_dir() {
+    if primgrasp_cloud::recording::is_recording(path) {
         return Ok(primgrasp_cloud::recording::read_recording(path, pick)?.cloud);
     }
     if pick != Pick::default() {
@@ -43,7 +38,10 @@ fn read_any(
             path.display()
         );
     }
-    let is_png = ext("png");
+    let is_png = path
+        .extension()
+        .and_then(|e| e.to_str())
+        .is_some_and(|e| e.eq_ignore_ascii_case("png"));
     if is_png {
         let Some(k) = intrinsics else {
             bail!(
@@ -92,12 +90,7 @@ pub fn load_cloud_and_pose(
             .clone(),
         _ => bail!("--camera-pose tf{frame}: expected tf or tf:FRAME (the frame to give the camera's pose in)"),
     };
-    let is_recording = path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
-        ["mcap", "bag", "db3"]
-            .iter()
-            .any(|x| e.eq_ignore_ascii_case(x))
-    }) || path.is_dir();
-    if !is_recording {
+    if !primgrasp_cloud::recording::is_recording(path) {
         bail!(
             "{}: --camera-pose tf reads a recording's /tf and /tf_static; this is not a recording (.mcap, .bag, .db3 or a ROS 2 bag folder)",
             path.display()
