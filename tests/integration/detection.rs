@@ -562,3 +562,77 @@ fn touching_objects_in_test38_are_split_into_their_labels() {
     .unwrap();
     assert_eq!(scene.objects.len(), 2);
 }
+
+/// A detected box is modelled where the box is, and the friction its grasps need agrees with
+/// that of the same grasps on the ground-truth box: every box of the eval set, standing and
+/// lying, seen square to the camera (yaw 0) under Kinect noise.
+///
+/// The points' mean, which the paper's b_c is, lies 1-6 cm toward the camera and up from the
+/// box's middle (the visible faces); modelled there, the box's grasps needed infinite friction
+/// (the Cereals, Cookies and Ritz boxes) where the true box needs 0.12-0.74.
+#[test]
+fn a_detected_box_is_modelled_where_the_box_is_and_needs_the_friction_the_true_box_needs() {
+    use primgrasp::eval::{analytic_shape, catalogue, object, poses, Proto};
+    let g = Gripper::MICO;
+    let mut compared = 0;
+    for e in catalogue() {
+        let Proto::Box(..) = e.proto else { continue };
+        for pose in poses(&e).into_iter().filter(|p| p.yaw_deg == 0.0) {
+            let what = format!("{} (lying: {})", e.name, pose.lying);
+            let o = object(&e, pose, [0.45, 0.0], std::path::Path::new("."));
+            let spec = SceneSpec {
+                objects: vec![o],
+                ..Default::default()
+            };
+            let scan = render(&spec, 7).unwrap();
+            let (_, det, _) = primgrasp::pipeline::detect_scan(&scan, &g).unwrap();
+            let t = &scan.truth.objects[0];
+            let camera = Point3::from(scan.base_from_camera.translation.vector);
+            let truth = analytic_shape(t, &camera).unwrap();
+            let true_grasps = primgrasp_grasp::grasps(&truth, &g);
+            let v = &t.base_from_object;
+            let (shape, grasps) = det
+                .iter()
+                .flatten()
+                .find(|(s, _)| s.kind == PrimitiveKind::Box)
+                .unwrap_or_else(|| panic!("{what}: no box detected"));
+            let Primitive::Box { center, .. } = &shape.primitive else {
+                unreachable!()
+            };
+            let off = center - Point3::new(v[0], v[1], v[2]);
+            // The lowest centimetre is cut with the table (the plane's inlier distance).
+            assert!(
+                off.xy().norm() < 0.005 && off.z.abs() < 0.012,
+                "{what}: middle {:.1?} mm off",
+                (off * 1000.0).as_slice()
+            );
+            for x in grasps {
+                let Some(want) = true_grasps
+                    .iter()
+                    .find(|y| y.label == x.label)
+                    .map(|y| y.mu_required)
+                else {
+                    continue;
+                };
+                if want > 1.0 {
+                    // No household friction holds it; nor may the detected box's model say so.
+                    assert!(
+                        x.mu_required > 0.6,
+                        "{what} {}: μ {:.3}, the true box's {want:.3}",
+                        x.label,
+                        x.mu_required
+                    );
+                    continue;
+                }
+                assert!(
+                    (x.mu_required - want).abs() <= 0.05 + 0.35 * want,
+                    "{what} {}: μ {:.3} against the true box's {want:.3}",
+                    x.label,
+                    x.mu_required
+                );
+                compared += 1;
+            }
+        }
+    }
+    assert!(compared >= 15, "only {compared} grasps compared");
+}

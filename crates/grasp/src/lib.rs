@@ -502,6 +502,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
             v1,
             extents,
             planes,
+            ..
         } => {
             let cos30 = 30f64.to_radians().cos();
             for pl in planes {

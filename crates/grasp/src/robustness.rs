@@ -4,8 +4,10 @@
 //! Top and side grasps ([`finger_contacts`]): each finger's inner face ([`Gripper::inner_face`],
 //! a polyline in the closing plane) turns about its knuckle until it first meets the primitive's
 //! section in that plane. There the contact normal nᵢ (into the object) and the normal force
-//! Nᵢ = τ / lever follow from the geometry; the friction forces fᵢ, each in its contact's tangent
-//! plane, that balance Σ Nᵢ nᵢ + m g with the least total are solved for, and
+//! Nᵢ = τ / lever follow from the geometry (the stronger finger eased until the two push equally
+//! along the closing axis, where the fingers give and the object settles); the friction forces fᵢ,
+//! each in its contact's tangent plane, that balance Σ Nᵢ nᵢ + m g with the least total are
+//! solved for, and
 //!
 //! μ_required = maxᵢ |fᵢ| / Nᵢ.
 //!
@@ -134,22 +136,38 @@ fn contacts_and_volume(
 
 /// The friction the two contacts need to carry the primitive's weight and the squeeze of tilted
 /// normals: the friction forces fᵢ (in each contact's tangent plane) that balance
-/// Σ Nᵢ nᵢ + m g with the least total, and μ = maxᵢ |fᵢ| / Nᵢ.
+/// Σ Nᵢ nᵢ + m g with the least total, and μ = maxᵢ |fᵢ| / Nᵢ; the normal forces Nᵢ are the
+/// fingers' torque-limited forces, the stronger one eased until the two push equally along the
+/// closing axis.
 fn contact_mu(c: &[FingerContact; 2], grasp: &Grasp, volume: f64) -> f64 {
+    let x = grasp.base_from_tool.rotation * Vector3::x();
     let y = grasp.base_from_tool.rotation * Vector3::y();
     let weight = Vector3::new(0.0, 0.0, -DENSITY * volume * G);
-    let r = c[0].normal * c[0].force + c[1].normal * c[1].force + weight;
+    // The fingers give along the closing axis, so the object settles where their pushes along
+    // it balance: the weaker finger presses at its torque limit and the stronger one only as
+    // hard. Two torque limits seldom give equal forces, and unbalanced, parallel faces could
+    // not be held by friction at all, whose forces lie in the faces; so friction balances the
+    // rest across the closing axis, and the fingers' give along it.
+    let along = |k: usize| c[k].normal.dot(&x).abs().max(1e-9);
+    let push = (c[0].force * along(0)).min(c[1].force * along(1));
+    let n = [push / along(0), push / along(1)];
+    let r = c[0].normal * n[0] + c[1].normal * n[1] + weight;
     let t = |n: &Vector3<f64>| y.cross(n).normalize();
-    let a = nalgebra::Matrix3x4::from_columns(&[t(&c[0].normal), y, t(&c[1].normal), y]);
-    let Ok(pinv) = a.pseudo_inverse(1e-9) else {
+    // The balance in the plane across the closing axis (tool y and z): the least-norm
+    // friction forces, f = Bᵀ (B Bᵀ)⁻¹ b.
+    let z = x.cross(&y);
+    let cols = [t(&c[0].normal), y, t(&c[1].normal), y];
+    let b_mat = nalgebra::Matrix2x4::from_fn(|i, j| if i == 0 { y } else { z }.dot(&cols[j]));
+    let rhs = nalgebra::Vector2::new(-y.dot(&r), -z.dot(&r));
+    let Some(inv) = (b_mat * b_mat.transpose()).try_inverse() else {
         return f64::INFINITY;
     };
-    let f = pinv * (-r);
-    if (a * f + r).norm() > 1e-6 * (1.0 + r.norm()) {
+    let f = b_mat.transpose() * (inv * rhs);
+    if (b_mat * f - rhs).norm() > 1e-6 * (1.0 + rhs.norm()) {
         return f64::INFINITY;
     }
-    let m0 = (f[0] * f[0] + f[1] * f[1]).sqrt() / c[0].force;
-    let m1 = (f[2] * f[2] + f[3] * f[3]).sqrt() / c[1].force;
+    let m0 = (f[0] * f[0] + f[1] * f[1]).sqrt() / n[0];
+    let m1 = (f[2] * f[2] + f[3] * f[3]).sqrt() / n[1];
     m0.max(m1)
 }
 
@@ -487,7 +505,7 @@ fn crossing_t(p: &Primitive, c: &Point3<f64>, x: &Vector3<f64>) -> Option<Hit> {
             }
         }
         Primitive::Box {
-            centroid,
+            center,
             v0,
             v1,
             extents,
@@ -495,7 +513,7 @@ fn crossing_t(p: &Primitive, c: &Point3<f64>, x: &Vector3<f64>) -> Option<Hit> {
         } => {
             let axes = [*v0, *v1, Vector3::z()];
             let half = extents / 2.0;
-            let d = c - centroid;
+            let d = c - center;
             let (mut t_in, mut t_out) = (f64::NEG_INFINITY, f64::INFINITY);
             let (mut n_in, mut n_out) = (Vector3::zeros(), Vector3::zeros());
             for (k, ax) in axes.iter().enumerate() {
@@ -777,6 +795,67 @@ mod tests {
         // The paper's pads end 1.5 cm above the axis: the nearest they meet the surface is at
         // θ = asin(1.5 / 4.5) = 19.5°, tan θ = 0.35.
         assert!(at(&paper) > 0.35, "{}", at(&paper));
+    }
+
+    /// A 5 × 20 × 10 cm box standing at (0.45, 0): its top face the one patch.
+    fn upright_box() -> Shape {
+        let c = Point3::new(0.45, 0.0, 0.05);
+        let top = Point3::new(0.45, 0.0, 0.10);
+        Shape {
+            kind: PrimitiveKind::Box,
+            delta: 0.0,
+            table_one: PrimitiveKind::Box,
+            primitive: Primitive::Box {
+                centroid: c,
+                center: c,
+                v0: Vector3::x(),
+                v1: Vector3::y(),
+                extents: Vector3::new(0.05, 0.20, 0.10),
+                planes: vec![primgrasp_shape::fit::PlanePatch {
+                    plane: primgrasp_cloud::geom::Plane {
+                        normal: Vector3::z(),
+                        d: -top.z,
+                    },
+                    centroid: top,
+                    inliers: Vec::new(),
+                }],
+            },
+            scores: [None; 3],
+            cylinder_fit: None,
+        }
+    }
+
+    #[test]
+    fn parallel_faces_off_centre_hold_by_friction_against_the_weight_alone() {
+        // Two square pads on a box's parallel faces: the fingers give along the closing axis,
+        // so only the weight loads friction, μ = m g / (2 N), however far off centre the hand
+        // closes (each finger's torque-limited force differs with its angle; unbalanced, no
+        // friction in the faces could hold it).
+        let g = Gripper::MICO;
+        let s = upright_box();
+        let centred = grasps(&s, &g)
+            .into_iter()
+            .find(|x| x.label == "top")
+            .unwrap();
+        for off in [0.0, 0.0005, -0.001, 0.002, -0.004] {
+            let mut x = centred.clone();
+            x.base_from_tool.translation.vector.x += off;
+            x.g_p_prime.x += off;
+            let c = finger_contacts(&x, &s, &g).unwrap();
+            if off != 0.0 {
+                assert!((c[0].force - c[1].force).abs() > 1e-3, "{off}: {c:?}");
+            }
+            // Off centre one finger meets the top edge, its face a little tilted: the squeeze
+            // adds tan(tilt) at most.
+            let n = c[0].force.min(c[1].force);
+            let weight = DENSITY * 0.05 * 0.20 * 0.10 * G / (2.0 * n);
+            let squeeze = c.iter().map(|k| k.tilt.abs().tan()).fold(0.0, f64::max);
+            let mu = mu_required(&x, &s, &g);
+            assert!(
+                mu >= weight * 0.999 && mu <= weight + squeeze + 1e-6,
+                "{off}: μ {mu} vs {weight} + {squeeze} ({c:?})"
+            );
+        }
     }
 
     #[test]

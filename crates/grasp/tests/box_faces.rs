@@ -31,6 +31,7 @@ fn tray(table: f64, patches: &[f64]) -> Shape {
         table_one: PrimitiveKind::Box,
         primitive: Primitive::Box {
             centroid: Point3::new(0.5, 0.0, table + 0.028),
+            center: Point3::new(0.5, 0.0, table + 0.025),
             v0: Vector3::y(),
             v1: Vector3::x(),
             extents: Vector3::new(0.14, 0.16, 0.05),

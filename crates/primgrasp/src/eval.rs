@@ -420,6 +420,7 @@ pub fn analytic_shape(
             ];
             Primitive::Box {
                 centroid: centre,
+                center: centre,
                 v0,
                 v1,
                 extents: Vector3::new(l0, l1, size.z),

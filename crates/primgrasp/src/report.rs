@@ -226,12 +226,13 @@ pub fn fit_json(s: &primgrasp_shape::classify::Shape) -> serde_json::Value {
             "scores": scores}),
         Primitive::Box {
             centroid,
+            center,
             v0,
             v1,
             extents,
             planes,
         } => json!({
-            "centroid": p3(centroid), "v0": v3(v0), "v1": v3(v1), "extents": v3(extents),
+            "centroid": p3(centroid), "center": p3(center), "v0": v3(v0), "v1": v3(v1), "extents": v3(extents),
             "planes": planes.iter().map(|pl| json!({"normal": v3(&pl.plane.normal), "offset": pl.plane.d, "centroid": p3(&pl.centroid), "inliers": pl.inliers.len()})).collect::<Vec<_>>(),
             "scores": scores}),
     }

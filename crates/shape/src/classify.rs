@@ -136,8 +136,10 @@ pub enum Primitive {
     },
     /// A box, as planes.
     Box {
-        /// b_c: the points' centroid.
+        /// b_c: the points' centroid (the paper's; it lies toward the faces the camera sees).
         centroid: Point3<f64>,
+        /// The middle of the box: of the points' extent along v0, v1 and z.
+        center: Point3<f64>,
         /// Minor horizontal principal axis (our reading of the paper's v0: the grasp's closing axis).
         v0: Vector3<f64>,
         /// Major horizontal principal axis (the paper's "major eigenvector" v1).
@@ -366,18 +368,26 @@ pub fn analyse_with_normals(
             }
             let centroid = m.mean();
             let (v0, v1) = horizontal_axes(points, &centroid);
-            let ext = |ax: &Vector3<f64>| {
-                let (lo, hi) = points
+            let range = |ax: &Vector3<f64>| {
+                points
                     .iter()
                     .map(|p| (p - centroid).dot(ax))
                     .fold((f64::INFINITY, f64::NEG_INFINITY), |a, v| {
                         (a.0.min(v), a.1.max(v))
-                    });
-                hi - lo
+                    })
             };
-            let extents = Vector3::new(ext(&v0), ext(&v1), ext(&up));
+            let (r0, r1, rz) = (range(&v0), range(&v1), range(&up));
+            let extents = Vector3::new(r0.1 - r0.0, r1.1 - r1.0, rz.1 - rz.0);
+            // The points crowd on the faces the camera sees (the top and the near sides), so
+            // their mean lies up to half a side toward the camera and above the middle; the
+            // box itself spans the points' extent along its axes.
+            let center = centroid
+                + v0 * ((r0.0 + r0.1) / 2.0)
+                + v1 * ((r1.0 + r1.1) / 2.0)
+                + up * ((rz.0 + rz.1) / 2.0);
             Primitive::Box {
                 centroid,
+                center,
                 v0,
                 v1,
                 extents,

@@ -192,7 +192,7 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
         }
         (
             Primitive::Box {
-                extents, centroid, ..
+                extents, center, ..
             },
             kind,
         ) => {
@@ -203,7 +203,7 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
                 let s = room(extents.y, p);
                 (-s, s)
             } else {
-                let (down, up) = slide_room(extents.z / 2.0, grasp.g_p_prime.z - centroid.z, p);
+                let (down, up) = slide_room(extents.z / 2.0, grasp.g_p_prime.z - center.z, p);
                 if (tool.rotation * Vector3::y()).z >= 0.0 {
                     (-down, up)
                 } else {

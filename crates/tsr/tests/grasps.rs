@@ -59,6 +59,7 @@ fn boxy() -> Shape {
         PrimitiveKind::Box,
         Primitive::Box {
             centroid: c,
+            center: c,
             v0: Vector3::y(),
             v1: Vector3::x(),
             extents: Vector3::new(0.06, 0.10, 0.16),

@@ -226,7 +226,7 @@ impl Drawing {
                 }
             }
             Primitive::Box {
-                centroid,
+                center,
                 v0,
                 v1,
                 extents,
@@ -240,7 +240,7 @@ impl Drawing {
                 ];
                 let corner = |i: usize| {
                     let s = |b: usize| if i >> b & 1 == 1 { 1.0 } else { -1.0 };
-                    centroid + h[0] * s(0) + h[1] * s(1) + h[2] * s(2)
+                    center + h[0] * s(0) + h[1] * s(1) + h[2] * s(2)
                 };
                 for i in 0..8usize {
                     for b in 0..3 {
