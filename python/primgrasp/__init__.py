@@ -87,7 +87,7 @@ def camera_pose_from_tf(
     ``frame`` (default: the robot's base link, ``root`` for the MICO) ← the frame of the
     PointCloud2 message ``load_cloud(path, topic=topic, message=message)`` reads, at its stamp,
     as [x, y, z, qx, qy, qz, qw] (m; quaternion x y z w): the ``base_from_camera`` of
-    ``detect`` and ``plan_pick``. A /tf edge is taken at its sample nearest the stamp.
+    ``detect`` and ``plan_pick``. A /tf edge is interpolated between its samples either side of the stamp, as tf2 does.
 
     Raises InputError when the file is not a recording or no chain joins the two frames (the
     message names the frames it has).

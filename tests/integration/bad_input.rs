@@ -95,6 +95,8 @@ const CASES: &[Case] = &[
      "out/nodir/x.pcd: the folder out/nodir does not exist"),
     ("pick", "missing scene file", &["pick", "in/nope.toml", "--out", "out/plan.json"],
      "in/nope.toml: cannot read the pick scene: No such file or directory (os error 2)"),
+    ("pick", "a scene's camera pose neither 7 numbers nor tf", &["pick", "in/badpose.toml", "--out", "out/plan.json"],
+     "in/badpose.toml: line 3, column 15: cloud.camera_pose: expected [x, y, z, qx, qy, qz, qw] (world_from_camera), or \"tf\" or \"tf:FRAME\" (from the recording's /tf)"),
     ("pick", "unknown named start", &["pick", "{repo}/scenes/pick/sphere.toml", "--start", "Nowhere", "--out", "out/plan.json"],
      "configuration \"Nowhere\": not in {repo}/scenes/pick/../../robots/mico/robot.toml [named] (has: Home, Retract, Vertical)"),
     ("pick", "5 joint values for a 6-joint arm", &["pick", "{repo}/scenes/pick/sphere.toml", "--start", "1,2,3,4,5", "--out", "out/plan.json"],
@@ -338,6 +340,10 @@ fn fixtures(dir: &Path) {
     w(
         "pyr.toml",
         obj("kind = \"pyramid\"\nposition = [0.4, 0.0]\n").as_bytes(),
+    );
+    w(
+        "badpose.toml",
+        b"[cloud]\npath = \"scan.pcd\"\ncamera_pose = [1, 2]\n",
     );
     w(
         "unk.toml",

@@ -247,4 +247,71 @@ fn the_camera_pose_comes_from_the_recordings_tf() {
     );
     let p: serde_json::Value = serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
     assert!(!p["points"].as_array().unwrap().is_empty());
+    // So does a pick scene file, `[cloud] camera_pose = "tf"`: the grasp it plans is the one the
+    // true pose gives, to rounding.
+    let scene_plan = |pose: &str, name: &str| {
+        let scene = dir.join(format!("{name}.toml"));
+        std::fs::write(
+            &scene,
+            format!(
+                "[robot]\nconfig = {:?}\n\n[cloud]\npath = \"with_tf.bag\"\ncamera_pose = {pose}\n\n[planner]\nseed = 1\n",
+                repo.join("robots/mico").display().to_string()
+            ),
+        )
+        .unwrap();
+        let out = dir.join(format!("{name}.json"));
+        run_ok(
+            bin()
+                .args(["pick", "--quiet"])
+                .arg(&scene)
+                .arg("--out")
+                .arg(&out),
+        );
+        let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&out).unwrap()).unwrap();
+        j["grasp"].clone()
+    };
+    let v: Vec<String> = truth["base_from_camera"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|x| x.to_string())
+        .collect();
+    let from_tf = scene_plan("\"tf\"", "from_tf");
+    let given = scene_plan(&format!("[{}]", v.join(", ")), "given");
+    assert_eq!(from_tf["label"], given["label"]);
+    assert_eq!(from_tf["object_id"], given["object_id"]);
+    for k in 0..3 {
+        let (a, b) = (
+            from_tf["position"][k].as_f64().unwrap(),
+            given["position"][k].as_f64().unwrap(),
+        );
+        assert!((a - b).abs() < 1e-4, "{a} vs {b}");
+    }
+    // A synth scene has its own pose; "tf" there is named.
+    let bad = dir.join("bad.toml");
+    std::fs::write(
+        &bad,
+        format!(
+            "[cloud]\nsynth = {:?}\ncamera_pose = \"tf\"\n",
+            scene.display().to_string()
+        ),
+    )
+    .unwrap();
+    let o = bin()
+        .args(["pick", "--quiet"])
+        .arg(&bad)
+        .arg("--out")
+        .arg(dir.join("bad.json"))
+        .output()
+        .unwrap();
+    assert_eq!(o.status.code(), Some(1));
+    let err = String::from_utf8_lossy(&o.stderr);
+    assert!(
+        err.contains(&format!(
+            "{}: cloud.camera_pose = \"tf\" reads a recording's /tf; a synth scene carries its own camera pose",
+            bad.display()
+        )),
+        "{err}"
+    );
+    assert!(!dir.join("bad.json").exists());
 }

@@ -3,8 +3,9 @@
 //!
 //! Every `geometry_msgs/TransformStamped` gives `parent_from_child` (`header.frame_id` ←
 //! `child_frame_id`, REP-103: translation in metres, quaternion x y z w). `/tf_static` edges
-//! hold at every time; a `/tf` edge is taken at the sample nearest the time asked for (a camera
-//! on a moving wrist: the arm's pose when the cloud was taken). [`TfTree::lookup`] walks the
+//! hold at every time; a `/tf` edge is interpolated between its samples either side of the time
+//! asked for, as tf2 does (a camera on a moving wrist: the arm's pose when the cloud was taken),
+//! and held at its first or last sample outside them. [`TfTree::lookup`] walks the
 //! tree from one frame to the other, up and down, as tf2's `lookupTransform` does.
 
 use crate::error::ParseError;
@@ -147,8 +148,9 @@ impl TfTree {
     }
 
     /// `target_from_source` at `stamp_ns`: the chain of edges between the two frames (each taken
-    /// as static, or at its sample nearest the stamp), and the largest time between a sample used
-    /// and the stamp, ns (0 when every edge is static).
+    /// as static, or interpolated between its samples either side of the stamp, else at the
+    /// nearer end), and the largest time between the stamp and the nearest sample used, ns (0
+    /// when every edge is static).
     pub fn lookup(
         &self,
         target: &str,
@@ -215,14 +217,41 @@ fn strip_slash(f: &str) -> &str {
     f.strip_prefix('/').unwrap_or(f)
 }
 
+/// An edge at `stamp_ns`, and the time from it to the nearest sample used, ns. Between two
+/// samples the transform is interpolated as tf2 interpolates (translation linearly, rotation by
+/// slerp); before the first sample or after the last it is that sample's (tf2 would refuse to
+/// extrapolate; the caller warns when the gap is large).
 fn edge_at(e: &Edge, stamp_ns: i128) -> (Isometry3<f64>, i128) {
-    match e {
-        Edge::Static(iso) => (*iso, 0),
-        Edge::Samples(v) => v
-            .iter()
-            .map(|(t, iso)| (*iso, (t - stamp_ns).abs()))
-            .min_by_key(|(_, dt)| *dt)
-            .unwrap_or((Isometry3::identity(), 0)),
+    let Edge::Samples(v) = e else {
+        let Edge::Static(iso) = e else { unreachable!() };
+        return (*iso, 0);
+    };
+    // Samples in time order (a recording's /tf is, but messages may interleave).
+    let after = v
+        .iter()
+        .filter(|(t, _)| *t >= stamp_ns)
+        .min_by_key(|(t, _)| *t);
+    let before = v
+        .iter()
+        .filter(|(t, _)| *t <= stamp_ns)
+        .max_by_key(|(t, _)| *t);
+    match (before, after) {
+        (Some((t0, a)), Some((t1, b))) if t1 > t0 => {
+            let w = (stamp_ns - t0) as f64 / (t1 - t0) as f64;
+            let translation = a.translation.vector.lerp(&b.translation.vector, w);
+            // The shorter way round (q and −q are one rotation); slerp of near-equal rotations
+            // is their lerp.
+            let rotation = a
+                .rotation
+                .try_slerp(&b.rotation, w, 1e-9)
+                .unwrap_or(a.rotation);
+            (
+                Isometry3::from_parts(translation.into(), rotation),
+                (stamp_ns - t0).min(t1 - stamp_ns),
+            )
+        }
+        (Some((t, iso)), _) | (None, Some((t, iso))) => (*iso, (t - stamp_ns).abs()),
+        (None, None) => (Isometry3::identity(), 0),
     }
 }
 
@@ -314,7 +343,7 @@ mod tests {
     }
 
     #[test]
-    fn a_moving_edge_is_taken_at_the_sample_nearest_the_stamp() {
+    fn a_moving_edge_is_interpolated_between_the_samples_either_side_of_the_stamp() {
         let mut tree = TfTree::default();
         tree.add(
             &[t(
@@ -325,24 +354,37 @@ mod tests {
             )],
             true,
         );
-        for k in 0..10 {
+        // A wrist moving 1 m and turning 0.1 rad about z every 100 ms, its samples added out of
+        // order; every other quaternion stored negated (the same rotation).
+        for k in [3, 0, 1, 2, 4, 5, 6, 7, 8, 9] {
             let s = 1_000_000_000 + k * 100_000_000;
-            tree.add(
-                &[t(
-                    "root",
-                    "camera_link",
-                    s,
-                    iso(k as f64, 0.0, 0.0, Vector3::z(), 0.0),
-                )],
-                false,
-            );
+            let mut e = iso(k as f64, 0.0, 0.0, Vector3::z(), 0.1 * k as f64);
+            if k % 2 == 1 {
+                let q = e.rotation.into_inner();
+                e.rotation = UnitQuaternion::new_unchecked(-q);
+            }
+            tree.add(&[t("root", "camera_link", s, e)], false);
         }
         let (p, dt) = tree.lookup("root", "optical", 1_420_000_000).unwrap();
-        assert!((p.translation.x - 4.0).abs() < 1e-12, "{p}");
+        let want = iso(4.2, 0.0, 0.0, Vector3::z(), 0.42 + 1.0);
+        assert!(
+            (p.translation.vector - want.translation.vector).norm() < 1e-9,
+            "{p}"
+        );
+        assert!(p.rotation.angle_to(&want.rotation) < 1e-9, "{p}");
+        // The nearest sample used is 20 ms away.
         assert_eq!(dt, 20_000_000);
+        // On a sample: that sample.
+        let (p, dt) = tree.lookup("root", "optical", 1_300_000_000).unwrap();
+        assert!((p.translation.x - 3.0).abs() < 1e-12 && dt == 0, "{p}");
+        // Before the first sample: the first, and how far it is.
         let (p, dt) = tree.lookup("root", "optical", 0).unwrap();
         assert!(p.translation.x.abs() < 1e-12);
         assert_eq!(dt, 1_000_000_000);
+        // After the last: the last.
+        let (p, dt) = tree.lookup("root", "optical", 2_000_000_000).unwrap();
+        assert!((p.translation.x - 9.0).abs() < 1e-12);
+        assert_eq!(dt, 100_000_000);
     }
 
     #[test]

@@ -15,6 +15,8 @@
 //! # path = "scan.pcd"            # a PCD or PLY file
 //! # depth = "depth.png"          # a 16-bit depth PNG, with intrinsics = [fx, fy, cx, cy], depth_scale
 //! # camera_pose = [x, y, z, qx, qy, qz, qw]   # world_from_camera (synth scenes carry their own)
+//! # camera_pose = "tf"           # a recording's: from its /tf_static and /tf, in the base link
+//! #                              # ("tf:FRAME": in FRAME, the world frame of base_pose)
 //!
 //! [target]                       # optional: pick only the object nearest this table point
 //! near = [0.45, 0.0]
@@ -98,8 +100,23 @@ pub struct CloudSpec {
     pub intrinsics: Option<[f64; 4]>,
     /// Metres per depth unit.
     pub depth_scale: Option<f64>,
-    /// base_from_camera, x y z qx qy qz qw.
-    pub camera_pose: Option<[f64; 7]>,
+    /// world_from_camera, x y z qx qy qz qw; or `"tf"` / `"tf:FRAME"` for a recording's own
+    /// `/tf_static` and `/tf`.
+    pub camera_pose: Option<ScenePose>,
+}
+
+/// `[cloud] camera_pose`.
+#[derive(Debug, Clone, PartialEq, Deserialize)]
+#[serde(
+    untagged,
+    expecting = "cloud.camera_pose: expected [x, y, z, qx, qy, qz, qw] (world_from_camera), or \"tf\" or \"tf:FRAME\" (from the recording's /tf)"
+)]
+pub enum ScenePose {
+    /// world_from_camera, x y z qx qy qz qw.
+    Values([f64; 7]),
+    /// `tf`: the camera's pose in the robot's base link, from the recording's transforms;
+    /// `tf:FRAME`: in FRAME, which stands for the world frame of `[robot] base_pose`.
+    Tf(String),
 }
 
 /// `[target]`.
@@ -235,8 +252,9 @@ impl PickScene {
     /// The cloud and the camera pose.
     pub fn cloud(&self) -> Result<(Cloud, Pose)> {
         let c = &self.cloud;
-        let given = match c.camera_pose {
-            Some(v) => {
+        let given = match &c.camera_pose {
+            Some(ScenePose::Tf(_)) | None => None,
+            Some(ScenePose::Values(v)) => {
                 let (p, warn) = pose_from_xyz_xyzw(
                     &format!("{}: cloud.camera_pose", self.path.display()),
                     [v[0], v[1], v[2]],
@@ -247,7 +265,6 @@ impl PickScene {
                 }
                 Some(p)
             }
-            None => None,
         };
         let base_from_world = match self.robot.base_pose {
             Some(v) => {
@@ -263,6 +280,12 @@ impl PickScene {
             }
             None => Pose::identity(),
         };
+        if let (Some(_), Some(ScenePose::Tf(t))) = (&c.synth, &c.camera_pose) {
+            bail!(
+                "{}: cloud.camera_pose = \"{t}\" reads a recording's /tf; a synth scene carries its own camera pose",
+                self.path.display()
+            );
+        }
         if let Some(s) = &c.synth {
             let spec = primgrasp_synth::SceneSpec::read(&self.rel(s))?;
             let scan = primgrasp_synth::render(&spec, c.seed)?;
@@ -289,6 +312,33 @@ impl PickScene {
             topic: c.topic.as_deref(),
             index: c.message,
         };
+        if let Some(ScenePose::Tf(t)) = &c.camera_pose {
+            if !t.starts_with("tf") {
+                bail!(
+                    "{}: cloud.camera_pose = \"{t}\": expected \"tf\", \"tf:FRAME\" or [x, y, z, qx, qy, qz, qw]",
+                    self.path.display()
+                );
+            }
+            let dir = self.robot.config.as_ref().map(|p| self.rel(p));
+            let (cloud, pose) = crate::input::load_cloud_and_pose(
+                &file,
+                intr.as_deref(),
+                c.depth_scale.unwrap_or(0.001),
+                pick,
+                Some(t),
+                dir.as_deref(),
+            )
+            .with_context(|| format!("{}: cloud.camera_pose", self.path.display()))?;
+            let pose = pose.context("a tf lookup gives a pose")?;
+            // "tf" is already in the base link; "tf:FRAME" is FRAME_from_camera, FRAME the
+            // world of base_pose.
+            let pose = if t == "tf" {
+                pose
+            } else {
+                base_from_world * pose
+            };
+            return Ok((cloud, pose));
+        }
         let cloud = load_cloud(&file, intr.as_deref(), c.depth_scale.unwrap_or(0.001), pick)?;
         let pose = given.with_context(|| format!("{}: cloud.camera_pose is needed for a recorded cloud (world_from_camera, x y z qx qy qz qw)", self.path.display()))?;
         Ok((cloud, base_from_world * pose))
