@@ -409,8 +409,9 @@ def test_the_camera_pose_comes_from_a_bags_tf_static_written_by_rosbags(syntheti
 def test_a_ros2_bag_folder_written_by_rosbags_loads_as_its_pcd(synthetic, tmp_path):
     """ROS 2 bags as `ros2 bag record` lays them out, written by `rosbags`: a folder with
     metadata.yaml and its storage file, SQLite (.db3, Humble's default) or MCAP (Jazzy's), with
-    messages stored plain or each zstd-compressed; the folder, or its .db3 alone, loads point for
-    point as the PCD."""
+    messages stored plain, each zstd-compressed, or the whole file zstd-compressed
+    (`--compression-mode file`: run_0.db3.zstd); the folder, or its storage file alone, loads
+    point for point as the PCD."""
     try:
         from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin, Writer
         from rosbags.typesys import Stores, get_typestore
@@ -427,13 +428,13 @@ def test_a_ros2_bag_folder_written_by_rosbags_loads_as_its_pcd(synthetic, tmp_pa
     fields = [PF(name=n, offset=4 * i, datatype=7, count=1) for i, n in enumerate("xyz")]
     want = np.nan_to_num(cloud.xyz, nan=-9.0)
     for storage in (StoragePlugin.SQLITE3, StoragePlugin.MCAP):
-        for compressed in (False, True):
-            if compressed and storage == StoragePlugin.MCAP:
+        for compressed in (None, CompressionMode.MESSAGE, CompressionMode.FILE):
+            if compressed == CompressionMode.MESSAGE and storage == StoragePlugin.MCAP:
                 continue  # MCAP storage compresses its chunks instead (read as any MCAP)
             folder = tmp_path / f"run-{storage.name}-{compressed}"
             w = Writer(folder, version=8, storage_plugin=storage)
-            if compressed:
-                w.set_compression(CompressionMode.MESSAGE, CompressionFormat.ZSTD)
+            if compressed is not None:
+                w.set_compression(compressed, CompressionFormat.ZSTD)
             with w:
                 c = w.add_connection("/camera/depth/points", PC2.__msgtype__, typestore=ts)
                 for k in range(2):
@@ -447,8 +448,10 @@ def test_a_ros2_bag_folder_written_by_rosbags_loads_as_its_pcd(synthetic, tmp_pa
             assert np.array_equal(np.nan_to_num(got.xyz, nan=-9.0), want), (storage, compressed)
             second = pg.load_cloud(str(folder), message=1)
             assert np.allclose(np.nan_to_num(second.xyz, nan=-8.0), np.nan_to_num(cloud.xyz + 1, nan=-8.0)), (storage, compressed)
-            files = sorted(p for p in folder.iterdir() if p.suffix in (".db3", ".mcap"))
+            files = sorted(p for p in folder.iterdir() if p.name != "metadata.yaml")
             assert len(files) == 1, files
+            if compressed == CompressionMode.FILE:
+                assert files[0].name.endswith(".zstd"), files
             alone = pg.load_cloud(str(files[0]))
             assert np.array_equal(np.nan_to_num(alone.xyz, nan=-9.0), want), (storage, compressed)
             a = strip_times(pg.detect(got, base_from_camera=pose).to_dict())

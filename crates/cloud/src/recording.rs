@@ -60,6 +60,9 @@ pub enum RecordingError {
     /// The ROS 2 bag's SQLite database is malformed, or not rosbag2's.
     #[error("not a readable ROS 2 bag (SQLite): {0}")]
     Db3(String),
+    /// A zstd-compressed storage file (rosbag2's `compression_mode: file`) that does not decode.
+    #[error("not a readable zstd-compressed ROS 2 bag file: {0}")]
+    Zstd(String),
     /// No channel carries PointCloud2 messages.
     #[error("no sensor_msgs/PointCloud2 topic in the recording (its topics: {0})")]
     NoCloudTopic(String),
@@ -489,6 +492,17 @@ fn feed(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), RecordingError> {
     if sel.done {
         return Ok(());
     }
+    if bytes.starts_with(&ZSTD_MAGIC) {
+        // rosbag2's file compression (`ros2 bag record --compression-mode file`): the whole
+        // storage file (`bag_0.db3.zstd`, `bag_0.mcap.zstd`) is one zstd stream.
+        let inner = unzstd_file(bytes)?;
+        if inner.starts_with(&ZSTD_MAGIC) {
+            return Err(RecordingError::Zstd(
+                "it decompresses to another zstd stream".into(),
+            ));
+        }
+        return feed(&inner, sel);
+    }
     if bytes.starts_with(crate::bag::MAGIC) {
         return crate::bag::for_each_message(bytes, |c, data, time| {
             let what = carries(Encoding::Ros1, &c.type_name);
@@ -528,9 +542,39 @@ fn feed(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), RecordingError> {
     Ok(())
 }
 
+/// The first bytes of a zstd frame.
+const ZSTD_MAGIC: [u8; 4] = [0x28, 0xB5, 0x2F, 0xFD];
+
+/// A whole zstd-compressed storage file, decompressed to at most [`MAX_CHUNK_RATIO`] times its
+/// size (plus 1 MiB): a claim past that is refused, as a chunk's is.
+fn unzstd_file(bytes: &[u8]) -> Result<Vec<u8>, RecordingError> {
+    use std::io::Read;
+    let limit = (bytes.len() as u64).saturating_mul(MAX_CHUNK_RATIO) + (1 << 20);
+    let mut out = Vec::new();
+    zstd::stream::read::Decoder::new(bytes)
+        .and_then(|d| d.take(limit + 1).read_to_end(&mut out))
+        .map_err(|e| RecordingError::Zstd(e.to_string()))?;
+    if out.len() as u64 > limit {
+        return Err(RecordingError::Zstd(format!(
+            "it decompresses past {MAX_CHUNK_RATIO} times its {} bytes",
+            bytes.len()
+        )));
+    }
+    Ok(out)
+}
+
+/// Whether a storage file of a ROS 2 bag folder: `.db3`, `.mcap`, or either compressed whole
+/// (`.db3.zstd`, `.mcap.zstd`).
+fn is_storage_file(p: &Path) -> bool {
+    let name = p.file_name().and_then(|n| n.to_str()).unwrap_or("");
+    let name = name.to_ascii_lowercase();
+    let name = name.strip_suffix(".zstd").unwrap_or(&name);
+    name.ends_with(".db3") || name.ends_with(".mcap")
+}
+
 /// The storage files of a ROS 2 bag folder, in recorded order: `metadata.yaml`'s
-/// `relative_file_paths` when it lists them, else its `*.db3` and `*.mcap` files by their split
-/// number (`name_0`, `name_1`, …, `name_10`).
+/// `relative_file_paths` when it lists them, else its `*.db3` and `*.mcap` files (or those
+/// compressed whole, `*.db3.zstd`) by their split number (`name_0`, `name_1`, …, `name_10`).
 pub fn bag_folder_files(dir: &Path) -> Result<Vec<std::path::PathBuf>, crate::CloudError> {
     let listed: Vec<std::path::PathBuf> = std::fs::read_to_string(dir.join("metadata.yaml"))
         .map(|m| {
@@ -560,13 +604,10 @@ pub fn bag_folder_files(dir: &Path) -> Result<Vec<std::path::PathBuf>, crate::Cl
     let mut files: Vec<(u64, String, std::path::PathBuf)> = Vec::new();
     for e in std::fs::read_dir(dir).map_err(io)? {
         let p = e.map_err(io)?.path();
-        let ext = p.extension().and_then(|e| e.to_str()).unwrap_or("");
-        if ext.eq_ignore_ascii_case("db3") || ext.eq_ignore_ascii_case("mcap") {
-            let stem = p
-                .file_stem()
-                .and_then(|s| s.to_str())
-                .unwrap_or("")
-                .to_string();
+        if is_storage_file(&p) {
+            // `run_2.db3` or `run_2.db3.zstd`: the name before its extensions.
+            let name = p.file_name().and_then(|s| s.to_str()).unwrap_or("");
+            let stem = name.split('.').next().unwrap_or("").to_string();
             let split = stem
                 .rsplit('_')
                 .next()
@@ -637,15 +678,15 @@ pub fn read_recording_tf(
     read_path(path, pick, true)
 }
 
-/// Whether `path` names a recording [`read_recording`] reads: an `.mcap`, `.bag` or `.db3` file, or
-/// a folder (a ROS 2 bag's).
+/// Whether `path` names a recording [`read_recording`] reads: an `.mcap`, `.bag` or `.db3` file
+/// (the last two also compressed whole, `.db3.zstd`, `.mcap.zstd`), or a folder (a ROS 2 bag's).
 pub fn is_recording(path: &Path) -> bool {
     path.is_dir()
-        || path.extension().and_then(|e| e.to_str()).is_some_and(|e| {
-            ["mcap", "bag", "db3"]
-                .iter()
-                .any(|x| e.eq_ignore_ascii_case(x))
-        })
+        || is_storage_file(path)
+        || path
+            .extension()
+            .and_then(|e| e.to_str())
+            .is_some_and(|e| e.eq_ignore_ascii_case("bag"))
 }
 
 /// Reads one PointCloud2 message of the recording at `path`: an MCAP file, a ROS 1 bag, a
@@ -1087,6 +1128,68 @@ mod db3_tests {
             .unwrap_err()
             .to_string();
         assert!(e.ends_with("a folder, but not a ROS 2 bag: no metadata.yaml listing its files, and no .db3 or .mcap file in it"), "{e}");
+        let _ = std::fs::remove_dir_all(&dir);
+    }
+
+    #[test]
+    fn a_storage_file_compressed_whole_reads_as_itself_and_a_bomb_is_refused() {
+        // `ros2 bag record --compression-mode file --compression-format zstd`: each split file
+        // becomes `run_N.db3.zstd`, listed so in metadata.yaml.
+        let (a, b) = (msg(5.0, 10), msg(6.0, 20));
+        let one = write_db3_bytes(&[("/points", PC2, &a, 10)]).unwrap();
+        let two = write_db3_bytes(&[("/points", PC2, &b, 20)]).unwrap();
+        let dir = std::env::temp_dir().join(format!("pg-db3z-{}", std::process::id()));
+        let _ = std::fs::remove_dir_all(&dir);
+        std::fs::create_dir_all(&dir).unwrap();
+        std::fs::write(
+            dir.join("run_0.db3.zstd"),
+            zstd::encode_all(&one[..], 3).unwrap(),
+        )
+        .unwrap();
+        std::fs::write(
+            dir.join("run_1.db3.zstd"),
+            zstd::encode_all(&two[..], 3).unwrap(),
+        )
+        .unwrap();
+        assert!(is_recording(&dir.join("run_1.db3.zstd")));
+        // By split number without metadata.yaml, and in metadata.yaml's order with it.
+        let z = |d: &Path, index| {
+            read_recording(d, Pick { topic: None, index })
+                .unwrap()
+                .cloud
+                .points[0][2]
+        };
+        assert_eq!((z(&dir, 0), z(&dir, 1)), (5.0, 6.0));
+        assert_eq!(z(&dir.join("run_1.db3.zstd"), 0), 6.0);
+        std::fs::write(
+            dir.join("metadata.yaml"),
+            "rosbag2_bagfile_information:\n  compression_format: zstd\n  compression_mode: FILE\n  relative_file_paths:\n    - run_1.db3.zstd\n    - run_0.db3.zstd\n",
+        )
+        .unwrap();
+        assert_eq!((z(&dir, 0), z(&dir, 1)), (6.0, 5.0));
+        // A cut stream, and one claiming more than MAX_CHUNK_RATIO times its size, are named.
+        let whole = zstd::encode_all(&one[..], 3).unwrap();
+        let e = read_recording_bytes(&whole[..whole.len() / 2], Pick::default()).unwrap_err();
+        assert!(
+            e.to_string()
+                .starts_with("not a readable zstd-compressed ROS 2 bag file: "),
+            "{e}"
+        );
+        let zeros = vec![0u8; 4 << 20];
+        let bomb = zstd::encode_all(&zeros[..], 19).unwrap();
+        assert!(
+            (bomb.len() as u64) * MAX_CHUNK_RATIO + (1 << 20) < zeros.len() as u64,
+            "{}",
+            bomb.len()
+        );
+        let e = read_recording_bytes(&bomb, Pick::default()).unwrap_err();
+        assert_eq!(
+            e.to_string(),
+            format!(
+                "not a readable zstd-compressed ROS 2 bag file: it decompresses past 1024 times its {} bytes",
+                bomb.len()
+            )
+        );
         let _ = std::fs::remove_dir_all(&dir);
     }
 
