@@ -3,11 +3,11 @@
 //! `camera_depth_optical_frame`, 10 Hz), in an MCAP file with ROS 2's CDR serialization, or
 //! ROS 1's with `--ros1`. An OUT ending in `.bag` gets a ROS 1 bag (format 2.0, indexed; its chunk
 //! compressed with `--bz2` or `--lz4`) instead, one ending in `.db3` a ROS 2 bag's SQLite storage
-//! file (CDR), and one ending in `.msg` the first cloud's bare message. The fuzzers' seeds, and a way to try
+//! file (CDR; `.db3.zstd`: compressed whole, as `--compression-mode file` writes it), and one ending in `.msg` the first cloud's bare message. The fuzzers' seeds, and a way to try
 //! `--topic`/`--message` on a scan. A bag with `--tf x,y,z,qx,qy,qz,qw` also gets that pose on
 //! `/tf_static` (`root` ← `camera_depth_optical_frame`), for `--camera-pose tf`.
 //!
-//! `cargo run --release -p primgrasp-cloud --example record -- OUT.mcap|OUT.bag|OUT.db3 [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD...`
+//! `cargo run --release -p primgrasp-cloud --example record -- OUT.mcap|OUT.bag|OUT.db3[.zstd] [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD...`
 use primgrasp_cloud::recording::write_recording_bytes;
 use primgrasp_cloud::ros::{Encoding, Header};
 use std::path::Path;
@@ -16,7 +16,7 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
     let args: Vec<String> = std::env::args().skip(1).collect();
     let Some((out, rest)) = args.split_first() else {
         return Err(
-            "usage: record OUT.mcap|OUT.bag|OUT.db3 [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD..."
+            "usage: record OUT.mcap|OUT.bag|OUT.db3[.zstd] [--ros1] [--bz2|--lz4] [--tf POSE] CLOUD..."
                 .into(),
         );
     };
@@ -44,7 +44,9 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
         .collect::<Result<Vec<_>, _>>()?;
     let header = Header::at(1_700_000_000_000_000_000, "camera_depth_optical_frame");
     let encoding = if ros1 { Encoding::Ros1 } else { Encoding::Cdr };
-    let bytes = if out.ends_with(".db3") {
+    // `OUT.db3.zstd`: the storage file compressed whole, as `--compression-mode file` leaves it.
+    let whole_zstd = out.ends_with(".db3.zstd");
+    let bytes = if out.ends_with(".db3") || whole_zstd {
         let messages: Vec<(Vec<u8>, u64)> = clouds
             .iter()
             .enumerate()
@@ -71,7 +73,12 @@ fn main() -> Result<(), Box<dyn std::error::Error>> {
                 )
             })
             .collect();
-        primgrasp_cloud::rosbag2::write_db3_bytes(&rows)?
+        let db = primgrasp_cloud::rosbag2::write_db3_bytes(&rows)?;
+        if whole_zstd {
+            zstd::encode_all(&db[..], 3)?
+        } else {
+            db
+        }
     } else if out.ends_with(".bag") {
         let mut messages: Vec<_> = clouds
             .iter()
