@@ -103,6 +103,10 @@ PY
     # A ROS 2 bag's SQLite storage with the same two clouds.
     cargo run --release -q -p primgrasp-cloud --example record -- $c/db3/two.db3 $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
   fi
+  if [ ! -s "$c/db3/two.db3.zstd" ]; then
+    # The same compressed whole (ros2 bag record --compression-mode file).
+    cargo run --release -q -p primgrasp-cloud --example record -- $c/db3/two.db3.zstd $c/pcd/ascii.pcd $c/pcd/ascii.pcd 2>/dev/null
+  fi
   if [ ! -s "$c/intent_inputs/detect.json" ]; then
     cargo run --release -q -p primgrasp -- detect "$(synth_default)" --json --quiet > $c/intent_inputs/detect.json
     printf 't,x,y,z,qx,qy,qz,qw\n0,0.2,0,0.4,0,0,0,1\n0.1,0.25,0.01,0.38,0,0,0.0998,0.995\n' > $c/intent_inputs/poses.csv
