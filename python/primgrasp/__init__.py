@@ -67,7 +67,7 @@ def load_cloud(
     message: int = 0,
 ) -> Cloud:
     """Reads a cloud file: .pcd (ascii, binary, binary_compressed), .ply, a ROS recording
-    (.mcap, a ROS 1 .bag, a ROS 2 .db3 or bag folder: message ``message``, counting from 0, of the sensor_msgs/PointCloud2 topic
+    (.mcap, a ROS 1 .bag, a ROS 2 .db3 (or .db3.zstd) or bag folder: message ``message``, counting from 0, of the sensor_msgs/PointCloud2 topic
     ``topic``, which may be left out when the recording has only one), or a 16-bit depth .png
     with ``intrinsics`` ("fx,fy,cx,cy") and ``depth_scale`` (metres per unit).
 
