@@ -19,6 +19,14 @@
 //! ([`flat_pad_mu`]): pads square to the closing axis over [`PAD_LENGTH`] back from the
 //! fingertips, where the surface normals make angles θᵢ with the closing axis, and
 //! μ = maxᵢ (F sin θᵢ + m g / 2) / (F cos θᵢ) with the grip force F ([`Gripper::grip_force`]).
+//! A pinch holds its object from one side, so the weight also turns it about the pads: the
+//! moment m g d (d the centre of mass's lever across the closing axis) must be carried by the
+//! pads' pressure shifting along the wall they overlap, at most F_tip · L for the overlap L from
+//! the rim to the fingertips, where the nearly closed fingers press with their torque over the
+//! knuckle's distance to the overlap's middle. Past that no friction holds the object level: it
+//! swings down about the pads and slips out (a 16 cm, 0.3 kg bowl pinched 1.5 cm under its rim
+//! with 13 N per finger, traced in the simulator), and the grasp gives μ = ∞
+//! ([`pinch_moment`]).
 //!
 //! The mass is the primitive's volume at [`DENSITY`].
 
@@ -65,12 +73,64 @@ pub fn flat_pad_mu(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> f64 {
     let x = pose.rotation * Vector3::x();
     let z = pose.rotation * Vector3::z();
     let f = gripper.grip_force();
+    if grasp.kind == crate::GraspKind::Pinch {
+        if let Some(m) = pinch_moment(grasp, shape, gripper) {
+            if m.needed > m.capacity {
+                return f64::INFINITY;
+            }
+        }
+    }
     (0..=6)
         .map(|k| {
             let c = grasp.g_p_prime - z * (PAD_LENGTH * k as f64 / 6.0);
             line_mu(&shape.primitive, &c, &x, f)
         })
         .fold(f64::INFINITY, f64::min)
+}
+
+/// The moment a pinch grasp's pads must carry against the weight, and the most they can.
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct PinchMoment {
+    /// m g times the centre of mass's lever, about the tool's y axis (square to the closing
+    /// axis and the approach), N·m; the mass at [`DENSITY`].
+    pub needed: f64,
+    /// F_tip · L: the pads' overlap with the wall along the approach (from the primitive's top
+    /// to the fingertips, at most [`PAD_LENGTH`]) times the force a nearly closed finger presses
+    /// there with, its torque over the knuckle's distance to the overlap's middle, N·m.
+    pub capacity: f64,
+}
+
+/// The moment about the pads of a pinch grasp on a cylinder (a cup's or bowl's wall): None for
+/// other primitives. A two-finger pinch holds its object from one side; the object stays level
+/// only while the pads' pressure, shifting along the overlap L, carries m g d.
+pub fn pinch_moment(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> Option<PinchMoment> {
+    let Primitive::Cylinder {
+        cylinder,
+        middle,
+        height,
+        ..
+    } = &shape.primitive
+    else {
+        return None;
+    };
+    let rot = grasp.base_from_tool.rotation;
+    let (y, up) = (rot * Vector3::y(), -(rot * Vector3::z()));
+    let a = cylinder.axis.normalize();
+    let r = cylinder.radius;
+    let cos = a.dot(&up).abs().min(1.0);
+    let top = middle.coords.dot(&up) + cos * height / 2.0 + r * (1.0 - cos * cos).sqrt();
+    let overlap = (top - grasp.g_p_prime.coords.dot(&up)).clamp(0.0, PAD_LENGTH);
+    let weight = Vector3::new(
+        0.0,
+        0.0,
+        -DENSITY * std::f64::consts::PI * r * r * height * G,
+    );
+    let needed = (middle - grasp.g_p_prime).cross(&weight).dot(&y).abs();
+    let tip_force = gripper.finger_torque / (gripper.finger_length - overlap / 2.0).max(1e-3);
+    Some(PinchMoment {
+        needed,
+        capacity: tip_force * overlap,
+    })
 }
 
 /// Where one finger first touches the primitive as it closes.
@@ -753,6 +813,44 @@ mod tests {
             .collect();
         assert!(mu.windows(2).all(|w| w[0] < w[1]), "{mu:?}");
         assert!(mu[0] < 0.2 && mu[3] > 0.45, "{mu:?}");
+    }
+
+    #[test]
+    fn a_rim_pinch_holds_only_while_the_pads_carry_the_weights_moment() {
+        // A pinch holds a wide cup or bowl from one side: its weight, a radius r across the
+        // closing axis, turns it about the pads, which the pads' pressure along their overlap
+        // with the wall carries up to F L.
+        let g = Gripper::MICO;
+        let pinch = |r: f64, h: f64| {
+            let s = cylinder(true, r, h);
+            let x = grasps(&s, &g)
+                .into_iter()
+                .find(|x| x.label == "pinch-rim")
+                .unwrap();
+            (pinch_moment(&x, &s, &g).unwrap(), mu_required(&x, &s, &g))
+        };
+        for (r, h) in [(0.065, 0.03), (0.08, 0.035)] {
+            let (m, _) = pinch(r, h);
+            let weight = DENSITY * std::f64::consts::PI * r * r * h * G;
+            // The rim nearest the robot: the lever is the radius.
+            assert!((m.needed - weight * r).abs() < 1e-3 * m.needed, "{m:?}");
+            // The fingertips 1.5 cm under the rim, pressing with τ over the knuckle's 8.05 cm
+            // to the overlap's middle (12.4 N).
+            let l = crate::PINCH_DEPTH;
+            let want = g.finger_torque / (g.finger_length - l / 2.0) * l;
+            assert!((m.capacity - want).abs() < 1e-9, "{m:?} vs {want}");
+        }
+        // A 13 cm dish, its wall seen 3 cm deep (0.2 kg at the module's density): 0.13 N·m
+        // against 0.19.
+        let (m, mu) = pinch(0.065, 0.03);
+        assert!(
+            m.needed < m.capacity && mu.is_finite() && mu < 0.3,
+            "{m:?} {mu}"
+        );
+        // A 16 cm bowl, its wall seen 3.5 cm deep (0.35 kg): 0.28 N·m; it swings down about
+        // the pads.
+        let (m, mu) = pinch(0.08, 0.035);
+        assert!(m.needed > m.capacity && mu == f64::INFINITY, "{m:?} {mu}");
     }
 
     #[test]
