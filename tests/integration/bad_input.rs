@@ -155,6 +155,8 @@ const CASES: &[Case] = &[
      "--against in/pastend.sh on in/scan.pcd: objects[0].indices[1] = 99999999: not a point index of a cloud of 307200 points"),
     ("eval", "zero soak scenes", &["eval", "soak", "--scenes", "0"],
      "--scenes must be at least 1"),
+    ("eval", "a soak replayed with no friction", &["eval", "soak", "--simulate", "--friction", "-0.1", "--save-misses", "out/misses"],
+     "friction = -0.1: need a friction coefficient in (0, 5]"),
     ("bench", "zero runs", &["bench", "pick", "--runs", "0"],
      "--runs must be at least 1"),
     ("render", "not a TOML file", &["render", "in/scan.xyz", "--viz", "out/r.png"],

@@ -258,3 +258,57 @@ fn eval_grasps_saves_each_miss_as_a_scene_and_plan_that_replay_to_the_same_outco
     let rep = run_json(bin().arg("simulate").arg(&scene).arg(&plan).arg("--json"));
     assert_eq!(rep["outcome"], "held", "{rep}");
 }
+
+#[test]
+fn eval_soak_simulates_each_plan_and_saves_misses_that_replay_and_replan_to_the_same_outcome() {
+    let dir = temp_dir("soak-misses");
+    // At μ = 0.02 no grasp holds its object up: every planned scene is a miss.
+    let friction = ["--friction", "0.02"];
+    let scenes = run_json(
+        bin()
+            .args(["eval", "soak", "--scenes", "3", "--seed", "1", "--simulate"])
+            .args(["--json", "--quiet", "--save-misses"])
+            .arg(&dir)
+            .args(friction),
+    );
+    let scenes = scenes.as_array().unwrap();
+    let planned: Vec<_> = scenes.iter().filter(|s| s["outcome"] == "valid").collect();
+    assert!(!planned.is_empty(), "{scenes:?}");
+    for s in &planned {
+        let sim = &s["sim"];
+        assert_ne!(sim["outcome"], "held", "{s}");
+        assert!(sim["target"].as_str().is_some_and(|t| !t.is_empty()), "{s}");
+    }
+    // Unplanned scenes carry no replay.
+    assert!(scenes
+        .iter()
+        .filter(|s| s["outcome"] != "valid" && s["outcome"] != "invalid")
+        .all(|s| s.get("sim").is_none()));
+    let s = planned[0];
+    let seed = s["seed"].as_u64().unwrap();
+    assert_eq!(seed, 1 + s["index"].as_u64().unwrap());
+    let scene = dir.join(format!("soak-{seed}.toml"));
+    let plan = dir.join(format!("soak-{seed}.plan.json"));
+    let text = std::fs::read_to_string(&scene).unwrap();
+    assert!(
+        text.starts_with(&format!("# eval soak, scene seed {seed} (")),
+        "{text}"
+    );
+    // The saved plan replays to the soak's outcome, and the pick scene file plans it again
+    // (the soak's start, scan noise and planner seed) to the same one.
+    for args in [
+        vec![scene.as_os_str(), plan.as_os_str()],
+        vec![scene.as_os_str()],
+    ] {
+        let rep = run_json(
+            bin()
+                .arg("simulate")
+                .args(&args)
+                .arg("--json")
+                .args(friction),
+        );
+        assert_eq!(rep["outcome"], s["sim"]["outcome"], "{args:?}: {rep}");
+        assert_eq!(rep["detail"], s["sim"]["detail"], "{args:?}: {rep}");
+        assert_eq!(rep["lift_height_m"], s["sim"]["lift_height_m"], "{rep}");
+    }
+}

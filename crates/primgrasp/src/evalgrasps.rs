@@ -363,8 +363,22 @@ fn save_miss(dir: &Path, v: &GraspView, job: &Job, robot: &Robot) -> anyhow::Res
         scene.display(),
         dir.join(format!("{stem}.plan.json")).display()
     );
-    // Mesh paths are relative to the scene file: written absolute, the file replays anywhere.
-    let mut spec = job.setup.spec.clone();
+    write_truth(&job.setup.spec, &scene, &header)?;
+    let plan = crate::pickcmd::plan_json(robot, &job.plan, false);
+    let path = dir.join(format!("{stem}.plan.json"));
+    primgrasp_cloud::io::write_atomic(&path, serde_json::to_string_pretty(&plan)?.as_bytes())?;
+    Ok(())
+}
+
+/// Writes a ground truth as a synthetic scene file (atomically), `header` (comment lines) first.
+/// Mesh paths are relative to the scene file: written absolute, the file replays anywhere.
+pub(crate) fn write_truth(
+    spec: &primgrasp_synth::SceneSpec,
+    scene: &Path,
+    header: &str,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    let mut spec = spec.clone();
     for o in &mut spec.objects {
         if let primgrasp_synth::ObjectSpec::Mesh { path, .. } = o {
             if let Ok(abs) = std::fs::canonicalize(&*path) {
@@ -374,14 +388,11 @@ fn save_miss(dir: &Path, v: &GraspView, job: &Job, robot: &Robot) -> anyhow::Res
     }
     let text = toml::to_string(&spec)
         .with_context(|| format!("{}: cannot write the scene as TOML", scene.display()))?;
-    primgrasp_cloud::io::write_atomic(&scene, format!("{header}{text}").as_bytes())?;
-    let plan = crate::pickcmd::plan_json(robot, &job.plan, false);
-    let path = dir.join(format!("{stem}.plan.json"));
-    primgrasp_cloud::io::write_atomic(&path, serde_json::to_string_pretty(&plan)?.as_bytes())?;
+    primgrasp_cloud::io::write_atomic(scene, format!("{header}{text}").as_bytes())?;
     Ok(())
 }
 
-fn set_mass(o: &mut primgrasp_synth::ObjectSpec, m: f64) {
+pub(crate) fn set_mass(o: &mut primgrasp_synth::ObjectSpec, m: f64) {
     use primgrasp_synth::ObjectSpec::*;
     match o {
         Sphere { mass, .. }

@@ -662,6 +662,18 @@ enum EvalCmd {
         /// Print JSON (every scene).
         #[arg(long)]
         json: bool,
+        /// Also replay every plan in the physics simulator on the scene's ground truth (each
+        /// object at its household mass), as `simulate` does, and count the picks held.
+        #[arg(long)]
+        simulate: bool,
+        /// Coulomb friction μ on every contact of the replay (with --simulate).
+        #[arg(long, default_value_t = 0.6, allow_hyphen_values = true)]
+        friction: f64,
+        /// With --simulate: write every plan that is not held into this folder, as its ground
+        /// truth, a pick scene file that plans it again, and the plan (replay one with
+        /// `primgrasp simulate DIR/soak-S.toml DIR/soak-S.plan.json`).
+        #[arg(long, value_name = "DIR", requires = "simulate")]
+        save_misses: Option<PathBuf>,
     },
     /// Shared-control intent against a simulated joystick operator (paper §V, Table VI).
     Intent {
@@ -1216,6 +1228,9 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
             margin,
             clearance,
             json,
+            simulate,
+            friction,
+            save_misses,
         } => {
             anyhow::ensure!(scenes >= 1, "--scenes must be at least 1");
             anyhow::ensure!(
@@ -1240,6 +1255,21 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
                 seed,
                 margin_m: margin,
                 clearance_m: clearance,
+                simulate: if simulate {
+                    let gripper = primgrasp::pipeline::load_gripper(None)?;
+                    let sim = primgrasp_sim::SimParams {
+                        friction,
+                        finger_torque_nm: gripper.finger_torque,
+                        finger_speed_rad_s: gripper.finger_speed,
+                        frame_every_s: 0.0,
+                        ..Default::default()
+                    };
+                    sim.check().map_err(|e| anyhow::anyhow!("{e}"))?;
+                    Some(sim)
+                } else {
+                    None
+                },
+                save_misses,
             };
             let out = primgrasp::soak::run(&robot, &params, &mesh_dir, || {
                 bar.lock().unwrap_or_else(|e| e.into_inner()).inc();

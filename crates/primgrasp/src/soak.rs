@@ -8,10 +8,17 @@
 //! about a third of the scenes (so starts beyond ±π are included). Each scene is rendered with
 //! the Kinect noise model, detected and planned from that start; every plan goes through
 //! [`crate::validate`] (at its default 5 mm margin on the command line).
+//!
+//! With [`SoakParams::simulate`] (`eval soak --simulate`) every plan is also replayed in the
+//! physics simulator (crates/sim) on the scene's ground truth, each object at its household
+//! mass ([`crate::evalgrasps::mass_kg`]): whether the pick holds on scenes the grasp evaluation
+//! never poses, with neighbours that an arm or a finger can push (`disturbed`, `collision`).
 
 use crate::eval::{catalogue, mesh_catalogue, object, poses, Entry};
 use crate::pickcmd::{run_pick, GraspSource, PickInput};
+use crate::simcmd::{SimPlan, SimSetup};
 use primgrasp_robot::Robot;
+use primgrasp_sim::{LinkHulls, Outcome, ShapeCache, SimParams, SimScene};
 use rand::{Rng, SeedableRng};
 use serde::Serialize;
 use std::collections::BTreeMap;
@@ -48,6 +55,9 @@ pub enum SoakOutcome {
 pub struct SoakScene {
     /// The scene's index; its seed is the soak's seed plus this.
     pub index: usize,
+    /// Its seed (`eval soak --scenes 1 --seed S` draws it again; `--save-misses` names its
+    /// files `soak-S.*`).
+    pub seed: u64,
     /// The objects' names.
     pub objects: Vec<String>,
     /// The table top's height in the base frame, m.
@@ -59,15 +69,46 @@ pub struct SoakScene {
     /// How it ended.
     #[serde(flatten)]
     pub outcome: SoakOutcome,
+    /// The physics replay of the plan ([`SoakParams::simulate`]; absent when not asked for or
+    /// nothing was planned).
+    #[serde(skip_serializing_if = "Option::is_none")]
+    pub sim: Option<SoakSim>,
 }
 
-/// Soak scene `seed` (what [`run`] plans as scene `seed - run's seed`): its pick input, the
-/// objects' names, the table height and whether the start was turned a whole turn.
-pub fn scene(
-    robot: &Robot,
-    mesh_dir: &Path,
-    seed: u64,
-) -> anyhow::Result<(PickInput, Vec<String>, f64, bool)> {
+/// The physics replay of one soak plan.
+#[derive(Debug, Clone, PartialEq, Serialize)]
+pub struct SoakSim {
+    /// The outcome (`held`, or the failure cause).
+    pub outcome: Outcome,
+    /// The simulator's sentence.
+    pub detail: String,
+    /// The planned grasp's label.
+    pub label: String,
+    /// The target (the object nearest the grasp point), as `objects` names it.
+    pub target: String,
+    /// The target's final height above its start, m.
+    pub lift_height_m: f64,
+    /// The farthest any other object moved, m.
+    pub max_other_displacement_m: f64,
+}
+
+/// One drawn soak scene.
+pub struct SoakDraw {
+    /// The ground truth (each object at its household mass) and the pick input planned on
+    /// its scan.
+    pub setup: SimSetup,
+    /// The objects' names, in the ground truth's order.
+    pub names: Vec<String>,
+    /// The table top's height in the base frame, m.
+    pub table_z: f64,
+    /// The start's continuous joints turned a whole turn.
+    pub turned: bool,
+    /// The scan's noise seed.
+    pub noise_seed: u64,
+}
+
+/// Soak scene `seed` (what [`run`] plans as scene `seed - run's seed`).
+pub fn scene(robot: &Robot, mesh_dir: &Path, seed: u64) -> anyhow::Result<SoakDraw> {
     let mut entries = catalogue();
     entries.extend(mesh_catalogue(mesh_dir));
     scene_input(robot, &entries, mesh_dir, seed)
@@ -78,7 +119,7 @@ fn scene_input(
     entries: &[Entry],
     mesh_dir: &Path,
     seed: u64,
-) -> anyhow::Result<(PickInput, Vec<String>, f64, bool)> {
+) -> anyhow::Result<SoakDraw> {
     let mut rng = rand_pcg::Pcg64::seed_from_u64(seed);
     let n = rng.random_range(1..=4usize);
     let table_z = -rng.random_range(0.0..0.08);
@@ -99,7 +140,10 @@ fn scene_input(
             continue;
         }
         placed.push(at);
-        objects.push(object(e, pose, at, mesh_dir));
+        let mut o = object(e, pose, at, mesh_dir);
+        // Rendering and planning do not read the mass; the physics replay does.
+        crate::evalgrasps::set_mass(&mut o, crate::evalgrasps::mass_kg(e.name));
+        objects.push(o);
         names.push(crate::evalgrasps::view_title(
             e.name,
             pose.yaw_deg,
@@ -113,7 +157,9 @@ fn scene_input(
     spec.table.top_z = table_z;
     spec.camera.position[2] += table_z;
     spec.camera.look_at[2] += table_z;
-    let scan = primgrasp_synth::render(&spec, rng.random())?;
+    // Within TOML's integer range, so that a saved miss's scene file can carry it.
+    let noise_seed: u64 = rng.random::<u64>() & i64::MAX as u64;
+    let scan = primgrasp_synth::render(&spec, noise_seed)?;
     // A start the arm can be in: redrawn (up to 100 times) while the robot's links touch each
     // other (a folded Home moved by 0.6 rad often does); the table and objects are the plan's
     // business, as a real start next to them would be.
@@ -163,11 +209,17 @@ fn scene_input(
         grasp_source: GraspSource::Detected,
         clearance: primgrasp_plan::DEFAULT_CLEARANCE_M,
     };
-    Ok((input, names, table_z, turn))
+    Ok(SoakDraw {
+        setup: SimSetup { spec, input },
+        names,
+        table_z,
+        turned: turn,
+        noise_seed,
+    })
 }
 
 /// What a soak runs.
-#[derive(Debug, Clone, Copy, PartialEq)]
+#[derive(Debug, Clone, PartialEq)]
 pub struct SoakParams {
     /// Scenes.
     pub scenes: usize,
@@ -177,6 +229,12 @@ pub struct SoakParams {
     pub margin_m: f64,
     /// The planner's clearance, m ([`PickInput::clearance`]).
     pub clearance_m: f64,
+    /// Replay every plan in the physics simulator with these settings (None: validate only).
+    pub simulate: Option<SimParams>,
+    /// Write every simulated plan that is not held into this folder: its ground truth, a pick
+    /// scene file that plans it again as the soak did, and the plan (`primgrasp simulate
+    /// DIR/soak-S.toml DIR/soak-S.plan.json` replays it).
+    pub save_misses: Option<std::path::PathBuf>,
 }
 
 impl Default for SoakParams {
@@ -186,12 +244,14 @@ impl Default for SoakParams {
             seed: 1,
             margin_m: crate::validate::DEFAULT_MARGIN_M,
             clearance_m: primgrasp_plan::DEFAULT_CLEARANCE_M,
+            simulate: None,
+            save_misses: None,
         }
     }
 }
 
-/// Runs `p.scenes` random scenes from `p.seed` on every core (each scene has its own seeds, so
-/// the results do not depend on the number of threads).
+/// Runs `p.scenes` random scenes from `p.seed` on every core (each scene has its own seeds, and
+/// each replay its own rapier world, so the results do not depend on the number of threads).
 pub fn run(
     robot: &Robot,
     p: &SoakParams,
@@ -202,16 +262,31 @@ pub fn run(
     let mut entries = catalogue();
     entries.extend(mesh_catalogue(mesh_dir));
     let margin_m = p.margin_m;
+    let hulls = match p.simulate {
+        Some(_) => Some(LinkHulls::load(robot).map_err(|e| anyhow::anyhow!("{e}"))?),
+        None => None,
+    };
+    let cache = std::sync::Mutex::new(ShapeCache::default());
     (0..p.scenes)
         .into_par_iter()
         .map(|index| {
             let s = p.seed.wrapping_add(index as u64);
-            let (mut input, objects, table_z, turned) = scene_input(robot, &entries, mesh_dir, s)?;
-            input.clearance = p.clearance_m;
-            let outcome = match run_pick(&input, true) {
+            let mut draw = scene_input(robot, &entries, mesh_dir, s)?;
+            draw.setup.input.clearance = p.clearance_m;
+            let input = &draw.setup.input;
+            let mut sim = None;
+            let outcome = match run_pick(input, true) {
                 Ok(out) => match &out.plan {
                     Some(plan) => {
-                        let r = crate::validate::validate_plan(&input, &out.scene, plan, margin_m)?;
+                        if let (Some(params), Some(hulls)) = (&p.simulate, &hulls) {
+                            let r = replay(&draw, plan, hulls, params, &cache)?;
+                            if let (Some(dir), false) = (&p.save_misses, r.outcome == Outcome::Held)
+                            {
+                                save_miss(dir, s, &draw, plan, &r)?;
+                            }
+                            sim = Some(r);
+                        }
+                        let r = crate::validate::validate_plan(input, &out.scene, plan, margin_m)?;
                         match r.problems.first() {
                             None => SoakOutcome::Valid {
                                 clearance_m: r.guaranteed_clearance_m.unwrap_or(f64::INFINITY),
@@ -244,14 +319,93 @@ pub fn run(
             progress();
             Ok(SoakScene {
                 index,
-                objects,
-                table_z,
-                start: input.start.clone(),
-                turned,
+                seed: s,
+                objects: draw.names,
+                table_z: draw.table_z,
+                start: draw.setup.input.start.clone(),
+                turned: draw.turned,
                 outcome,
+                sim,
             })
         })
         .collect()
+}
+
+/// Writes soak scene `seed`'s miss into `dir`: `soak-SEED.scene.toml` (the ground truth),
+/// `soak-SEED.toml` (a pick scene file with the soak's start, noise and planner seeds, which
+/// plans it again) and `soak-SEED.plan.json`.
+fn save_miss(
+    dir: &Path,
+    seed: u64,
+    draw: &SoakDraw,
+    plan: &primgrasp_plan::Plan,
+    r: &SoakSim,
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--save-misses {}: cannot create the folder", dir.display()))?;
+    let stem = format!("soak-{seed}");
+    let truth = dir.join(format!("{stem}.scene.toml"));
+    let scene = dir.join(format!("{stem}.toml"));
+    let plan_path = dir.join(format!("{stem}.plan.json"));
+    let replay = format!(
+        "# replay: primgrasp simulate {} {}\n",
+        scene.display(),
+        plan_path.display()
+    );
+    let header = format!(
+        "# eval soak, scene seed {seed} ({}): {} of {}: {}: {}\n{replay}",
+        draw.names.join(", "),
+        r.label,
+        r.target,
+        r.outcome.name(),
+        r.detail
+    );
+    crate::evalgrasps::write_truth(&draw.setup.spec, &truth, &header)?;
+    let input = &draw.setup.input;
+    let start: Vec<String> = input.start.iter().map(|q| format!("{q:?}")).collect();
+    let text = format!(
+        "{header}# plan it again as the soak did: primgrasp pick {}\n\n[robot]\nstart = [{}]\n\n[cloud]\nsynth = \"{stem}.scene.toml\"\nseed = {}\n\n[planner]\nseed = {}\n",
+        scene.display(),
+        start.join(", "),
+        draw.noise_seed,
+        input.seed
+    );
+    primgrasp_cloud::io::write_atomic(&scene, text.as_bytes())?;
+    let json = crate::pickcmd::plan_json(&input.robot, plan, false);
+    primgrasp_cloud::io::write_atomic(&plan_path, serde_json::to_string_pretty(&json)?.as_bytes())?;
+    Ok(())
+}
+
+/// Replays a soak plan on the scene's ground truth.
+fn replay(
+    draw: &SoakDraw,
+    plan: &primgrasp_plan::Plan,
+    hulls: &LinkHulls,
+    params: &SimParams,
+    cache: &std::sync::Mutex<ShapeCache>,
+) -> anyhow::Result<SoakSim> {
+    let scene = SimScene::new(
+        &draw.setup.spec,
+        &mut cache.lock().unwrap_or_else(|e| e.into_inner()),
+    )
+    .map_err(|e| anyhow::anyhow!("{}: {e}", draw.setup.input.name))?;
+    let r = crate::simcmd::simulate(
+        &draw.setup,
+        &scene,
+        hulls,
+        &SimPlan::from_plan(plan),
+        params,
+        "the plan",
+    )?;
+    Ok(SoakSim {
+        outcome: r.outcome,
+        detail: r.detail,
+        label: plan.grasp.label.to_string(),
+        target: draw.names.get(r.target).cloned().unwrap_or_default(),
+        lift_height_m: r.lift_height_m,
+        max_other_displacement_m: r.max_other_displacement_m,
+    })
 }
 
 /// The soak's table: scenes, planned, invalid, and each cause of no plan.
@@ -312,6 +466,47 @@ pub fn table(scenes: &[SoakScene]) -> String {
         "{turned} scenes start with the continuous joints a whole turn from Home's readings (Home's joint 1 is already 4.80 rad, past π); least guaranteed clearance of a valid plan: {}",
         clearance.map_or("-".to_string(), |c| format!("{:.1} mm", c * 1e3))
     );
+    let simulated: Vec<&SoakScene> = scenes.iter().filter(|s| s.sim.is_some()).collect();
+    if !simulated.is_empty() {
+        let count = |o: Outcome| {
+            simulated
+                .iter()
+                .filter(|s| s.sim.as_ref().is_some_and(|r| r.outcome == o))
+                .count()
+        };
+        let held = count(Outcome::Held);
+        let causes: Vec<String> = Outcome::ALL[1..]
+            .iter()
+            .filter(|&&o| count(o) > 0)
+            .map(|&o| format!("{} {}", o.name(), count(o)))
+            .collect();
+        let _ = writeln!(
+            out,
+            "simulated: **{held} of {} planned held ({:.1} %)**; {}",
+            simulated.len(),
+            100.0 * held as f64 / simulated.len() as f64,
+            if causes.is_empty() {
+                "no misses".to_string()
+            } else {
+                causes.join(", ")
+            }
+        );
+        for s in &simulated {
+            if let Some(r) = s.sim.as_ref().filter(|r| r.outcome != Outcome::Held) {
+                let _ = writeln!(
+                    out,
+                    "not held: scene {} (seed {}; {}): {} of {}: {}: {}",
+                    s.index,
+                    s.seed,
+                    s.objects.join(", "),
+                    r.label,
+                    r.target,
+                    r.outcome.name(),
+                    r.detail
+                );
+            }
+        }
+    }
     for s in invalid {
         if let SoakOutcome::Invalid {
             problem,
