@@ -596,15 +596,33 @@ fn a_detected_box_is_modelled_where_the_box_is_and_needs_the_friction_the_true_b
                 .flatten()
                 .find(|(s, _)| s.kind == PrimitiveKind::Box)
                 .unwrap_or_else(|| panic!("{what}: no box detected"));
-            let Primitive::Box { center, .. } = &shape.primitive else {
+            let Primitive::Box {
+                center, extents, ..
+            } = &shape.primitive
+            else {
+                unreachable!()
+            };
+            let Primitive::Box {
+                extents: true_extents,
+                ..
+            } = &truth.primitive
+            else {
                 unreachable!()
             };
             let off = center - Point3::new(v[0], v[1], v[2]);
-            // The lowest centimetre is cut with the table (the plane's inlier distance).
+            // The lowest centimetre is cut with the table (the prism's band), and the box that
+            // stands on the table is taken down to it (`pipeline::rest_on_table`): within 4 mm
+            // in height, where it had been 5-12 mm short.
             assert!(
-                off.xy().norm() < 0.005 && off.z.abs() < 0.012,
+                off.xy().norm() < 0.005 && off.z.abs() < 0.004,
                 "{what}: middle {:.1?} mm off",
                 (off * 1000.0).as_slice()
+            );
+            assert!(
+                (extents.z - true_extents.z).abs() < 0.006,
+                "{what}: {:.1} mm tall, the box {:.1}",
+                extents.z * 1e3,
+                true_extents.z * 1e3
             );
             for x in grasps {
                 let Some(want) = true_grasps
@@ -635,4 +653,60 @@ fn a_detected_box_is_modelled_where_the_box_is_and_needs_the_friction_the_true_b
         }
     }
     assert!(compared >= 15, "only {compared} grasps compared");
+}
+
+#[test]
+fn a_box_standing_on_the_table_reaches_it_and_a_box_on_a_box_does_not() {
+    use primgrasp_cloud::geom::Plane;
+    // The table 3 cm under the base, tilted 2° about x (an estimated frame is never exact).
+    let tilt = 2f64.to_radians();
+    let normal = nalgebra::Vector3::new(0.0, -tilt.sin(), tilt.cos());
+    let at = Point3::new(0.45, 0.1, -0.03);
+    let table = Plane {
+        normal,
+        d: -normal.dot(&at.coords),
+    };
+    let boxed = |bottom_above: f64| {
+        // A 4 cm tall box whose points stop `bottom_above` over the table under (0.45, 0.1).
+        let floor = at.z + bottom_above;
+        primgrasp_shape::classify::Shape {
+            kind: PrimitiveKind::Box,
+            delta: 0.0,
+            table_one: PrimitiveKind::Box,
+            primitive: Primitive::Box {
+                centroid: Point3::new(0.45, 0.1, floor + 0.02),
+                center: Point3::new(0.45, 0.1, floor + 0.02),
+                v0: nalgebra::Vector3::x(),
+                v1: nalgebra::Vector3::y(),
+                extents: nalgebra::Vector3::new(0.05, 0.1, 0.04),
+                planes: Vec::new(),
+            },
+            scores: [None; 3],
+            cylinder_fit: None,
+        }
+    };
+    let height_min = primgrasp_segment::SegmentParams::default().height_min;
+    for (above, reaches) in [(0.008, true), (0.012, true), (0.019, true), (0.05, false)] {
+        let mut s = boxed(above);
+        primgrasp::pipeline::rest_on_table(&mut s, &table, height_min);
+        let Primitive::Box {
+            center, extents, ..
+        } = s.primitive
+        else {
+            unreachable!()
+        };
+        let bottom = center - nalgebra::Vector3::z() * (extents.z / 2.0);
+        let top = center.z + extents.z / 2.0;
+        // The top stays where the points put it.
+        assert!(
+            (top - (at.z + above + 0.04)).abs() < 1e-12,
+            "{above}: top {top}"
+        );
+        if reaches {
+            let gap = table.signed_distance(&bottom) / normal.z;
+            assert!(gap.abs() < 1e-12, "{above}: {gap} m over the table");
+        } else {
+            assert!((extents.z - 0.04).abs() < 1e-12, "{above}: {}", extents.z);
+        }
+    }
 }

@@ -75,12 +75,41 @@ pub fn detect_with(
     for (id, (mut o, s)) in analysed.into_iter().enumerate() {
         o.id = id;
         scene.objects.push(o);
-        det.push(s.map(|s| {
+        det.push(s.map(|mut s| {
+            rest_on_table(&mut s, &scene.plane, seg.height_min);
             let g = primgrasp_grasp::grasps(&s, gripper);
             (s, g)
         }));
     }
     Ok((scene, det, t.elapsed().as_secs_f64() * 1e3))
+}
+
+/// A box whose lowest points lie within the prism's cut of the support plane stands on it: its
+/// bottom reaches the plane. Segmentation keeps only points at least `height_min` above the
+/// plane (PCL's prism band), so the points of a box standing on the table stop about that far
+/// above it, and the box fitted to them is that much short: a 2 cm chocolate bar came out
+/// 1.4 cm tall, and its top grasp's fingertips, kept `TABLE_CLEARANCE` above the box's bottom,
+/// closed 4 mm under its top and slid off. A box whose bottom is higher (on another box) keeps
+/// its points' extent.
+pub fn rest_on_table(s: &mut Shape, table: &primgrasp_cloud::geom::Plane, height_min: f64) {
+    if let primgrasp_shape::classify::Primitive::Box {
+        center, extents, ..
+    } = &mut s.primitive
+    {
+        let up = nalgebra::Vector3::z();
+        let bottom = *center - up * (extents.z / 2.0);
+        // The plane's height under the bottom, along base z.
+        let along = table.normal.dot(&up);
+        if along.abs() < 0.5 {
+            return;
+        }
+        let gap = table.signed_distance(&bottom) / along;
+        // The cut plus as much again for range noise and smoothing at the face's lower edge.
+        if gap > 0.0 && gap <= 2.0 * height_min {
+            extents.z += gap;
+            *center -= up * (gap / 2.0);
+        }
+    }
 }
 
 /// The two touching objects an object is, when one model explains it badly and a cylinder and
