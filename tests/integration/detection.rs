@@ -686,9 +686,19 @@ fn a_box_standing_on_the_table_reaches_it_and_a_box_on_a_box_does_not() {
         }
     };
     let height_min = primgrasp_segment::SegmentParams::default().height_min;
-    for (above, reaches) in [(0.008, true), (0.012, true), (0.019, true), (0.05, false)] {
+    // A flat box's top 1.5 cm up, under the middle of the box standing on it; and a point of
+    // another object beside the box, not under it.
+    let flat_box = [Point3::new(0.46, 0.12, at.z + 0.013)];
+    let beside = [Point3::new(0.50, 0.1, at.z + 0.005)];
+    for (above, others, reaches) in [
+        (0.008, &beside, true),
+        (0.012, &beside, true),
+        (0.019, &beside, true),
+        (0.05, &beside, false),
+        (0.015, &flat_box, false),
+    ] {
         let mut s = boxed(above);
-        primgrasp::pipeline::rest_on_table(&mut s, &table, height_min);
+        primgrasp::pipeline::rest_on_table(&mut s, &table, height_min, others.iter());
         let Primitive::Box {
             center, extents, ..
         } = s.primitive

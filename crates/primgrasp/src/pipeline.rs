@@ -72,11 +72,27 @@ pub fn detect_with(
     // Most points first, as segmentation orders them.
     analysed.sort_by_key(|(o, _)| std::cmp::Reverse(o.indices.len()));
     let mut det = Vec::with_capacity(analysed.len());
-    for (id, (mut o, s)) in analysed.into_iter().enumerate() {
+    let clouds: Vec<&ObjectCloud> = analysed.iter().map(|(o, _)| o).collect();
+    let rested: Vec<Result<Shape, Unclassifiable>> = analysed
+        .iter()
+        .enumerate()
+        .map(|(k, (_, s))| {
+            s.clone().map(|mut s| {
+                let others = clouds.iter().enumerate().filter(|&(j, _)| j != k);
+                rest_on_table(
+                    &mut s,
+                    &scene.plane,
+                    seg.height_min,
+                    others.flat_map(|(_, o)| o.voxels.iter()),
+                );
+                s
+            })
+        })
+        .collect();
+    for (id, ((mut o, _), s)) in analysed.into_iter().zip(rested).enumerate() {
         o.id = id;
         scene.objects.push(o);
-        det.push(s.map(|mut s| {
-            rest_on_table(&mut s, &scene.plane, seg.height_min);
+        det.push(s.map(|s| {
             let g = primgrasp_grasp::grasps(&s, gripper);
             (s, g)
         }));
@@ -89,11 +105,21 @@ pub fn detect_with(
 /// plane (PCL's prism band), so the points of a box standing on the table stop about that far
 /// above it, and the box fitted to them is that much short: a 2 cm chocolate bar came out
 /// 1.4 cm tall, and its top grasp's fingertips, kept `TABLE_CLEARANCE` above the box's bottom,
-/// closed 4 mm under its top and slid off. A box whose bottom is higher (on another box) keeps
-/// its points' extent.
-pub fn rest_on_table(s: &mut Shape, table: &primgrasp_cloud::geom::Plane, height_min: f64) {
+/// closed 4 mm under its top and slid off. A box whose bottom is higher, or that has any of
+/// `others` (the other objects' points) under it within its footprint (a box standing on a
+/// flat box), keeps its points' extent.
+pub fn rest_on_table<'a>(
+    s: &mut Shape,
+    table: &primgrasp_cloud::geom::Plane,
+    height_min: f64,
+    others: impl IntoIterator<Item = &'a nalgebra::Point3<f64>>,
+) {
     if let primgrasp_shape::classify::Primitive::Box {
-        center, extents, ..
+        center,
+        extents,
+        v0,
+        v1,
+        ..
     } = &mut s.primitive
     {
         let up = nalgebra::Vector3::z();
@@ -105,7 +131,14 @@ pub fn rest_on_table(s: &mut Shape, table: &primgrasp_cloud::geom::Plane, height
         }
         let gap = table.signed_distance(&bottom) / along;
         // The cut plus as much again for range noise and smoothing at the face's lower edge.
-        if gap > 0.0 && gap <= 2.0 * height_min {
+        if !(gap > 0.0 && gap <= 2.0 * height_min) {
+            return;
+        }
+        let beneath = others.into_iter().any(|p| {
+            let d = p - bottom;
+            d.z < 0.0 && d.dot(v0).abs() <= extents.x / 2.0 && d.dot(v1).abs() <= extents.y / 2.0
+        });
+        if !beneath {
             extents.z += gap;
             *center -= up * (gap / 2.0);
         }
