@@ -5,7 +5,8 @@
 #                Python package built into a virtual environment (target/pyenv) and its pytest
 #   ./x bench    the benchmark tables of the README (prints medians; takes a few minutes)
 #   ./x pictures the README's pictures (docs/img; the real-scan ones only with ../shared)
-#   ./x soak     1000 random pick scenes, every plan through the independent validator (~4 min)
+#   ./x soak     1000 random pick scenes, every plan through the independent validator (~4 min;
+#                ./x soak --simulate also replays each in physics and counts the picks held, ~10 min)
 #   ./x fuzz     every cargo-fuzz target to 10 million executions or 1 hour, whichever comes
 #                first (./x fuzz pcd ply: only those; FUZZ_RUNS, FUZZ_SECONDS change the limits)
 # Each installs the system packages it needs first (Debian, via apt-get): OMPL 1.5 and the
