@@ -58,6 +58,9 @@ impl Gripper {
 /// ([`flat_pad_mu`]).
 pub fn mu_required(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> f64 {
     if grasp.kind == crate::GraspKind::Pinch {
+        if pinch_moment(grasp, shape, gripper).is_some_and(|m| m.needed > m.capacity) {
+            return f64::INFINITY;
+        }
         return flat_pad_mu(grasp, shape, gripper);
     }
     match contacts_and_volume(grasp, shape, gripper) {
@@ -73,13 +76,6 @@ pub fn flat_pad_mu(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> f64 {
     let x = pose.rotation * Vector3::x();
     let z = pose.rotation * Vector3::z();
     let f = gripper.grip_force();
-    if grasp.kind == crate::GraspKind::Pinch {
-        if let Some(m) = pinch_moment(grasp, shape, gripper) {
-            if m.needed > m.capacity {
-                return f64::INFINITY;
-            }
-        }
-    }
     (0..=6)
         .map(|k| {
             let c = grasp.g_p_prime - z * (PAD_LENGTH * k as f64 / 6.0);

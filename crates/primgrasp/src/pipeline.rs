@@ -72,24 +72,19 @@ pub fn detect_with(
     // Most points first, as segmentation orders them.
     analysed.sort_by_key(|(o, _)| std::cmp::Reverse(o.indices.len()));
     let mut det = Vec::with_capacity(analysed.len());
-    let clouds: Vec<&ObjectCloud> = analysed.iter().map(|(o, _)| o).collect();
-    let rested: Vec<Result<Shape, Unclassifiable>> = analysed
-        .iter()
-        .enumerate()
-        .map(|(k, (_, s))| {
-            s.clone().map(|mut s| {
-                let others = clouds.iter().enumerate().filter(|&(j, _)| j != k);
-                rest_on_table(
-                    &mut s,
-                    &scene.plane,
-                    seg.height_min,
-                    others.flat_map(|(_, o)| o.voxels.iter()),
-                );
-                s
-            })
-        })
-        .collect();
-    for (id, ((mut o, _), s)) in analysed.into_iter().zip(rested).enumerate() {
+    let (clouds, mut shapes): (Vec<ObjectCloud>, Vec<_>) = analysed.into_iter().unzip();
+    for (k, s) in shapes.iter_mut().enumerate() {
+        if let Ok(s) = s {
+            let others = clouds.iter().enumerate().filter(|&(j, _)| j != k);
+            rest_on_table(
+                s,
+                &scene.plane,
+                seg.height_min,
+                others.flat_map(|(_, o)| o.voxels.iter()),
+            );
+        }
+    }
+    for (id, (mut o, s)) in clouds.into_iter().zip(shapes).enumerate() {
         o.id = id;
         scene.objects.push(o);
         det.push(s.map(|s| {
