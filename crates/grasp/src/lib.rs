@@ -498,13 +498,21 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
         }
         Primitive::Box {
             centroid,
+            center,
             v0,
             v1,
             extents,
             planes,
-            ..
         } => {
             let cos30 = 30f64.to_radians().cos();
+            let side_depth = depth(
+                g,
+                extents.y / 2.0,
+                extents.y / 2.0,
+                f64::INFINITY,
+                extents.x,
+            );
+            let before = out.len();
             for pl in planes {
                 let n = pl.plane.normal;
                 if n.dot(&z).abs() >= cos30 {
@@ -539,17 +547,32 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                         pl.centroid + z * side_lift(g, extents.z / 2.0),
                         a,
                         *v0,
-                        depth(
-                            g,
-                            extents.y / 2.0,
-                            extents.y / 2.0,
-                            f64::INFINITY,
-                            extents.x,
-                        ),
+                        side_depth,
                         extents.x,
                         g,
                     ));
                 }
+            }
+            // Beyond the paper: a box whose end faces (along v1) the camera did not see, one seen
+            // square to its broad face, still has them where its points' extent ends; the side
+            // grasp goes on the one toward the robot, closing across v0 as the paper's.
+            let sides = out[before..].iter().any(|x| x.kind == GraspKind::Side);
+            if !sides && g.depth_rule == DepthRule::Widest {
+                let out_n = if v1.dot(&toward_robot(center)) >= 0.0 {
+                    *v1
+                } else {
+                    -*v1
+                };
+                out.extend(make(
+                    GraspKind::Side,
+                    "side",
+                    center + out_n * (extents.y / 2.0),
+                    -out_n,
+                    *v0,
+                    side_depth,
+                    extents.x,
+                    g,
+                ));
             }
         }
     }

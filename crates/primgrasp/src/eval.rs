@@ -109,24 +109,28 @@ pub fn catalogue() -> Vec<Entry> {
 
 /// The YCB meshes in `dir` (`../shared/data/meshes`), with their primitive class.
 pub fn mesh_catalogue(dir: &Path) -> Vec<Entry> {
+    // The mustard bottle's section is a rounded oblong, 97 × 67 mm (`SOURCES.md`: "rounded box /
+    // cylinder-like"): seen across its narrow side it fits a cylinder, seen square to its broad
+    // face a box, and either primitive's grasps close across it (the paper's footnote 6 on long
+    // narrow boxes).
     let all = [
-        ("tomato_soup_can", C),
-        ("master_chef_can", C),
-        ("cracker_box", B),
-        ("sugar_box", B),
-        ("mustard_bottle", C),
-        ("tennis_ball", S),
-        ("baseball", S),
-        ("apple", S),
-        ("mug", C),
-        ("bowl", C),
+        ("tomato_soup_can", C, None),
+        ("master_chef_can", C, None),
+        ("cracker_box", B, None),
+        ("sugar_box", B, None),
+        ("mustard_bottle", C, Some(B)),
+        ("tennis_ball", S, None),
+        ("baseball", S, None),
+        ("apple", S, None),
+        ("mug", C, None),
+        ("bowl", C, None),
     ];
     all.iter()
-        .filter(|(n, _)| dir.join(n).join("textured.obj").is_file())
-        .map(|&(name, class)| Entry {
+        .filter(|(n, _, _)| dir.join(n).join("textured.obj").is_file())
+        .map(|&(name, class, also)| Entry {
             name,
             class,
-            also: None,
+            also,
             proto: Proto::Mesh(name),
         })
         .collect()

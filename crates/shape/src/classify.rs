@@ -57,6 +57,12 @@ pub struct ShapeParams {
     pub tilted_deg: f64,
     /// See `tilted_deg`.
     pub lying_deg: f64,
+    /// The least arc of its circumference a cylinder fit's inliers must cover to compete in
+    /// [`Classifier::FitQuality`], degrees (default 90, a quarter turn). A camera sees about
+    /// half of a whole cylinder; a fit over a shallower arc is a flat or gently curved face (a
+    /// flattened bottle, a carton) that a wide circle passes through, not evidence of a
+    /// cylinder (README, "Cylinder arcs").
+    pub min_cylinder_arc_deg: f64,
     /// Protrusion: points farther than this outside the cylinder's surface, m (default 0.008).
     pub protrusion_band: f64,
     /// Protrusion: smallest cluster, as a fraction of the object's points (default 0.04).
@@ -91,6 +97,7 @@ impl Default for ShapeParams {
             upright_deg: 45.0,
             tilted_deg: 25.0,
             lying_deg: 10.0,
+            min_cylinder_arc_deg: 90.0,
             protrusion_band: 0.008,
             protrusion_min_fraction: 0.04,
             min_points: 30,
@@ -295,9 +302,13 @@ pub fn analyse_with_normals(
                 PrimitiveKind::Cylinder,
                 PrimitiveKind::Box,
             ];
+            let arc_ok = cylinder.as_ref().is_some_and(|(c, _)| {
+                visible_arc_deg(points, c, 2.0 * params.fit.distance) >= params.min_cylinder_arc_deg
+            });
             let costs: Vec<(PrimitiveKind, f64)> = kinds
                 .iter()
                 .zip(&scores)
+                .filter(|(k, _)| **k != PrimitiveKind::Cylinder || arc_ok)
                 .filter_map(|(k, s)| s.map(|s| (*k, s.msac)))
                 .collect();
             let best = costs
@@ -405,6 +416,32 @@ pub fn analyse_with_normals(
     })
 }
 
+/// The arc of the cylinder's circumference its inliers (within `eps` of the surface) cover,
+/// degrees: 360° less the widest empty gap between their angles about the axis.
+pub fn visible_arc_deg(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> f64 {
+    let u = c
+        .axis
+        .cross(&Vector3::x())
+        .try_normalize(1e-6)
+        .unwrap_or_else(|| c.axis.cross(&Vector3::y()).normalize());
+    let w = c.axis.cross(&u);
+    let mut a: Vec<f64> = points
+        .iter()
+        .filter(|p| c.distance(p).abs() <= eps)
+        .map(|p| {
+            let d = p - c.point;
+            d.dot(&w).atan2(d.dot(&u))
+        })
+        .collect();
+    if a.len() < 2 {
+        return 0.0;
+    }
+    a.sort_by(f64::total_cmp);
+    let wrap = a[0] + std::f64::consts::TAU - a[a.len() - 1];
+    let gap = a.windows(2).map(|w| w[1] - w[0]).fold(wrap, f64::max);
+    (std::f64::consts::TAU - gap).to_degrees()
+}
+
 /// Minor and major principal axes of the points' horizontal spread.
 fn horizontal_axes(points: &[Point3<f64>], c: &Point3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
@@ -486,5 +523,62 @@ mod tests {
             .collect();
         let s = analyse(&sheet, &sheet, &cam, &p).unwrap();
         assert_eq!(s.kind, PrimitiveKind::Box);
+    }
+
+    /// Points on a vertical cylinder of radius `r` about (0.45, 0, ·), over `arc_deg` of its
+    /// circumference centred on the camera's side (−x), 0–`h` high, 4 mm apart.
+    fn arc_points(r: f64, arc_deg: f64, h: f64) -> Vec<Point3<f64>> {
+        let n_a = ((arc_deg.to_radians() * r) / 0.004).ceil() as usize;
+        let n_z = (h / 0.004).ceil() as usize;
+        let mut out = Vec::new();
+        for i in 0..=n_a {
+            let a = std::f64::consts::PI + (i as f64 / n_a as f64 - 0.5) * arc_deg.to_radians();
+            for k in 0..=n_z {
+                out.push(Point3::new(
+                    0.45 + r * a.cos(),
+                    r * a.sin(),
+                    k as f64 * h / n_z as f64,
+                ));
+            }
+        }
+        out
+    }
+
+    #[test]
+    fn the_visible_arc_of_a_cylinders_inliers_is_measured_about_its_axis() {
+        let c = Cylinder {
+            point: Point3::new(0.45, 0.0, 0.0),
+            axis: Vector3::z(),
+            radius: 0.04,
+        };
+        for arc in [30.0, 90.0, 180.0, 300.0] {
+            let got = visible_arc_deg(&arc_points(0.04, arc, 0.1), &c, 0.002);
+            assert!((got - arc).abs() < 1.0, "{arc}: {got}");
+        }
+        // Points off the surface do not count.
+        let off = arc_points(0.06, 180.0, 0.1);
+        assert_eq!(visible_arc_deg(&off, &c, 0.002), 0.0);
+    }
+
+    #[test]
+    fn a_shallow_arc_that_a_wide_cylinder_fits_is_no_cylinder_but_a_whole_side_is() {
+        let cam = Point3::new(-0.3, 0.0, 0.75);
+        let p = ShapeParams::default();
+        // A broad, gently curved face (a flattened bottle's: 10 cm across on a 10 cm radius,
+        // 60° of arc): a cylinder fits it exactly, planes within a millimetre.
+        let face = arc_points(0.10, 60.0, 0.19);
+        let s = analyse(&face, &face, &cam, &p).unwrap();
+        assert_eq!(s.kind, PrimitiveKind::Box, "{:?}", s.scores);
+        let ungated = ShapeParams {
+            min_cylinder_arc_deg: 0.0,
+            ..p.clone()
+        };
+        // The gate decides it: without it the exact cylinder fit wins.
+        let s = analyse(&face, &face, &cam, &ungated).unwrap();
+        assert_eq!(s.kind, PrimitiveKind::Cylinder);
+        // A can's visible half is a cylinder with the gate.
+        let can = arc_points(0.033, 170.0, 0.10);
+        let s = analyse(&can, &can, &cam, &p).unwrap();
+        assert_eq!(s.kind, PrimitiveKind::Cylinder);
     }
 }
