@@ -215,6 +215,8 @@ class Verdict:
     detail: Optional[str]
     q: Optional[np.ndarray]
     pregrasp_q: Optional[np.ndarray]
+    tool_mu_required: Optional[float] = None
+    """The friction the grasp needs at the pose reached (None: rejected, or it cannot hold)."""
 
 
 class Feasibility:
@@ -237,6 +239,7 @@ class Feasibility:
                         detail=f.get("detail"),
                         q=_arr(f["q"]) if f.get("q") is not None else None,
                         pregrasp_q=_arr(f["pregrasp_q"]) if f.get("pregrasp_q") is not None else None,
+                        tool_mu_required=f.get("tool_mu_required"),
                     )
                 )
 

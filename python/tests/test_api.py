@@ -184,6 +184,13 @@ def test_feasible_to_dict_equals_the_cli_json(synthetic):
     assert got == want
     assert len(f) == sum(len(o.grasps) for o in scene.objects)
     assert any(v.feasible for v in f)
+    # A feasible grasp carries the friction it needs where the arm holds it; a rejected one none.
+    for v in f:
+        if v.feasible:
+            assert v.tool_mu_required is None or v.tool_mu_required > 0.0
+        else:
+            assert v.tool_mu_required is None
+    assert any(v.tool_mu_required is not None for v in f)
 
 
 def test_four_threads_detect_identically_and_faster_than_serially(synthetic):

@@ -307,3 +307,103 @@ fn same_seed_same_verdicts() {
     let b = verdicts("feasibility_occluded.toml", 2);
     assert_eq!(key(&a), key(&b));
 }
+
+/// Each feasible verdict carries the friction its grasp needs at the pose reached: the grasp
+/// carried there (`feasible::grasp_at`) and scored, the grasp's own `mu_required` where that
+/// pose is the nominal one. Weighing more poses inside the TSR (`robust_poses`, default 4)
+/// never keeps one needing more than the first found, and on these scenes finds less for some
+/// grasp whose nominal pose could not be used.
+#[test]
+fn a_pose_off_the_nominal_is_weighed_by_the_friction_the_grasp_needs_there() {
+    use primgrasp_grasp::robustness::mu_required;
+    use primgrasp_plan::feasible::grasp_at;
+    let robot = mico();
+    let (mut off_nominal, mut improved) = (0, 0);
+    for file in [
+        "feasibility_reach.toml",
+        "feasibility_occluded.toml",
+        "four_objects.toml",
+        "mug_and_lying_can.toml",
+        "tabletop_three.toml",
+        "tall_obstacle.toml",
+    ] {
+        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
+            .join("../../scenes")
+            .join(file);
+        let spec = SceneSpec::read(&p).unwrap();
+        let scan = render(&spec, 1).unwrap();
+        let (scene, det, _) = detect(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &Default::default(),
+            &Default::default(),
+            &Gripper::MICO,
+        )
+        .unwrap();
+        let checker = |robust_poses| {
+            let params = FeasibilityParams {
+                robust_poses,
+                ..FeasibilityParams::default()
+            };
+            let world = scene_world(&scan.cloud, &scene, params.table_thickness).unwrap();
+            Checker::new(&robot, world, Gripper::MICO, params)
+        };
+        let (first, weighed) = (checker(0), checker(4));
+        for (o, d) in scene.objects.iter().zip(&det) {
+            let Ok((shape, grasps)) = d else { continue };
+            for (k, g) in grasps.iter().enumerate() {
+                let what = format!("{file}: object {} grasp {k} ({})", o.id, g.label);
+                let a = first.check(o.id, g, shape, k as u64);
+                let b = weighed.check(o.id, g, shape, k as u64);
+                let (
+                    Verdict::Feasible {
+                        tool: ta,
+                        mu_required: ma,
+                        ..
+                    },
+                    Verdict::Feasible {
+                        tool: tb,
+                        mu_required: mb,
+                        ..
+                    },
+                ) = (&a, &b)
+                else {
+                    assert_eq!(a.is_feasible(), b.is_feasible(), "{what}");
+                    continue;
+                };
+                for (t, m) in [(ta, ma), (tb, mb)] {
+                    let at = mu_required(&grasp_at(g, t), shape, &Gripper::MICO);
+                    assert!(
+                        at == *m || (at.is_nan() && m.is_nan()),
+                        "{what}: {at} vs {m}"
+                    );
+                    let nominal =
+                        (t.translation.vector - g.base_from_tool.translation.vector).norm() < 1e-6
+                            && t.rotation.angle_to(&g.base_from_tool.rotation) < 1e-6;
+                    if nominal {
+                        // IK reaches the pose to its tolerance, and the contact trace moves
+                        // with it in the last digits.
+                        assert!(
+                            (m - g.mu_required).abs() < 1e-3 * g.mu_required.max(1.0)
+                                || m == &g.mu_required,
+                            "{what}: at the nominal pose {m} vs {}",
+                            g.mu_required
+                        );
+                    }
+                }
+                assert!(
+                    mb <= ma,
+                    "{what}: weighing kept μ {mb} over the first's {ma}"
+                );
+                if ta != tb {
+                    off_nominal += 1;
+                }
+                if mb < ma {
+                    improved += 1;
+                }
+            }
+        }
+    }
+    eprintln!("{off_nominal} grasps moved, {improved} to a pose needing less friction");
+    assert!(improved > 0, "no grasp found a less demanding pose");
+}

@@ -242,7 +242,7 @@ fn fifty_random_pick_scenes_give_no_invalid_plan() {
 
 #[test]
 fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
-    // Four scenes of the 1000-scene soak (seeds 9, 355, 421, 641) that the planner, checking
+    // Four scenes of the 1000-scene soak (seeds 9, 68, 355, 421) that the planner, checking
     // its URDF primitives for contact only, plans within the validator's 5 mm of an object or
     // the table: in transit past a tennis ball, on the approach to a tennis ball low over the
     // table, and on the approach past a neighbouring object (twice). With its 5 mm clearance
@@ -251,7 +251,10 @@ fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
     // the set, and the box side grasps' TSR (no slide above the face) took 556; later that day
     // the soak's noise seeds were kept within TOML's integers (so that a saved miss's scene
     // file carries its seed), which redrew the scans of about half the scenes and took 628 and
-    // 917 out (9 and 641 are two of the 14 offenders of that run).
+    // 917 out (9 and 641 are two of the 14 offenders of that run). On 2026-12-23 weighing the
+    // TSR's poses by the friction they need (feasibility's `robust_poses`) changed seed 641's
+    // grasp pose, whose contact-only plan then kept 37 mm; 68 took its place (one of the 11
+    // offenders of that run: a fingertip 4.8 mm from a neighbouring object on the approach).
     // The scenes are drawn from a catalogue that includes ../shared's YCB meshes.
     let Some(shared) = crate::common::shared_dir() else {
         crate::common::skip_without_shared("the soak's clearance regression scenes");
@@ -259,7 +262,7 @@ fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
     };
     let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
     let meshes = &shared.join("data/meshes");
-    for seed in [9, 355, 421, 641] {
+    for seed in [9, 68, 355, 421] {
         let run = |clearance_m| {
             let p = primgrasp::soak::SoakParams {
                 scenes: 1,

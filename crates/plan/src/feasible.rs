@@ -47,6 +47,12 @@ pub struct FeasibilityParams {
     /// fingers from the target they close on ([`DEFAULT_CLEARANCE_M`]). Self-collision is
     /// checked for contact only.
     pub clearance: f64,
+    /// When the nominal grasp pose cannot be used and the first pose found inside the TSR needs
+    /// more friction than the nominal (`robustness::mu_required` at the pose reached), up to this
+    /// many more feasible poses are sought and the one needing the least is kept (default 4; 0
+    /// keeps the first). A TSR's slide and roll move the contact line off the nominal's: a lying
+    /// cylinder rolled 30° about its axis, a side grasp turned 30° about a can.
+    pub robust_poses: usize,
 }
 
 /// The default clearance, m: what the independent validator (`primgrasp validate`) checks along
@@ -64,7 +70,26 @@ impl Default for FeasibilityParams {
             tsr: TsrParams::default(),
             seed: 0,
             clearance: DEFAULT_CLEARANCE_M,
+            robust_poses: 4,
         }
+    }
+}
+
+/// How much more friction than the nominal pose's a pose found inside the TSR may need and still
+/// be taken at once ([`FeasibilityParams::robust_poses`]).
+pub const ROBUST_MU_TOLERANCE: f64 = 0.01;
+
+/// `grasp` carried rigidly to the tool pose `tool` (a pose inside its TSR): its pose, g_p, g'_p,
+/// g1 and g2 move with the tool.
+pub fn grasp_at(grasp: &Grasp, tool: &Isometry3<f64>) -> Grasp {
+    let delta = tool * grasp.base_from_tool.inverse();
+    Grasp {
+        base_from_tool: *tool,
+        g_p: delta * grasp.g_p,
+        g_p_prime: delta * grasp.g_p_prime,
+        g1: delta * grasp.g1,
+        g2: delta * grasp.g2,
+        ..grasp.clone()
     }
 }
 
@@ -107,6 +132,9 @@ pub enum Verdict {
         pregrasp_q: Vec<f64>,
         /// The tool pose reached (inside the grasp's TSR).
         tool: Isometry3<f64>,
+        /// The friction the grasp needs at that pose (`robustness::mu_required` of the grasp
+        /// carried there, [`grasp_at`]; infinite: it cannot hold).
+        mu_required: f64,
         /// Time spent, ms.
         ms: f64,
     },
@@ -337,6 +365,9 @@ impl<'a> Checker<'a> {
         };
         let mut from = self.robot.arm.mid();
         let mut found = 0;
+        // The least demanding pose found so far off the nominal, and how many were weighed.
+        let mut best: Option<Verdict> = None;
+        let mut weighed = 0;
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 2);
         for attempt in 0..self.params.attempts {
             let left = self.params.budget.saturating_sub(start.elapsed());
@@ -404,10 +435,51 @@ impl<'a> Checker<'a> {
                 );
                 continue;
             }
-            return Verdict::Feasible {
+            let mu = primgrasp_grasp::robustness::mu_required(
+                &grasp_at(grasp, &tool),
+                shape,
+                &self.gripper,
+            );
+            let verdict = Verdict::Feasible {
                 q,
                 pregrasp_q: pre_q,
                 tool,
+                mu_required: mu,
+                ms: ms(start),
+            };
+            // The nominal pose, or one needing no more friction than it (within
+            // `ROBUST_MU_TOLERANCE`: a can's side grasp turned about its axis): take it.
+            if attempt == 0
+                || mu <= grasp.mu_required + ROBUST_MU_TOLERANCE
+                || self.params.robust_poses == 0
+            {
+                return verdict;
+            }
+            let better = match &best {
+                Some(Verdict::Feasible { mu_required, .. }) => mu < *mu_required,
+                _ => true,
+            };
+            if better {
+                best = Some(verdict);
+            }
+            weighed += 1;
+            if weighed > self.params.robust_poses {
+                break;
+            }
+        }
+        if let Some(Verdict::Feasible {
+            q,
+            pregrasp_q,
+            tool,
+            mu_required,
+            ..
+        }) = best
+        {
+            return Verdict::Feasible {
+                q,
+                pregrasp_q,
+                tool,
+                mu_required,
                 ms: ms(start),
             };
         }

@@ -249,13 +249,20 @@ pub fn pick(
         for (k, g) in grasps.iter().enumerate() {
             let v = checker.check(*id, g, shape, k as u64);
             match &v {
-                Verdict::Feasible { pregrasp_q, .. } => {
+                Verdict::Feasible {
+                    pregrasp_q,
+                    mu_required,
+                    ..
+                } => {
                     let d = crate::traj::dist(&robot.arm.nearest_turn(pregrasp_q, start), start);
+                    // What the grasp needs where the arm will hold it: at the pose reached
+                    // inside its TSR, which is the nominal one unless that could not be used.
+                    let mu = *mu_required;
                     let weak = params.design_friction > 0.0
-                        && (g.mu_required.is_nan() || g.mu_required > params.design_friction);
+                        && (mu.is_nan() || mu > params.design_friction);
                     // Among the weak grasps, the least demanding first.
-                    let need = if weak && g.mu_required.is_finite() {
-                        g.mu_required
+                    let need = if weak && mu.is_finite() {
+                        mu
                     } else if weak {
                         f64::INFINITY
                     } else {

@@ -120,6 +120,10 @@ pub struct FeasibilityJson {
     /// The tool pose reached, `[x, y, z, qx, qy, qz, qw]` (inside the grasp's TSR).
     #[serde(skip_serializing_if = "Option::is_none")]
     pub tool_pose: Option<[f64; 7]>,
+    /// The friction the grasp needs at `tool_pose` (`mu_required` of the grasp carried there;
+    /// absent when rejected, null when it cannot hold).
+    #[serde(default, skip_serializing_if = "Option::is_none")]
+    pub tool_mu_required: Option<Option<f64>>,
     /// Time spent on this grasp, ms.
     #[serde(default)]
     pub ms: f64,
@@ -134,6 +138,7 @@ impl FeasibilityJson {
                 q,
                 pregrasp_q,
                 tool,
+                mu_required,
                 ms,
             } => FeasibilityJson {
                 verdict: "feasible".into(),
@@ -143,6 +148,7 @@ impl FeasibilityJson {
                 q: Some(q.clone()),
                 pregrasp_q: Some(pregrasp_q.clone()),
                 tool_pose: Some(primgrasp_cloud::frames::pose_to_xyz_xyzw(tool)),
+                tool_mu_required: Some(mu_required.is_finite().then_some(*mu_required)),
                 ms: *ms,
             },
             Verdict::Rejected {
@@ -158,6 +164,7 @@ impl FeasibilityJson {
                 q: None,
                 pregrasp_q: None,
                 tool_pose: None,
+                tool_mu_required: None,
                 ms: *ms,
             },
         }
