@@ -13,13 +13,15 @@ fn mico() -> Robot {
     Robot::load(&Path::new(env!("CARGO_MANIFEST_DIR")).join("../../robots/mico")).unwrap()
 }
 
-/// Verdicts per ground-truth object (in scene-file order): (kind, label, verdict). `drop`
-/// removes the obstacle of a ground-truth object from the collision world.
-fn verdicts_without(
+/// `scenes/<scene_file>` rendered with noise `seed` and detected at the default settings.
+fn detected(
     scene_file: &str,
     seed: u64,
-    drop: Option<usize>,
-) -> Vec<Vec<(GraspKind, &'static str, Verdict)>> {
+) -> (
+    primgrasp_synth::Scan,
+    primgrasp_segment::TableScene,
+    Vec<primgrasp::report::Detection>,
+) {
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenes")
         .join(scene_file);
@@ -33,6 +35,17 @@ fn verdicts_without(
         &Gripper::MICO,
     )
     .unwrap();
+    (scan, scene, det)
+}
+
+/// Verdicts per ground-truth object (in scene-file order): (kind, label, verdict). `drop`
+/// removes the obstacle of a ground-truth object from the collision world.
+fn verdicts_without(
+    scene_file: &str,
+    seed: u64,
+    drop: Option<usize>,
+) -> Vec<Vec<(GraspKind, &'static str, Verdict)>> {
+    let (scan, scene, det) = detected(scene_file, seed);
     assert_eq!(
         scene.objects.len(),
         scan.truth.objects.len(),
@@ -327,19 +340,7 @@ fn a_pose_off_the_nominal_is_weighed_by_the_friction_the_grasp_needs_there() {
         "tabletop_three.toml",
         "tall_obstacle.toml",
     ] {
-        let p = Path::new(env!("CARGO_MANIFEST_DIR"))
-            .join("../../scenes")
-            .join(file);
-        let spec = SceneSpec::read(&p).unwrap();
-        let scan = render(&spec, 1).unwrap();
-        let (scene, det, _) = detect(
-            &scan.cloud,
-            Some(&scan.base_from_camera),
-            &Default::default(),
-            &Default::default(),
-            &Gripper::MICO,
-        )
-        .unwrap();
+        let (scan, scene, det) = detected(file, 1);
         let checker = |robust_poses| {
             let params = FeasibilityParams {
                 robust_poses,
