@@ -373,24 +373,16 @@ fn a_pose_off_the_nominal_is_weighed_by_the_friction_the_grasp_needs_there() {
                     continue;
                 };
                 for (t, m) in [(ta, ma), (tb, mb)] {
+                    // The verdict's μ is its pose's; at the nominal pose it keeps the grasp's
+                    // own, which the pose reached (the nominal to IK's tolerance) agrees with
+                    // but for the last digits the contact trace moves by.
                     let at = mu_required(&grasp_at(g, t), shape, &Gripper::MICO);
+                    let own = m == &g.mu_required && ((at - m).abs() < 1e-3 * m.max(1.0));
                     assert!(
-                        at == *m || (at.is_nan() && m.is_nan()),
-                        "{what}: {at} vs {m}"
+                        at == *m || own || (at.is_nan() && m.is_nan()),
+                        "{what}: {at} at the pose reached, {m} in the verdict, {} nominal",
+                        g.mu_required
                     );
-                    let nominal =
-                        (t.translation.vector - g.base_from_tool.translation.vector).norm() < 1e-6
-                            && t.rotation.angle_to(&g.base_from_tool.rotation) < 1e-6;
-                    if nominal {
-                        // IK reaches the pose to its tolerance, and the contact trace moves
-                        // with it in the last digits.
-                        assert!(
-                            (m - g.mu_required).abs() < 1e-3 * g.mu_required.max(1.0)
-                                || m == &g.mu_required,
-                            "{what}: at the nominal pose {m} vs {}",
-                            g.mu_required
-                        );
-                    }
                 }
                 assert!(
                     mb <= ma,

@@ -512,7 +512,6 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                 f64::INFINITY,
                 extents.x,
             );
-            let before = out.len();
             for pl in planes {
                 let n = pl.plane.normal;
                 if n.dot(&z).abs() >= cos30 {
@@ -556,7 +555,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
             // Beyond the paper: a box whose end faces (along v1) the camera did not see, one seen
             // square to its broad face, still has them where its points' extent ends; the side
             // grasp goes on the one toward the robot, closing across v0 as the paper's.
-            let sides = out[before..].iter().any(|x| x.kind == GraspKind::Side);
+            let sides = out.iter().any(|x| x.kind == GraspKind::Side);
             if !sides && g.depth_rule == DepthRule::Widest {
                 let out_n = if v1.dot(&toward_robot(center)) >= 0.0 {
                     *v1

@@ -133,7 +133,8 @@ pub enum Verdict {
         /// The tool pose reached (inside the grasp's TSR).
         tool: Isometry3<f64>,
         /// The friction the grasp needs at that pose (`robustness::mu_required` of the grasp
-        /// carried there, [`grasp_at`]; infinite: it cannot hold).
+        /// carried there, [`grasp_at`]; at the nominal pose, the grasp's own; infinite: it
+        /// cannot hold).
         mu_required: f64,
         /// Time spent, ms.
         ms: f64,
@@ -435,11 +436,16 @@ impl<'a> Checker<'a> {
                 );
                 continue;
             }
-            let mu = primgrasp_grasp::robustness::mu_required(
-                &grasp_at(grasp, &tool),
-                shape,
-                &self.gripper,
-            );
+            // The nominal pose's need is the grasp's own, scored when it was generated.
+            let mu = if attempt == 0 {
+                grasp.mu_required
+            } else {
+                primgrasp_grasp::robustness::mu_required(
+                    &grasp_at(grasp, &tool),
+                    shape,
+                    &self.gripper,
+                )
+            };
             let verdict = Verdict::Feasible {
                 q,
                 pregrasp_q: pre_q,
@@ -467,21 +473,11 @@ impl<'a> Checker<'a> {
                 break;
             }
         }
-        if let Some(Verdict::Feasible {
-            q,
-            pregrasp_q,
-            tool,
-            mu_required,
-            ..
-        }) = best
-        {
-            return Verdict::Feasible {
-                q,
-                pregrasp_q,
-                tool,
-                mu_required,
-                ms: ms(start),
-            };
+        if let Some(mut v) = best {
+            if let Verdict::Feasible { ms: spent, .. } = &mut v {
+                *spent = ms(start);
+            }
+            return v;
         }
         if found == 0 {
             return reject(
