@@ -367,3 +367,35 @@ fn stacked_objects_are_split_at_the_lower_one_s_top() {
         assert_eq!(c.objects.len(), 4, "seed {seed}: the concave split alone");
     }
 }
+
+#[test]
+fn detection_is_the_same_on_one_thread_and_on_many() {
+    // Segmentation filters its clusters, and detection analyses its objects, one task per
+    // cluster or object (rayon): the result must not depend on how many threads run them. The
+    // eight-object clutter scene has touching objects that both splits part.
+    use crate::common;
+    let dir = common::temp_dir("threads");
+    let scene = concat!(
+        env!("CARGO_MANIFEST_DIR"),
+        "/../../scenes/clutter/eight_objects.toml"
+    );
+    let (pcd, t) = common::synth(&dir, &[scene, "--seed", "3"]);
+    let pose = common::pose_arg(&t);
+    let detect = |threads: &str| {
+        let mut v = common::run_json(
+            common::bin()
+                .env("RAYON_NUM_THREADS", threads)
+                .arg("detect")
+                .arg(&pcd)
+                .arg(format!("--camera-pose={pose}"))
+                .args(["--json", "--quiet"]),
+        );
+        v.as_object_mut().unwrap().remove("timings_ms");
+        v
+    };
+    let one = detect("1");
+    assert!(one["objects"].as_array().unwrap().len() >= 6, "{one}");
+    for n in ["2", "5"] {
+        assert_eq!(detect(n), one, "{n} threads");
+    }
+}

@@ -60,6 +60,32 @@ pub struct BenchArgs {
     /// Depth PNG units, metres per count.
     #[arg(long, default_value_t = 0.001)]
     pub depth_scale: f64,
+    /// Threads for the per-object stages of segmentation and detection (rayon): 1 (the
+    /// default) gives the one-thread figures the targets are stated in; 0 uses every core.
+    #[arg(long, default_value_t = 1)]
+    pub threads: usize,
+}
+
+/// The rayon pool's size for `--threads` (0: every core), set once for the process.
+fn set_threads(threads: usize) -> usize {
+    let n = if threads == 0 {
+        std::thread::available_parallelism().map_or(1, |n| n.get())
+    } else {
+        threads
+    };
+    // Fails only when the global pool was already built, with the size it has.
+    let _ = rayon::ThreadPoolBuilder::new()
+        .num_threads(n)
+        .build_global();
+    rayon::current_num_threads()
+}
+
+fn threads_label(n: usize) -> String {
+    if n == 1 {
+        "1 thread".into()
+    } else {
+        format!("{n} threads")
+    }
 }
 
 /// The medians of one input.
@@ -217,6 +243,7 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
     if a.runs == 0 {
         bail!("--runs must be at least 1");
     }
+    let threads = set_threads(a.threads);
     if a.target == Target::Intent {
         return crate::intentcmd::bench_intent();
     }
@@ -224,7 +251,7 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
         return crate::benchrender::run(a.runs, quiet);
     }
     if a.target == Target::Pick {
-        return crate::benchpick::run(a.runs, quiet);
+        return crate::benchpick::run(a.runs, quiet, &threads_label(threads));
     }
     if a.target == Target::Sim {
         return bench_sim(a.runs, quiet);
@@ -264,8 +291,9 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
     };
     if !a.json {
         println!(
-            "{target}, median of {} runs, 1 thread (ms; load excluded from total)",
-            a.runs
+            "{target}, median of {} runs, {} (ms; load excluded from total)",
+            a.runs,
+            threads_label(threads)
         );
         println!("| input | points | objects | load | prepare | plane | prism | clusters | ROR+MLS | detection | total | peak RSS (MB) |");
         println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|---:|");
@@ -289,6 +317,8 @@ pub fn run(a: BenchArgs, quiet: bool) -> Result<()> {
             &a.runs.to_string(),
             "--depth-scale",
             &a.depth_scale.to_string(),
+            "--threads",
+            &threads.to_string(),
         ]);
         if let Some(k) = &a.intrinsics {
             cmd.args(["--intrinsics", k]);

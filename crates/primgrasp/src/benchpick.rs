@@ -84,7 +84,7 @@ fn free(
 }
 
 /// Runs the benchmark and prints its tables.
-pub fn run(seeds: usize, quiet: bool) -> Result<()> {
+pub fn run(seeds: usize, quiet: bool, threads: &str) -> Result<()> {
     let dir = Path::new("scenes/pick");
     let mut files: Vec<_> = std::fs::read_dir(dir)
         .map_err(|e| anyhow::anyhow!("{}: {e} (run from the repository root)", dir.display()))?
@@ -95,7 +95,9 @@ pub fn run(seeds: usize, quiet: bool) -> Result<()> {
     files.sort();
     primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
     primgrasp_ompl_sys::set_seed(1);
-    println!("pick, medians over {seeds} seeds per scene, 1 thread (ms; scene rendering excluded)");
+    println!(
+        "pick, medians over {seeds} seeds per scene, {threads} (ms; scene rendering excluded)"
+    );
     println!("| scene | planned | invalid | detect | feasibility | RRT-Connect | approach + lift | smoothing | pick total |");
     println!("|---|---:|---:|---:|---:|---:|---:|---:|---:|");
     let mut all_rrt = Vec::new();

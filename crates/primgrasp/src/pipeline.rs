@@ -8,6 +8,7 @@ use primgrasp_grasp::Gripper;
 use primgrasp_segment::ObjectCloud;
 use primgrasp_segment::{segment_with, SegmentParams, SegmentWorkspace, TableScene};
 use primgrasp_shape::classify::{analyse_with_normals, Shape, ShapeParams, Unclassifiable};
+use rayon::prelude::*;
 use std::path::Path;
 use std::time::Instant;
 
@@ -53,25 +54,41 @@ pub fn detect_with(
     let mut scene = segment_with(ws, cloud, base_from_camera, seg)?;
     let t = Instant::now();
     let camera = nalgebra::Point3::from(scene.base_from_camera.translation.vector);
-    let mut analysed: Vec<(ObjectCloud, Result<Shape, Unclassifiable>)> = Vec::new();
-    for o in std::mem::take(&mut scene.objects) {
+    // Each object on its own, in parallel (rayon); the results keep the objects' order, so they
+    // do not depend on the number of threads.
+    let analyse = |o: ObjectCloud| -> Vec<(ObjectCloud, Result<Shape, Unclassifiable>)> {
         let s = analyse_object(&o, &camera, shape);
         match (&s, &shape.split_touching) {
             (Ok(whole), Some(sp)) => {
                 match split_touching(&o, whole, &camera, &scene.plane, shape, sp) {
-                    Some(parts) => analysed.extend(parts.into_iter().map(|p| {
-                        let s = analyse_object(&p, &camera, shape);
-                        (p, s)
-                    })),
-                    None => analysed.push((o, s)),
+                    Some(parts) => parts
+                        .into_iter()
+                        .map(|p| {
+                            let s = analyse_object(&p, &camera, shape);
+                            (p, s)
+                        })
+                        .collect(),
+                    None => vec![(o, s)],
                 }
             }
-            _ => analysed.push((o, s)),
+            _ => vec![(o, s)],
         }
+    };
+    // On one thread, or with fewer than three objects, on the calling thread (as segmentation
+    // does its clusters, `primgrasp_segment::PARALLEL_MIN`).
+    let parallel =
+        rayon::current_num_threads() > 1 && scene.objects.len() >= primgrasp_segment::PARALLEL_MIN;
+    let objects = std::mem::take(&mut scene.objects);
+    let mut analysed: Vec<(ObjectCloud, Result<Shape, Unclassifiable>)> = if parallel {
+        objects.into_par_iter().map(analyse).collect::<Vec<_>>()
+    } else {
+        objects.into_iter().map(analyse).collect()
     }
+    .into_iter()
+    .flatten()
+    .collect();
     // Most points first, as segmentation orders them.
     analysed.sort_by_key(|(o, _)| std::cmp::Reverse(o.indices.len()));
-    let mut det = Vec::with_capacity(analysed.len());
     let (clouds, mut shapes): (Vec<ObjectCloud>, Vec<_>) = analysed.into_iter().unzip();
     for (k, s) in shapes.iter_mut().enumerate() {
         if let Ok(s) = s {
@@ -84,13 +101,20 @@ pub fn detect_with(
             );
         }
     }
-    for (id, (mut o, s)) in clouds.into_iter().zip(shapes).enumerate() {
-        o.id = id;
-        scene.objects.push(o);
-        det.push(s.map(|s| {
+    let with_grasps = |s: Result<Shape, Unclassifiable>| -> Detection {
+        s.map(|s| {
             let g = primgrasp_grasp::grasps(&s, gripper);
             (s, g)
-        }));
+        })
+    };
+    let det: Vec<Detection> = if parallel {
+        shapes.into_par_iter().map(with_grasps).collect()
+    } else {
+        shapes.into_iter().map(with_grasps).collect()
+    };
+    for (id, mut o) in clouds.into_iter().enumerate() {
+        o.id = id;
+        scene.objects.push(o);
     }
     Ok((scene, det, t.elapsed().as_secs_f64() * 1e3))
 }

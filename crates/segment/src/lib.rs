@@ -48,6 +48,7 @@ use primgrasp_cloud::filters::{ror_then_mls, voxel_grid, MlsParams};
 use primgrasp_cloud::frames::Pose;
 use primgrasp_cloud::geom::Plane;
 use primgrasp_cloud::{is_finite, Cloud};
+use rayon::prelude::*;
 use std::time::Instant;
 
 /// Segmentation errors: each says what was looked for and what was found.
@@ -527,9 +528,11 @@ pub fn segment_with(
     timings.clustering = ms(t);
     // 5. Per-cluster filters, in the base frame.
     let t = Instant::now();
-    let mut objects = Vec::new();
-    let mut removed_outliers = Vec::new();
-    for members in &clusters {
+    // Each cluster on its own (in parallel; the objects keep the clusters' order, so the
+    // result does not depend on the number of threads).
+    let per_cluster = |members: &Vec<u32>| -> (Vec<ObjectCloud>, Vec<u32>) {
+        let mut objects = Vec::new();
+        let mut removed_outliers = Vec::new();
         let raw: Vec<Point3<f64>> = members
             .iter()
             .map(|&k| base_from_camera * prism_pts[k as usize])
@@ -692,6 +695,25 @@ pub fn segment_with(
                 bounds,
             });
         }
+        (objects, removed_outliers)
+    };
+    // On one thread, or with fewer than three clusters, on the calling thread: handing a frame's
+    // clusters to pool workers and back (their caches on other cores) costs more than it saves
+    // there (`bench detect --threads 2`: 2-object frames 5-10 % slower in parallel).
+    let per: Vec<(Vec<ObjectCloud>, Vec<u32>)> =
+        if rayon::current_num_threads() > 1 && clusters.len() >= PARALLEL_MIN {
+            clusters.par_iter().map(per_cluster).collect()
+        } else {
+            clusters.iter().map(per_cluster).collect()
+        };
+    let mut objects: Vec<ObjectCloud> = Vec::new();
+    let mut removed_outliers = Vec::new();
+    for (objs, removed) in per {
+        for mut o in objs {
+            o.id = objects.len();
+            objects.push(o);
+        }
+        removed_outliers.extend(removed);
     }
     // One object seen in two pieces, joined.
     if let (Some(jp), true) = (&params.join_parts, objects.len() >= 2) {
@@ -746,6 +768,9 @@ pub fn segment_with(
         timings,
     })
 }
+
+/// The fewest clusters (or objects, in detection) that are filtered and analysed in parallel.
+pub const PARALLEL_MIN: usize = 3;
 
 /// One object of several parts: their points together, sorted by input index.
 fn merge(mut parts: Vec<ObjectCloud>, plane: &Plane) -> ObjectCloud {
