@@ -242,10 +242,10 @@ fn fifty_random_pick_scenes_give_no_invalid_plan() {
 
 #[test]
 fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
-    // Four scenes of the 1000-scene soak (seeds 9, 68, 355, 421) that the planner, checking
+    // Four scenes of the 1000-scene soak (seeds 9, 352, 355, 906) that the planner, checking
     // its URDF primitives for contact only, plans within the validator's 5 mm of an object or
     // the table: in transit past a tennis ball, on the approach to a tennis ball low over the
-    // table, and on the approach past a neighbouring object (twice). With its 5 mm clearance
+    // table, and on the approach with a fingertip near an object (twice). With its 5 mm clearance
     // every one plans and passes the independent validator. These pins follow the grasps and
     // the scans: on 2026-12-22 the side grasps' new height took seeds 90, 183 and 682 out of
     // the set, and the box side grasps' TSR (no slide above the face) took 556; later that day
@@ -255,14 +255,17 @@ fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
     // TSR's poses by the friction they need (feasibility's `robust_poses`) changed seed 641's
     // grasp pose, whose contact-only plan then kept 37 mm; 68 took its place (one of the 11
     // offenders of that run: a fingertip 4.8 mm from a neighbouring object on the approach).
-    // The scenes are drawn from a catalogue that includes ../shared's YCB meshes.
+    // On 2026-12-24 the soak stopped drawing objects whose footprints overlap (a lying can 14 cm
+    // from a ball reached into it), which redrew 68's and 421's scenes; 352 and 906, two of the
+    // 7 offenders of that run (fingertips 4.8 and 3.0 mm from an object on the approach), took
+    // their places. The scenes are drawn from a catalogue that includes ../shared's YCB meshes.
     let Some(shared) = crate::common::shared_dir() else {
         crate::common::skip_without_shared("the soak's clearance regression scenes");
         return;
     };
     let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
     let meshes = &shared.join("data/meshes");
-    for seed in [9, 68, 355, 421] {
+    for seed in [9, 352, 355, 906] {
         let run = |clearance_m| {
             let p = primgrasp::soak::SoakParams {
                 scenes: 1,
@@ -294,4 +297,43 @@ fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
             other => panic!("seed {seed}, 5 mm clearance: {other:?}"),
         }
     }
+}
+
+#[test]
+fn soak_tables_hold_no_two_objects_that_overlap() {
+    // The soak draws objects 14 cm apart and, since 2026-12-24, with footprints a centimetre
+    // clear of each other: a lying 19 cm can reaches 9.5 cm from its centre, and solids that
+    // overlap are pushed apart by the physics (one flew 6 m). Before, 39 of the first 400
+    // tables had such a pair, 3 of them among these 60 seeds (34, 53, 55). The YCB meshes join
+    // the catalogue when ../shared is there.
+    let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
+    let meshes = crate::common::shared_dir()
+        .map(|s| s.join("data/meshes"))
+        .unwrap_or_else(|| std::path::PathBuf::from("no-meshes"));
+    let mut pairs = 0;
+    for seed in 1..=60 {
+        let draw = primgrasp::soak::scene(&robot, &meshes, seed).unwrap();
+        let feet: Vec<_> = draw
+            .setup
+            .spec
+            .objects
+            .iter()
+            .map(|o| o.footprint(std::path::Path::new(".")).unwrap())
+            .collect();
+        for i in 0..feet.len() {
+            for j in 0..i {
+                pairs += 1;
+                assert!(
+                    !feet[i].overlaps(&feet[j], primgrasp::soak::MIN_GAP_M - 1e-9),
+                    "seed {seed}: {} and {} overlap: {:?} {:?}",
+                    draw.names[i],
+                    draw.names[j],
+                    feet[i],
+                    feet[j]
+                );
+            }
+        }
+    }
+    // Most tables hold more than one object.
+    assert!(pairs > 50, "{pairs} pairs");
 }

@@ -114,6 +114,9 @@ pub fn scene(robot: &Robot, mesh_dir: &Path, seed: u64) -> anyhow::Result<SoakDr
     scene_input(robot, &entries, mesh_dir, seed)
 }
 
+/// The least clearance between two objects' footprints on a soak table, m.
+pub const MIN_GAP_M: f64 = 0.01;
+
 fn scene_input(
     robot: &Robot,
     entries: &[Entry],
@@ -126,6 +129,7 @@ fn scene_input(
     let mut objects = Vec::new();
     let mut names = Vec::new();
     let mut placed: Vec<[f64; 2]> = Vec::new();
+    let mut feet = Vec::new();
     let mut tries = 0;
     while objects.len() < n && tries < 200 {
         tries += 1;
@@ -139,8 +143,19 @@ fn scene_input(
         {
             continue;
         }
-        placed.push(at);
         let mut o = object(e, pose, at, mesh_dir);
+        // Solids that overlap are no scene at all (the physics pushes them apart, and one can
+        // fly off): a lying can or a long box reaches past 7 cm from its centre, so the
+        // footprints must clear each other by a centimetre too.
+        let foot = o.footprint(Path::new("."))?;
+        if feet
+            .iter()
+            .any(|f: &primgrasp_synth::Footprint| f.overlaps(&foot, MIN_GAP_M))
+        {
+            continue;
+        }
+        feet.push(foot);
+        placed.push(at);
         // Rendering and planning do not read the mass; the physics replay does.
         crate::evalgrasps::set_mass(&mut o, crate::evalgrasps::mass_kg(e.name));
         objects.push(o);

@@ -859,6 +859,123 @@ pub fn render(spec: &SceneSpec, seed: u64) -> Result<Scan, SynthError> {
     })
 }
 
+/// An object's footprint on the table: an oriented rectangle in the table plane that holds
+/// everything of the object (a round object's is the square about its circle; a mug's reaches
+/// over its handle on every side, whichever way the handle points).
+#[derive(Debug, Clone, Copy, PartialEq)]
+pub struct Footprint {
+    /// Centre [x, y], m.
+    pub center: [f64; 2],
+    /// Half extents along the rectangle's own axes, m.
+    pub half: [f64; 2],
+    /// The rectangle's first axis from base x, rad.
+    pub yaw_rad: f64,
+}
+
+impl Footprint {
+    fn axes(&self) -> [[f64; 2]; 2] {
+        let (s, c) = self.yaw_rad.sin_cos();
+        [[c, s], [-s, c]]
+    }
+
+    /// Whether the two rectangles come closer than `gap` (a separating-axis test on the four
+    /// axes, each rectangle grown by `gap` / 2).
+    pub fn overlaps(&self, other: &Footprint, gap: f64) -> bool {
+        let d = [
+            other.center[0] - self.center[0],
+            other.center[1] - self.center[1],
+        ];
+        let (a, b) = (self.axes(), other.axes());
+        let dot = |u: [f64; 2], v: [f64; 2]| u[0] * v[0] + u[1] * v[1];
+        let reach = |f: &Footprint, ax: [[f64; 2]; 2], n: [f64; 2]| {
+            (f.half[0] + gap / 2.0) * dot(ax[0], n).abs()
+                + (f.half[1] + gap / 2.0) * dot(ax[1], n).abs()
+        };
+        a.iter()
+            .chain(b.iter())
+            .all(|&n| dot(d, n).abs() <= reach(self, a, n) + reach(other, b, n))
+    }
+}
+
+impl ObjectSpec {
+    /// The object's [`Footprint`]; a mesh is read (from `base_dir` when its path is relative)
+    /// for its bounds, as [`render`] places it.
+    pub fn footprint(&self, base_dir: &Path) -> Result<Footprint, SynthError> {
+        let square = |position: &[f64; 2], r: f64| Footprint {
+            center: *position,
+            half: [r, r],
+            yaw_rad: 0.0,
+        };
+        Ok(match self {
+            ObjectSpec::Sphere {
+                position, radius, ..
+            }
+            | ObjectSpec::Bowl {
+                position, radius, ..
+            } => square(position, *radius),
+            ObjectSpec::Cylinder {
+                position,
+                radius,
+                height,
+                lying,
+                yaw_deg,
+                ..
+            } => {
+                if *lying {
+                    Footprint {
+                        center: *position,
+                        half: [height / 2.0, *radius],
+                        yaw_rad: yaw_deg.to_radians(),
+                    }
+                } else {
+                    square(position, *radius)
+                }
+            }
+            ObjectSpec::Mug {
+                position,
+                radius,
+                height,
+                handle,
+                ..
+            } => {
+                // The handle: a torus of major radius 0.3 h and minor 0.09 h on the wall
+                // (`mesh::mug`).
+                let reach = if *handle { 0.39 * height } else { 0.0 };
+                square(position, radius + reach)
+            }
+            ObjectSpec::Box {
+                position,
+                size,
+                yaw_deg,
+                ..
+            } => Footprint {
+                center: *position,
+                half: [size[0] / 2.0, size[1] / 2.0],
+                yaw_rad: yaw_deg.to_radians(),
+            },
+            ObjectSpec::Mesh {
+                position,
+                path,
+                scale,
+                yaw_deg,
+                ..
+            } => {
+                let full = if path.is_absolute() {
+                    path.clone()
+                } else {
+                    base_dir.join(path)
+                };
+                let (lo, hi) = Mesh::read(&full)?.bounds();
+                Footprint {
+                    center: *position,
+                    half: [(hi.x - lo.x) * scale / 2.0, (hi.y - lo.y) * scale / 2.0],
+                    yaw_rad: yaw_deg.to_radians(),
+                }
+            }
+        })
+    }
+}
+
 fn yaw(deg: f64) -> UnitQuaternion<f64> {
     UnitQuaternion::from_axis_angle(&Vector3::z_axis(), deg.to_radians())
 }
@@ -1044,6 +1161,57 @@ fn trimesh(m: &Mesh, name: &str) -> Result<Geom, SynthError> {
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    #[test]
+    fn footprints_overlap_where_the_rectangles_meet() {
+        let at = |x: f64, y: f64, hx: f64, hy: f64, deg: f64| Footprint {
+            center: [x, y],
+            half: [hx, hy],
+            yaw_rad: deg.to_radians(),
+        };
+        // Two 10 cm squares: 10 cm between centres touch, 10.5 cm leave 5 mm.
+        let a = at(0.0, 0.0, 0.05, 0.05, 0.0);
+        assert!(a.overlaps(&at(0.10, 0.0, 0.05, 0.05, 0.0), 0.0));
+        assert!(!a.overlaps(&at(0.105, 0.0, 0.05, 0.05, 0.0), 0.0));
+        assert!(a.overlaps(&at(0.105, 0.0, 0.05, 0.05, 0.0), 0.01));
+        // Turned 45°, the second square reaches 7.07 cm from its centre along x.
+        assert!(a.overlaps(&at(0.12, 0.0, 0.05, 0.05, 45.0), 0.0));
+        assert!(!a.overlaps(&at(0.125, 0.0, 0.05, 0.05, 45.0), 0.0));
+        // Diagonal neighbours: corner to corner, separated only along the diagonal axis.
+        assert!(!a.overlaps(&at(0.2, 0.2, 0.05, 0.05, 0.0), 0.0));
+        // A lying 19 cm can along x, and a ball 15 cm from its centre beside its end.
+        let can = ObjectSpec::Cylinder {
+            position: [0.6, -0.13],
+            elevation: 0.0,
+            mass: None,
+            rgb: None,
+            radius: 0.03,
+            height: 0.19,
+            lying: true,
+            yaw_deg: 0.0,
+        }
+        .footprint(Path::new("."))
+        .unwrap();
+        let ball = ObjectSpec::Sphere {
+            position: [0.46, -0.17],
+            elevation: 0.0,
+            mass: None,
+            rgb: None,
+            radius: 0.037,
+        }
+        .footprint(Path::new("."))
+        .unwrap();
+        assert_eq!(can.half, [0.095, 0.03]);
+        assert!(can.overlaps(&ball, 0.01));
+        // Symmetric.
+        assert!(ball.overlaps(&can, 0.01));
+        // The same can turned 90°: its end is 3 cm from its centre along x.
+        let turned = Footprint {
+            yaw_rad: std::f64::consts::FRAC_PI_2,
+            ..can
+        };
+        assert!(!turned.overlaps(&ball, 0.01));
+    }
 
     #[test]
     fn deterministic_by_seed() {
