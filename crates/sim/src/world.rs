@@ -641,6 +641,39 @@ impl<'a> SimWorld<'a> {
         None
     }
 
+    /// Records, for each non-target object not yet pushed, the first robot part or the target
+    /// itself that pushes on it with more than [`judge::PUSH_N`], the force a `collision` takes
+    /// (rapier also keeps contacts predicted a millimetre or two ahead of a touch, which carry
+    /// next to nothing) (`pushed[o]`: what and when).
+    fn note_pushes(&self, target: usize, t: f64, dt: f64, pushed: &mut [Option<(String, f64)>]) {
+        for pair in self.world.narrow_phase.contact_pairs() {
+            if !pair.has_any_active_contact()
+                || pair.total_impulse_magnitude() / dt <= judge::PUSH_N
+            {
+                continue;
+            }
+            let (Some(&a), Some(&b)) = (
+                self.parts.get(&pair.collider1),
+                self.parts.get(&pair.collider2),
+            ) else {
+                continue;
+            };
+            for (this, by) in [(a, b), (b, a)] {
+                let Part::Object(o) = this else { continue };
+                if o == target || pushed.get(o).is_none_or(|x| x.is_some()) {
+                    continue;
+                }
+                let who = match by {
+                    Part::Link(i) => self.robot.tree.links[i].name.clone(),
+                    Part::Finger(k) => self.robot.tree.links[self.fingers[k].link].name.clone(),
+                    Part::Object(x) if x == target => format!("the target (object {x})"),
+                    _ => continue,
+                };
+                pushed[o] = Some((who, t));
+            }
+        }
+    }
+
     fn frame(&self, t: f64, q: &[f64]) -> Frame {
         let f = |k: usize| self.fingers.get(k).map_or(0.0, |f| self.finger_angle(f));
         Frame {
@@ -698,6 +731,7 @@ impl<'a> SimWorld<'a> {
         let mut lost_since: [Option<f64>; 2] = [None, None];
         let mut lost: Option<(f64, usize)> = None;
         let mut tool_from_target_at_lift: Option<Isometry3<f64>> = None;
+        let mut pushed: Vec<Option<(String, f64)>> = vec![None; self.objects.len()];
         if frame_every != usize::MAX {
             frames.push(self.frame(0.0, &traj.points[0]));
         }
@@ -716,6 +750,7 @@ impl<'a> SimWorld<'a> {
                 self.drive_fingers(params);
             }
             self.world.step();
+            self.note_pushes(target, t, dt, &mut pushed);
             if !closed || t < traj.close_time_s {
                 if collision.is_none() {
                     collision = self.push(target, dt).map(|c| format!("{c} at {t:.2} s"));
@@ -836,10 +871,17 @@ impl<'a> SimWorld<'a> {
             )
         } else {
             let (i, moved, tilt) = other_moved.unwrap_or((0, 0.0, 0.0));
+            let by = match pushed.get(i).cloned().flatten() {
+                Some((who, t)) => format!("first pushed by {who} at {t:.2} s"),
+                None => format!(
+                    "neither the robot nor the target pushed it with more than {} N",
+                    judge::PUSH_N
+                ),
+            };
             (
                 Outcome::Disturbed,
                 format!(
-                    "object {i} moved {:.0} mm and tilted {tilt:.0}°",
+                    "object {i} moved {:.0} mm and tilted {tilt:.0}° ({by})",
                     moved * 1e3
                 ),
             )

@@ -290,3 +290,40 @@ fn a_wide_can_gripped_level_with_its_centre_of_mass_turns_out_above_it_hangs() {
     assert_eq!(above.outcome, Outcome::Held, "{}", above.detail);
     assert!(above.slip_m < 0.01, "{}", above.slip_m);
 }
+
+#[test]
+fn a_disturbed_neighbour_names_what_pushed_it_first() {
+    // A light 4 cm box standing 1 mm beside the can, across the side grasp's closing axis: a
+    // finger closing round the can meets the box's face and shoves it aside. The report says
+    // which finger pushed it first (with more than the 0.5 N a collision takes; the box and the
+    // can share a contact rapier predicts a millimetre ahead from the first step, which pushes
+    // with next to nothing).
+    let (robot, hulls) = robot();
+    let s = scene(&format!(
+        "{CAN}[[objects]]\nkind = \"box\"\nposition = [0.45, 0.054]\nsize = [0.04, 0.04, 0.12]\nmass = 0.05\n"
+    ));
+    let (_, p) = side_grasp(
+        &robot,
+        Point3::new(0.45, 0.0, 0.045),
+        0.033,
+        Vector3::zeros(),
+    );
+    let rep = run(&robot, &hulls, &s, &p, &SimParams::default());
+    assert_eq!(rep.outcome, Outcome::Disturbed, "{}", rep.detail);
+    assert!(
+        rep.detail.starts_with("object 1 moved")
+            && rep
+                .detail
+                .contains("(first pushed by m1n6s200_link_finger_"),
+        "{}",
+        rep.detail
+    );
+    // When the finger arrives, not at the first step.
+    let at: f64 = rep
+        .detail
+        .rsplit(" at ")
+        .next()
+        .and_then(|t| t.trim_end_matches(" s)").parse().ok())
+        .unwrap();
+    assert!(at > 1.0, "{}", rep.detail);
+}
