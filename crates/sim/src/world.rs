@@ -125,6 +125,14 @@ impl SimScene {
     }
 }
 
+/// What first pushed a non-target object (over [`judge::PUSH_N`]) and what first touched it,
+/// each with the time ([`SimWorld::note_contacts`]).
+type Contacts = (Option<(String, f64)>, Option<(String, f64)>);
+
+/// The scene's first seconds, while the objects settle on the table, in which touches are not
+/// counted ([`SimWorld::note_contacts`]).
+const SETTLE_S: f64 = 0.1;
+
 /// Which simulated body a collider belongs to.
 #[derive(Debug, Clone, Copy, PartialEq, Eq)]
 enum Part {
@@ -641,15 +649,15 @@ impl<'a> SimWorld<'a> {
         None
     }
 
-    /// Records, for each non-target object not yet pushed, the first robot part or the target
-    /// itself that pushes on it with more than [`judge::PUSH_N`], the force a `collision` takes
-    /// (rapier also keeps contacts predicted a millimetre or two ahead of a touch, which carry
-    /// next to nothing) (`pushed[o]`: what and when).
-    fn note_pushes(&self, target: usize, t: f64, dt: f64, pushed: &mut [Option<(String, f64)>]) {
+    /// Records, for each non-target object, the first robot part or the target itself that
+    /// pushes on it with more than [`judge::PUSH_N`], the force a `collision` takes
+    /// (`contacts[o].0`), and the first that touches it with any force after the scene's first
+    /// [`SETTLE_S`] (`contacts[o].1`: rapier also keeps contacts predicted a millimetre or two
+    /// ahead of a touch, which carry next to nothing while the objects settle): what and when.
+    fn note_contacts(&self, target: usize, t: f64, dt: f64, contacts: &mut [Contacts]) {
         for pair in self.world.narrow_phase.contact_pairs() {
-            if !pair.has_any_active_contact()
-                || pair.total_impulse_magnitude() / dt <= judge::PUSH_N
-            {
+            let impulse = pair.total_impulse_magnitude();
+            if !pair.has_any_active_contact() || impulse <= 0.0 {
                 continue;
             }
             let (Some(&a), Some(&b)) = (
@@ -660,16 +668,21 @@ impl<'a> SimWorld<'a> {
             };
             for (this, by) in [(a, b), (b, a)] {
                 let Part::Object(o) = this else { continue };
-                if o == target || pushed.get(o).is_none_or(|x| x.is_some()) {
+                let Some(c) = contacts.get_mut(o).filter(|_| o != target) else {
                     continue;
-                }
+                };
                 let who = match by {
                     Part::Link(i) => self.robot.tree.links[i].name.clone(),
                     Part::Finger(k) => self.robot.tree.links[self.fingers[k].link].name.clone(),
                     Part::Object(x) if x == target => format!("the target (object {x})"),
                     _ => continue,
                 };
-                pushed[o] = Some((who, t));
+                if c.0.is_none() && impulse / dt > judge::PUSH_N {
+                    c.0 = Some((who.clone(), t));
+                }
+                if c.1.is_none() && t > SETTLE_S {
+                    c.1 = Some((who, t));
+                }
             }
         }
     }
@@ -731,7 +744,7 @@ impl<'a> SimWorld<'a> {
         let mut lost_since: [Option<f64>; 2] = [None, None];
         let mut lost: Option<(f64, usize)> = None;
         let mut tool_from_target_at_lift: Option<Isometry3<f64>> = None;
-        let mut pushed: Vec<Option<(String, f64)>> = vec![None; self.objects.len()];
+        let mut pushed: Vec<Contacts> = vec![(None, None); self.objects.len()];
         if frame_every != usize::MAX {
             frames.push(self.frame(0.0, &traj.points[0]));
         }
@@ -750,7 +763,7 @@ impl<'a> SimWorld<'a> {
                 self.drive_fingers(params);
             }
             self.world.step();
-            self.note_pushes(target, t, dt, &mut pushed);
+            self.note_contacts(target, t, dt, &mut pushed);
             if !closed || t < traj.close_time_s {
                 if collision.is_none() {
                     collision = self.push(target, dt).map(|c| format!("{c} at {t:.2} s"));
@@ -871,12 +884,13 @@ impl<'a> SimWorld<'a> {
             )
         } else {
             let (i, moved, tilt) = other_moved.unwrap_or((0, 0.0, 0.0));
-            let by = match pushed.get(i).cloned().flatten() {
-                Some((who, t)) => format!("first pushed by {who} at {t:.2} s"),
-                None => format!(
-                    "neither the robot nor the target pushed it with more than {} N",
+            let by = match pushed.get(i).cloned().unwrap_or((None, None)) {
+                (Some((who, t)), _) => format!("first pushed by {who} at {t:.2} s"),
+                (None, Some((who, t))) => format!(
+                    "first touched by {who} at {t:.2} s, with no push over {} N",
                     judge::PUSH_N
                 ),
+                (None, None) => "touched by neither the robot nor the target".to_string(),
             };
             (
                 Outcome::Disturbed,
