@@ -74,10 +74,9 @@ pub fn detect_with(
             _ => vec![(o, s)],
         }
     };
-    // On one thread, or with fewer than three objects, on the calling thread (as segmentation
-    // does its clusters, `primgrasp_segment::PARALLEL_MIN`).
-    let parallel =
-        rayon::current_num_threads() > 1 && scene.objects.len() >= primgrasp_segment::PARALLEL_MIN;
+    // On one thread, or with fewer than three objects, on the calling thread, as segmentation
+    // does its clusters.
+    let parallel = primgrasp_segment::in_parallel(scene.objects.len());
     let objects = std::mem::take(&mut scene.objects);
     let mut analysed: Vec<(ObjectCloud, Result<Shape, Unclassifiable>)> = if parallel {
         objects.into_par_iter().map(analyse).collect::<Vec<_>>()

@@ -700,12 +700,11 @@ pub fn segment_with(
     // On one thread, or with fewer than three clusters, on the calling thread: handing a frame's
     // clusters to pool workers and back (their caches on other cores) costs more than it saves
     // there (`bench detect --threads 2`: 2-object frames 5-10 % slower in parallel).
-    let per: Vec<(Vec<ObjectCloud>, Vec<u32>)> =
-        if rayon::current_num_threads() > 1 && clusters.len() >= PARALLEL_MIN {
-            clusters.par_iter().map(per_cluster).collect()
-        } else {
-            clusters.iter().map(per_cluster).collect()
-        };
+    let per: Vec<(Vec<ObjectCloud>, Vec<u32>)> = if in_parallel(clusters.len()) {
+        clusters.par_iter().map(per_cluster).collect()
+    } else {
+        clusters.iter().map(per_cluster).collect()
+    };
     let mut objects: Vec<ObjectCloud> = Vec::new();
     let mut removed_outliers = Vec::new();
     for (objs, removed) in per {
@@ -771,6 +770,12 @@ pub fn segment_with(
 
 /// The fewest clusters (or objects, in detection) that are filtered and analysed in parallel.
 pub const PARALLEL_MIN: usize = 3;
+
+/// Whether `items` clusters or objects are worth one task each: more than one thread in the
+/// pool and at least [`PARALLEL_MIN`] of them.
+pub fn in_parallel(items: usize) -> bool {
+    rayon::current_num_threads() > 1 && items >= PARALLEL_MIN
+}
 
 /// One object of several parts: their points together, sorted by input index.
 fn merge(mut parts: Vec<ObjectCloud>, plane: &Plane) -> ObjectCloud {

@@ -938,8 +938,8 @@ impl ObjectSpec {
                 handle,
                 ..
             } => {
-                // The handle: a torus of major radius 0.3 h and minor 0.09 h on the wall
-                // (`mesh::mug`).
+                // The handle reaches 0.3 h past the wall (`mesh::mug`: a half torus of major
+                // radius 0.3 h); 0.39 h, its major plus its tube radius, leaves a margin.
                 let reach = if *handle { 0.39 * height } else { 0.0 };
                 square(position, radius + reach)
             }
