@@ -127,7 +127,7 @@ impl SimScene {
 
 /// What first pushed a non-target object (over [`judge::PUSH_N`]) and what first touched it,
 /// each with the time ([`SimWorld::note_contacts`]).
-type Contacts = (Option<(String, f64)>, Option<(String, f64)>);
+type Contacts = (Option<(Part, f64)>, Option<(Part, f64)>);
 
 /// The scene's first seconds, while the objects settle on the table, in which touches are not
 /// counted ([`SimWorld::note_contacts`]).
@@ -628,17 +628,8 @@ impl<'a> SimWorld<'a> {
                 .unwrap_or(0.0);
             let kinematic_fixed = matches!(arm, Part::Link(_)) && other == Part::Fixed;
             if force > judge::PUSH_N || (kinematic_fixed && deep > judge::PENETRATION_M) {
-                let who = match arm {
-                    Part::Link(i) => self.robot.tree.links[i].name.clone(),
-                    Part::Finger(k) => self.robot.tree.links[self.fingers[k].link].name.clone(),
-                    _ => String::new(),
-                };
-                let what = match other {
-                    Part::Fixed => "the table".to_string(),
-                    Part::Object(o) if o == target => format!("the target (object {o})"),
-                    Part::Object(o) => format!("object {o}"),
-                    _ => String::new(),
-                };
+                let who = self.part_name(arm, target);
+                let what = self.part_name(other, target);
                 return Some(if force > judge::PUSH_N {
                     format!("{who} pushed {what} with {force:.1} N")
                 } else {
@@ -671,19 +662,27 @@ impl<'a> SimWorld<'a> {
                 let Some(c) = contacts.get_mut(o).filter(|_| o != target) else {
                     continue;
                 };
-                let who = match by {
-                    Part::Link(i) => self.robot.tree.links[i].name.clone(),
-                    Part::Finger(k) => self.robot.tree.links[self.fingers[k].link].name.clone(),
-                    Part::Object(x) if x == target => format!("the target (object {x})"),
-                    _ => continue,
-                };
+                if !matches!(by, Part::Link(_) | Part::Finger(_)) && by != Part::Object(target) {
+                    continue;
+                }
                 if c.0.is_none() && impulse / dt > judge::PUSH_N {
-                    c.0 = Some((who.clone(), t));
+                    c.0 = Some((by, t));
                 }
                 if c.1.is_none() && t > SETTLE_S {
-                    c.1 = Some((who, t));
+                    c.1 = Some((by, t));
                 }
             }
+        }
+    }
+
+    /// An arm link's or finger's URDF link name, or "the target (object o)" for the target.
+    fn part_name(&self, p: Part, target: usize) -> String {
+        match p {
+            Part::Link(i) => self.robot.tree.links[i].name.clone(),
+            Part::Finger(k) => self.robot.tree.links[self.fingers[k].link].name.clone(),
+            Part::Object(o) if o == target => format!("the target (object {o})"),
+            Part::Object(o) => format!("object {o}"),
+            Part::Fixed => "the table".to_string(),
         }
     }
 
@@ -744,7 +743,7 @@ impl<'a> SimWorld<'a> {
         let mut lost_since: [Option<f64>; 2] = [None, None];
         let mut lost: Option<(f64, usize)> = None;
         let mut tool_from_target_at_lift: Option<Isometry3<f64>> = None;
-        let mut pushed: Vec<Contacts> = vec![(None, None); self.objects.len()];
+        let mut contacts: Vec<Contacts> = vec![(None, None); self.objects.len()];
         if frame_every != usize::MAX {
             frames.push(self.frame(0.0, &traj.points[0]));
         }
@@ -763,7 +762,7 @@ impl<'a> SimWorld<'a> {
                 self.drive_fingers(params);
             }
             self.world.step();
-            self.note_contacts(target, t, dt, &mut pushed);
+            self.note_contacts(target, t, dt, &mut contacts);
             if !closed || t < traj.close_time_s {
                 if collision.is_none() {
                     collision = self.push(target, dt).map(|c| format!("{c} at {t:.2} s"));
@@ -884,10 +883,13 @@ impl<'a> SimWorld<'a> {
             )
         } else {
             let (i, moved, tilt) = other_moved.unwrap_or((0, 0.0, 0.0));
-            let by = match pushed.get(i).cloned().unwrap_or((None, None)) {
-                (Some((who, t)), _) => format!("first pushed by {who} at {t:.2} s"),
-                (None, Some((who, t))) => format!(
-                    "first touched by {who} at {t:.2} s, with no push over {} N",
+            let by = match contacts.get(i).copied().unwrap_or((None, None)) {
+                (Some((p, t)), _) => {
+                    format!("first pushed by {} at {t:.2} s", self.part_name(p, target))
+                }
+                (None, Some((p, t))) => format!(
+                    "first touched by {} at {t:.2} s, with no push over {} N",
+                    self.part_name(p, target),
                     judge::PUSH_N
                 ),
                 (None, None) => "touched by neither the robot nor the target".to_string(),
