@@ -119,14 +119,16 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<Cloud, ParseError> {
                     ),
                 ));
             }
-            for p in 0..n {
-                let rec = &body[p * h.record_size..(p + 1) * h.record_size];
-                let get = |fi: usize| {
-                    let f = &h.fields[fi];
-                    &rec[f.offset..f.offset + f.size]
-                };
-                push_point(&h, &mut cloud, [ix, iy, iz], irgb, ilabel, get);
-            }
+            let at = |fi: usize| (0, h.fields[fi].offset, h.record_size);
+            read_columns(
+                &h,
+                &body[..need],
+                [ix, iy, iz],
+                irgb,
+                ilabel,
+                at,
+                &mut cloud,
+            );
         }
         DataFormat::BinaryCompressed => {
             let body = &bytes[h.data_start..];
@@ -170,44 +172,72 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<Cloud, ParseError> {
                 ParseError::byte(h.data_start + 8 + off, format!("bad LZF block: {msg}"))
             })?;
             // Field-major: field f's values for all points start at n × (sum of earlier sizes).
-            let starts: Vec<usize> = h.fields.iter().map(|f| f.offset * n).collect();
-            for p in 0..n {
-                let get = |fi: usize| {
-                    let f = &h.fields[fi];
-                    let w = f.size * f.count;
-                    let s = starts[fi] + p * w;
-                    &raw[s..s + f.size]
-                };
-                push_point(&h, &mut cloud, [ix, iy, iz], irgb, ilabel, get);
-            }
+            let at = |fi: usize| {
+                let f = &h.fields[fi];
+                (f.offset * n, 0, f.size * f.count)
+            };
+            read_columns(&h, &raw, [ix, iy, iz], irgb, ilabel, at, &mut cloud);
         }
     }
     Ok(cloud)
 }
 
-fn push_point<'a>(
+/// Decodes the positions, colours and labels of all `h.points` points from binary data, one field
+/// at a time. `at(field)` says where the field lies: point i's value starts `offset` bytes into
+/// the `stride`-byte record `data[base + i · stride..]` (`binary`: base 0, the field's offset and
+/// the record size; `binary_compressed`: the field's column, offset 0 and the field's width).
+/// The caller has checked that `data` holds every record.
+fn read_columns(
     h: &Header,
-    cloud: &mut Cloud,
+    data: &[u8],
     xyz: [usize; 3],
     irgb: Option<usize>,
     ilabel: Option<usize>,
-    get: impl Fn(usize) -> &'a [u8],
+    at: impl Fn(usize) -> (usize, usize, usize),
+    cloud: &mut Cloud,
 ) {
-    let mut p = [0f32; 3];
+    let n = h.points;
+    // Each point's bytes of field `fi`, in point order.
+    let values = |fi: usize| {
+        let (base, offset, stride) = at(fi);
+        let size = h.fields[fi].size;
+        data[base..base + n * stride]
+            .chunks_exact(stride)
+            .map(move |r| &r[offset..offset + size])
+    };
+    cloud.points.resize(n, [0.0; 3]);
     for (k, &fi) in xyz.iter().enumerate() {
-        p[k] = decode_f64(&h.fields[fi], get(fi)) as f32;
+        let f = &h.fields[fi];
+        let points = cloud.points.iter_mut().zip(values(fi));
+        if (f.kind, f.size) == (Kind::F, 4) {
+            for (p, r) in points {
+                p[k] = f32::from_le_bytes([r[0], r[1], r[2], r[3]]);
+            }
+        } else {
+            for (p, r) in points {
+                p[k] = value(f, r) as f32;
+            }
+        }
     }
-    cloud.points.push(p);
     if let (Some(fi), Some(v)) = (irgb, cloud.rgba.as_mut()) {
-        let b = get(fi);
-        v.push(u32::from_le_bytes([b[0], b[1], b[2], b[3]]));
+        v.extend(values(fi).map(|r| u32::from_le_bytes([r[0], r[1], r[2], r[3]])));
     }
     if let (Some(fi), Some(v)) = (ilabel, cloud.label.as_mut()) {
-        v.push(decode_u32(&h.fields[fi], get(fi)));
+        let f = &h.fields[fi];
+        let r = values(fi);
+        match (f.kind, f.size) {
+            (Kind::U | Kind::I, 1) => v.extend(r.map(|r| r[0] as u32)),
+            (Kind::U | Kind::I, 2) => v.extend(r.map(|r| u16::from_le_bytes([r[0], r[1]]) as u32)),
+            (Kind::U | Kind::I, 4) => {
+                v.extend(r.map(|r| u32::from_le_bytes([r[0], r[1], r[2], r[3]])))
+            }
+            _ => v.extend(r.map(|r| value(f, r) as u32)),
+        }
     }
 }
 
-fn decode_f64(f: &Field, b: &[u8]) -> f64 {
+/// A binary value of field `f` (its `f.size` bytes), as f64.
+fn value(f: &Field, b: &[u8]) -> f64 {
     match (f.kind, f.size) {
         (Kind::F, 4) => f32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
         (Kind::F, _) => f64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]),
@@ -219,15 +249,6 @@ fn decode_f64(f: &Field, b: &[u8]) -> f64 {
         (Kind::U, 2) => u16::from_le_bytes([b[0], b[1]]) as f64,
         (Kind::U, 4) => u32::from_le_bytes([b[0], b[1], b[2], b[3]]) as f64,
         (Kind::U, _) => u64::from_le_bytes([b[0], b[1], b[2], b[3], b[4], b[5], b[6], b[7]]) as f64,
-    }
-}
-
-fn decode_u32(f: &Field, b: &[u8]) -> u32 {
-    match (f.kind, f.size) {
-        (Kind::U | Kind::I, 1) => b[0] as u32,
-        (Kind::U | Kind::I, 2) => u16::from_le_bytes([b[0], b[1]]) as u32,
-        (Kind::U | Kind::I, 4) => u32::from_le_bytes([b[0], b[1], b[2], b[3]]),
-        _ => decode_f64(f, b) as u32,
     }
 }
 
@@ -718,6 +739,52 @@ mod tests {
         assert_eq!(c.points, vec![[1.25, -7.0, 3.5]]);
         assert_eq!(c.label, Some(vec![42]));
         assert_eq!(c.rgba, Some(vec![0x00ff8000]));
+    }
+
+    #[test]
+    fn mixed_types_and_counts_decode_point_by_point_in_both_binary_layouts() {
+        // x F8, 3 padding bytes, y I2, z U4, label U2, rgb U4: strides differ per field.
+        let hdr = |data: &str| {
+            format!("VERSION 0.7\nFIELDS x _ y z label rgb\nSIZE 8 1 2 4 2 4\nTYPE F U I U U U\nCOUNT 1 3 1 1 1 1\nWIDTH 3\nHEIGHT 1\nPOINTS 3\nDATA {data}\n")
+        };
+        let xs = [0.5f64, -1.25, 2.0];
+        let ys = [-3i16, 4, -5];
+        let zs = [6u32, 7, 8];
+        let labels = [10u16, 20, 65535];
+        let rgbs = [0x00ff0000u32, 0x0000ff00, 0x000000ff];
+        let field = |f: usize, i: usize| -> Vec<u8> {
+            match f {
+                0 => xs[i].to_le_bytes().to_vec(),
+                1 => vec![i as u8; 3],
+                2 => ys[i].to_le_bytes().to_vec(),
+                3 => zs[i].to_le_bytes().to_vec(),
+                4 => labels[i].to_le_bytes().to_vec(),
+                _ => rgbs[i].to_le_bytes().to_vec(),
+            }
+        };
+        let mut binary = hdr("binary").into_bytes();
+        for i in 0..3 {
+            for f in 0..6 {
+                binary.extend(field(f, i));
+            }
+        }
+        let raw: Vec<u8> = (0..6)
+            .flat_map(|f| (0..3).flat_map(move |i| field(f, i)))
+            .collect();
+        let packed = crate::lzf::compress(&raw);
+        let mut compressed = hdr("binary_compressed").into_bytes();
+        compressed.extend((packed.len() as u32).to_le_bytes());
+        compressed.extend((raw.len() as u32).to_le_bytes());
+        compressed.extend(packed);
+        for bytes in [binary, compressed] {
+            let c = read_pcd_bytes(&bytes).unwrap();
+            assert_eq!(
+                c.points,
+                vec![[0.5, -3.0, 6.0], [-1.25, 4.0, 7.0], [2.0, -5.0, 8.0]]
+            );
+            assert_eq!(c.label, Some(vec![10, 20, 65535]));
+            assert_eq!(c.rgba, Some(rgbs.to_vec()));
+        }
     }
 
     #[test]
