@@ -17,6 +17,7 @@
 //! [`Outcome`] for the causes and their precedence.
 #![deny(missing_docs)]
 
+pub mod contact;
 mod hulls;
 mod script;
 mod world;

@@ -14,9 +14,9 @@ use primgrasp_synth::{ObjectSpec, SceneSpec, TableSpec};
 use primgrasp_world::convert::{point_to_parry, pose_from_parry, pose_to_parry};
 use rapier3d_f64::math::{Pose, Vector};
 use rapier3d_f64::prelude::{
-    ActiveCollisionTypes, CoefficientCombineRule, ColliderBuilder, ColliderHandle, FrictionModel,
-    GenericJointBuilder, ImpulseJointHandle, IntegrationParameters, JointAxesMask, JointAxis,
-    MassProperties, MotorModel, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
+    ActiveCollisionTypes, ActiveHooks, CoefficientCombineRule, ColliderBuilder, ColliderHandle,
+    FrictionModel, GenericJointBuilder, ImpulseJointHandle, IntegrationParameters, JointAxesMask,
+    JointAxis, MassProperties, MotorModel, PhysicsWorld, RigidBodyBuilder, RigidBodyHandle,
 };
 use std::collections::HashMap;
 use std::path::PathBuf;
@@ -362,18 +362,22 @@ impl<'a> SimWorld<'a> {
             t.center[1],
             t.top_z - t.thickness / 2.0,
         ));
-        let h = world
-            .colliders
-            .insert_with_parent(table, fixed, &mut world.bodies);
+        let h = world.colliders.insert_with_parent(
+            table.active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
+            fixed,
+            &mut world.bodies,
+        );
         parts.insert(h, Part::Fixed);
         let floor = collider(SharedShape::cuboid(10.0, 10.0, 0.05)).translation(Vector::new(
             0.0,
             0.0,
             t.floor_z - 0.05,
         ));
-        let h = world
-            .colliders
-            .insert_with_parent(floor, fixed, &mut world.bodies);
+        let h = world.colliders.insert_with_parent(
+            floor.active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
+            fixed,
+            &mut world.bodies,
+        );
         parts.insert(h, Part::Fixed);
 
         // The arm.
@@ -761,7 +765,8 @@ impl<'a> SimWorld<'a> {
             if closed {
                 self.drive_fingers(params);
             }
-            self.world.step();
+            self.world
+                .step_with_events(&crate::contact::CylinderOnFace, &());
             self.note_contacts(target, t, dt, &mut contacts);
             if !closed || t < traj.close_time_s {
                 if collision.is_none() {

@@ -70,3 +70,75 @@ fn a_pinch_holds_when_two_mu_f_exceeds_mg() {
     assert!(pinch_holds(critical * 1.2, m, f));
     assert!(!pinch_holds(critical * 0.8, m, f));
 }
+
+/// How far (mm) and how much (°) a body of `shape` (parry's axis y, turned `yaw` about z,
+/// its centre `z` above a level table) moves in 5 s, awake throughout, with the simulator's
+/// solver settings, with or without its contact hook.
+fn drift_on_table(shape: SharedShape, z: f64, yaw: f64, hook: bool) -> (f64, f64) {
+    let params = SimParams::default();
+    let mut w = PhysicsWorld::new();
+    w.gravity = Vector::new(0.0, 0.0, -9.81);
+    w.integration_parameters = integration_parameters(&params);
+    let c = |s: SharedShape| ColliderBuilder::new(s).friction(0.6).restitution(0.0);
+    let ground = w.bodies.insert(RigidBodyBuilder::fixed());
+    w.colliders.insert_with_parent(
+        c(SharedShape::cuboid(0.5, 0.7, 0.02))
+            .translation(Vector::new(0.45, 0.0, -0.02))
+            .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
+        ground,
+        &mut w.bodies,
+    );
+    let start = Vector::new(0.6, -0.15, z);
+    let turn = rapier3d_f64::math::Rotation::from_rotation_z(yaw);
+    let obj = w.bodies.insert(
+        RigidBodyBuilder::dynamic()
+            .pose(rapier3d_f64::math::Pose::from_parts(start, turn))
+            .ccd_enabled(true)
+            .can_sleep(false),
+    );
+    w.colliders
+        .insert_with_parent(c(shape).mass(0.08), obj, &mut w.bodies);
+    for _ in 0..(5.0 / params.dt_s).round() as usize {
+        if hook {
+            w.step_with_events(&primgrasp_sim::contact::CylinderOnFace, &());
+        } else {
+            w.step();
+        }
+    }
+    let b = &w.bodies[obj];
+    let moved = (b.translation() - start).length() * 1e3;
+    let turned = b.rotation().angle_between(turn).to_degrees();
+    (moved, turned)
+}
+
+#[test]
+fn a_lying_can_stays_put_on_the_table_with_exact_contacts_and_rolls_on_parrys() {
+    for yaw in [0.0f64, 30.0, -45.0] {
+        let yaw = yaw.to_radians();
+        // A 2 cm hairbrush handle and a 6.6 cm can, lying; then a box (its face on the table,
+        // which the hook leaves to parry).
+        for (what, shape, z) in [
+            ("lying 2 cm rod", SharedShape::cylinder(0.1, 0.02), 0.02),
+            ("lying can", SharedShape::cylinder(0.05, 0.033), 0.033),
+        ] {
+            let (moved, turned) = drift_on_table(shape.clone(), z, yaw, true);
+            assert!(
+                moved < 1.0 && turned < 0.5,
+                "{what}, yaw {yaw:.2}: moved {moved:.2} mm, turned {turned:.2}° with the hook"
+            );
+            // parry's own contacts, regenerated every step, set it rolling: the reason for the
+            // hook. Should a rapier or parry release fix this, this fails, and the hook can go.
+            let (moved, _) = drift_on_table(shape, z, yaw, false);
+            assert!(
+                moved > 10.0,
+                "{what}, yaw {yaw:.2}: only {moved:.2} mm without the hook"
+            );
+        }
+        let (moved, turned) =
+            drift_on_table(SharedShape::cuboid(0.045, 0.03, 0.0175), 0.0175, yaw, true);
+        assert!(
+            moved < 1.0 && turned < 0.5,
+            "box: {moved:.2} mm, {turned:.2}°"
+        );
+    }
+}
