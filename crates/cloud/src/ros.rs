@@ -330,40 +330,28 @@ pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Hea
     if let Some(f) = &label {
         check(f)?;
     }
-    let read = |at: usize, size: usize| -> u64 {
-        let b = &bytes[at..at + size];
-        let mut v = 0u64;
-        if big_endian {
-            for &x in b {
-                v = (v << 8) | x as u64;
-            }
-        } else {
-            for &x in b.iter().rev() {
-                v = (v << 8) | x as u64;
-            }
-        }
-        v
-    };
-    let float = |at: usize, f: &Field| -> f32 {
-        if f.datatype == 8 {
-            f64::from_bits(read(at + f.offset, 8)) as f32
-        } else {
-            f32::from_bits(read(at + f.offset, 4) as u32)
-        }
-    };
     let mut pts = Vec::with_capacity(points);
     let mut rgba = colour.as_ref().map(|_| Vec::with_capacity(points));
     let mut labels = label.as_ref().map(|_| Vec::with_capacity(points));
-    for row in 0..height {
-        for col in 0..width {
-            let at = row * row_step + col * point_step;
-            pts.push([float(at, &xyz[0]), float(at, &xyz[1]), float(at, &xyz[2])]);
+    let label_size = label
+        .as_ref()
+        .and_then(|f| datatype_size(f.datatype))
+        .unwrap_or(1);
+    for row in (0..height).filter(|_| points > 0) {
+        // The row's points (checked above: width × point_step ≤ row_step, rows inside `data`).
+        let first = row * row_step;
+        for rec in bytes[first..first + width * point_step].chunks_exact(point_step) {
+            let b = big_endian;
+            pts.push([
+                float(rec, &xyz[0], b),
+                float(rec, &xyz[1], b),
+                float(rec, &xyz[2], b),
+            ]);
             if let (Some(f), Some(v)) = (&colour, rgba.as_mut()) {
-                v.push(0xff00_0000 | (read(at + f.offset, 4) as u32 & 0x00ff_ffff));
+                v.push(0xff00_0000 | (word(rec, f.offset, b) & 0x00ff_ffff));
             }
             if let (Some(f), Some(v)) = (&label, labels.as_mut()) {
-                let size = datatype_size(f.datatype).unwrap_or(1);
-                v.push(read(at + f.offset, size) as u32);
+                v.push(read(rec, f.offset, label_size, b) as u32);
             }
         }
     }
@@ -383,6 +371,45 @@ pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Hea
         },
         header,
     ))
+}
+
+/// One record's field value: `size` bytes at `at` of `rec`, in the message's byte order.
+#[inline(always)]
+fn read(rec: &[u8], at: usize, size: usize, big_endian: bool) -> u64 {
+    let b = &rec[at..at + size];
+    let mut v = 0u64;
+    if big_endian {
+        for &x in b {
+            v = (v << 8) | x as u64;
+        }
+    } else {
+        for &x in b.iter().rev() {
+            v = (v << 8) | x as u64;
+        }
+    }
+    v
+}
+
+/// A 4-byte field value of a record.
+#[inline(always)]
+fn word(rec: &[u8], at: usize, big_endian: bool) -> u32 {
+    let mut b = [0u8; 4];
+    b.copy_from_slice(&rec[at..at + 4]);
+    if big_endian {
+        u32::from_be_bytes(b)
+    } else {
+        u32::from_le_bytes(b)
+    }
+}
+
+/// A FLOAT32 or FLOAT64 field of a record, as f32.
+#[inline(always)]
+fn float(rec: &[u8], f: &Field, big_endian: bool) -> f32 {
+    if f.datatype == 8 {
+        f64::from_bits(read(rec, f.offset, 8, big_endian)) as f32
+    } else {
+        f32::from_bits(word(rec, f.offset, big_endian))
+    }
 }
 
 /// Encodes `cloud` as a `sensor_msgs/PointCloud2` message (x, y, z FLOAT32; `rgb` as a UINT32
