@@ -1,5 +1,5 @@
-//! Exact contacts of a lying cylinder on a box face (the table), in place of the ones parry
-//! generates.
+//! Exact contacts of a lying cylinder on a box face (the table, or a box object), in place of
+//! the ones parry generates.
 //!
 //! parry gives a lying cylinder against a box the segment of its curved side that faces along
 //! the contact normal, and the normal comes from EPA once the two overlap by a fraction of a
@@ -22,7 +22,8 @@ use rapier3d_f64::math::Vector;
 use rapier3d_f64::prelude::{ContactModificationContext, IntegrationParameters, PhysicsHooks};
 
 /// The [`PhysicsHooks`] of every simulated pick: see the module's notes. Active on the
-/// colliders that carry `ActiveHooks::MODIFY_SOLVER_CONTACTS` (the table and the floor).
+/// colliders that carry `ActiveHooks::MODIFY_SOLVER_CONTACTS` (the table, the floor and box
+/// objects: a can lying on a box, or against its side, touches that face the same way).
 #[derive(Debug, Default, Clone, Copy)]
 pub struct CylinderOnFace;
 

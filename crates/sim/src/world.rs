@@ -477,6 +477,12 @@ impl<'a> SimWorld<'a> {
                     .ccd_enabled(true),
             );
             let c = collider(o.shape.clone());
+            // A box's faces carry a lying cylinder as the table does (`contact`).
+            let c = if o.shape.as_cuboid().is_some() {
+                c.active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
+            } else {
+                c
+            };
             let c = match o.solid.mass {
                 Some(m) => c.mass(m * params.mass_scale),
                 None => c.density(o.solid.density * params.mass_scale),

@@ -142,3 +142,69 @@ fn a_lying_can_stays_put_on_the_table_with_exact_contacts_and_rolls_on_parrys() 
         );
     }
 }
+
+#[test]
+fn a_rod_lying_on_a_box_stays_on_it_with_exact_contacts() {
+    // A 20 × 10 × 5 cm box on the table and a 2 cm rod lying across its top, both awake.
+    let run = |hook: bool| {
+        let params = SimParams::default();
+        let mut w = PhysicsWorld::new();
+        w.gravity = Vector::new(0.0, 0.0, -9.81);
+        w.integration_parameters = integration_parameters(&params);
+        let hooks = ActiveHooks::MODIFY_SOLVER_CONTACTS;
+        let c = |s: SharedShape| {
+            ColliderBuilder::new(s)
+                .friction(0.6)
+                .restitution(0.0)
+                .active_hooks(hooks)
+        };
+        let ground = w.bodies.insert(RigidBodyBuilder::fixed());
+        w.colliders.insert_with_parent(
+            c(SharedShape::cuboid(0.5, 0.7, 0.02)).translation(Vector::new(0.45, 0.0, -0.02)),
+            ground,
+            &mut w.bodies,
+        );
+        let body = |w: &mut PhysicsWorld, at: Vector, yaw: f64| {
+            w.bodies.insert(
+                RigidBodyBuilder::dynamic()
+                    .pose(rapier3d_f64::math::Pose::from_parts(
+                        at,
+                        rapier3d_f64::math::Rotation::from_rotation_z(yaw),
+                    ))
+                    .ccd_enabled(true)
+                    .can_sleep(false),
+            )
+        };
+        let b = body(&mut w, Vector::new(0.6, 0.0, 0.025), 0.3);
+        w.colliders.insert_with_parent(
+            c(SharedShape::cuboid(0.1, 0.05, 0.025)).mass(0.3),
+            b,
+            &mut w.bodies,
+        );
+        let start = Vector::new(0.6, 0.0, 0.07);
+        let rod = body(&mut w, start, 0.3);
+        w.colliders.insert_with_parent(
+            c(SharedShape::cylinder(0.04, 0.02)).mass(0.05),
+            rod,
+            &mut w.bodies,
+        );
+        for _ in 0..(5.0 / params.dt_s).round() as usize {
+            if hook {
+                w.step_with_events(&primgrasp_sim::contact::CylinderOnFace, &());
+            } else {
+                w.step();
+            }
+        }
+        (w.bodies[rod].translation() - start).length() * 1e3
+    };
+    // parry's contacts roll the rod off the box and the table (metres); the exact line contact
+    // keeps it on, though it still creeps (7.6 mm here, turning 22°) while the box, on its own
+    // soft contacts with the table, moves 0.1 mm: not traced further. A bound, not a zero.
+    let with = run(true);
+    assert!(
+        with < 10.0,
+        "the rod moved {with:.2} mm on the box with the hook"
+    );
+    let without = run(false);
+    assert!(without > 100.0, "only {without:.2} mm without the hook");
+}
