@@ -337,11 +337,12 @@ pub fn decode_pointcloud2(data: &[u8], encoding: Encoding) -> Result<(Cloud, Hea
         .as_ref()
         .and_then(|f| datatype_size(f.datatype))
         .unwrap_or(1);
-    for row in (0..height).filter(|_| points > 0) {
-        // The row's points (checked above: width × point_step ≤ row_step, rows inside `data`).
+    let b = big_endian;
+    // Each row's points (checked above: width × point_step ≤ row_step, the rows inside `data`;
+    // point_step may be 0 only when there are no points).
+    for row in (0..height).take_while(|_| points > 0) {
         let first = row * row_step;
         for rec in bytes[first..first + width * point_step].chunks_exact(point_step) {
-            let b = big_endian;
             pts.push([
                 float(rec, &xyz[0], b),
                 float(rec, &xyz[1], b),

@@ -84,6 +84,7 @@ impl PhysicsHooks for CylinderOnFace {
         }
         let down = across.normalize();
         let face = cub_pose.translation + n * half[k];
+        // The simulator keeps rapier's default prediction distance (`integration_parameters`).
         let prediction = IntegrationParameters::default().prediction_distance();
         let mut points = [(Vector::ZERO, Vector::ZERO, 0.0); 2];
         let mut kept = 0;

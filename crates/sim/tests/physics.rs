@@ -71,43 +71,76 @@ fn a_pinch_holds_when_two_mu_f_exceeds_mg() {
     assert!(!pinch_holds(critical * 0.8, m, f));
 }
 
-/// How far (mm) and how much (°) a body of `shape` (parry's axis y, turned `yaw` about z,
-/// its centre `z` above a level table) moves in 5 s, awake throughout, with the simulator's
-/// solver settings, with or without its contact hook.
-fn drift_on_table(shape: SharedShape, z: f64, yaw: f64, hook: bool) -> (f64, f64) {
-    let params = SimParams::default();
+/// A level table (its top at z = 0) in a world with the simulator's solver settings; every
+/// collider, the table's included, with the contact hook's flag.
+fn table_world() -> PhysicsWorld {
     let mut w = PhysicsWorld::new();
     w.gravity = Vector::new(0.0, 0.0, -9.81);
-    w.integration_parameters = integration_parameters(&params);
-    let c = |s: SharedShape| ColliderBuilder::new(s).friction(0.6).restitution(0.0);
+    w.integration_parameters = integration_parameters(&SimParams::default());
     let ground = w.bodies.insert(RigidBodyBuilder::fixed());
     w.colliders.insert_with_parent(
-        c(SharedShape::cuboid(0.5, 0.7, 0.02))
-            .translation(Vector::new(0.45, 0.0, -0.02))
-            .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS),
+        collider(SharedShape::cuboid(0.5, 0.7, 0.02)).translation(Vector::new(0.45, 0.0, -0.02)),
         ground,
         &mut w.bodies,
     );
-    let start = Vector::new(0.6, -0.15, z);
-    let turn = rapier3d_f64::math::Rotation::from_rotation_z(yaw);
-    let obj = w.bodies.insert(
+    w
+}
+
+/// μ 0.6, no bounce, with the contact hook's flag.
+fn collider(s: SharedShape) -> ColliderBuilder {
+    ColliderBuilder::new(s)
+        .friction(0.6)
+        .restitution(0.0)
+        .active_hooks(ActiveHooks::MODIFY_SOLVER_CONTACTS)
+}
+
+/// A dynamic body of `mass` kg and `shape` at `at`, turned `yaw` about z, awake throughout.
+fn awake_body(
+    w: &mut PhysicsWorld,
+    shape: SharedShape,
+    mass: f64,
+    at: Vector,
+    yaw: f64,
+) -> RigidBodyHandle {
+    let b = w.bodies.insert(
         RigidBodyBuilder::dynamic()
-            .pose(rapier3d_f64::math::Pose::from_parts(start, turn))
+            .pose(rapier3d_f64::math::Pose::from_parts(
+                at,
+                rapier3d_f64::math::Rotation::from_rotation_z(yaw),
+            ))
             .ccd_enabled(true)
             .can_sleep(false),
     );
     w.colliders
-        .insert_with_parent(c(shape).mass(0.08), obj, &mut w.bodies);
-    for _ in 0..(5.0 / params.dt_s).round() as usize {
+        .insert_with_parent(collider(shape).mass(mass), b, &mut w.bodies);
+    b
+}
+
+/// Steps `w` through 5 s, with the simulator's contact hook or with parry's contacts alone.
+fn run_5_s(w: &mut PhysicsWorld, hook: bool) {
+    for _ in 0..(5.0 / SimParams::default().dt_s).round() as usize {
         if hook {
             w.step_with_events(&primgrasp_sim::contact::CylinderOnFace, &());
         } else {
             w.step();
         }
     }
+}
+
+/// How far (mm) and how much (°) a body of `shape` (parry's axis y, turned `yaw` about z,
+/// its centre `z` above a level table) moves in 5 s, awake throughout, with the simulator's
+/// solver settings, with or without its contact hook.
+fn drift_on_table(shape: SharedShape, z: f64, yaw: f64, hook: bool) -> (f64, f64) {
+    let mut w = table_world();
+    let start = Vector::new(0.6, -0.15, z);
+    let obj = awake_body(&mut w, shape, 0.08, start, yaw);
+    run_5_s(&mut w, hook);
     let b = &w.bodies[obj];
     let moved = (b.translation() - start).length() * 1e3;
-    let turned = b.rotation().angle_between(turn).to_degrees();
+    let turned = b
+        .rotation()
+        .angle_between(rapier3d_f64::math::Rotation::from_rotation_z(yaw))
+        .to_degrees();
     (moved, turned)
 }
 
@@ -147,54 +180,12 @@ fn a_lying_can_stays_put_on_the_table_with_exact_contacts_and_rolls_on_parrys() 
 fn a_rod_lying_on_a_box_stays_on_it_with_exact_contacts() {
     // A 20 × 10 × 5 cm box on the table and a 2 cm rod lying across its top, both awake.
     let run = |hook: bool| {
-        let params = SimParams::default();
-        let mut w = PhysicsWorld::new();
-        w.gravity = Vector::new(0.0, 0.0, -9.81);
-        w.integration_parameters = integration_parameters(&params);
-        let hooks = ActiveHooks::MODIFY_SOLVER_CONTACTS;
-        let c = |s: SharedShape| {
-            ColliderBuilder::new(s)
-                .friction(0.6)
-                .restitution(0.0)
-                .active_hooks(hooks)
-        };
-        let ground = w.bodies.insert(RigidBodyBuilder::fixed());
-        w.colliders.insert_with_parent(
-            c(SharedShape::cuboid(0.5, 0.7, 0.02)).translation(Vector::new(0.45, 0.0, -0.02)),
-            ground,
-            &mut w.bodies,
-        );
-        let body = |w: &mut PhysicsWorld, at: Vector, yaw: f64| {
-            w.bodies.insert(
-                RigidBodyBuilder::dynamic()
-                    .pose(rapier3d_f64::math::Pose::from_parts(
-                        at,
-                        rapier3d_f64::math::Rotation::from_rotation_z(yaw),
-                    ))
-                    .ccd_enabled(true)
-                    .can_sleep(false),
-            )
-        };
-        let b = body(&mut w, Vector::new(0.6, 0.0, 0.025), 0.3);
-        w.colliders.insert_with_parent(
-            c(SharedShape::cuboid(0.1, 0.05, 0.025)).mass(0.3),
-            b,
-            &mut w.bodies,
-        );
+        let mut w = table_world();
+        let cuboid = SharedShape::cuboid(0.1, 0.05, 0.025);
+        awake_body(&mut w, cuboid, 0.3, Vector::new(0.6, 0.0, 0.025), 0.3);
         let start = Vector::new(0.6, 0.0, 0.07);
-        let rod = body(&mut w, start, 0.3);
-        w.colliders.insert_with_parent(
-            c(SharedShape::cylinder(0.04, 0.02)).mass(0.05),
-            rod,
-            &mut w.bodies,
-        );
-        for _ in 0..(5.0 / params.dt_s).round() as usize {
-            if hook {
-                w.step_with_events(&primgrasp_sim::contact::CylinderOnFace, &());
-            } else {
-                w.step();
-            }
-        }
+        let rod = awake_body(&mut w, SharedShape::cylinder(0.04, 0.02), 0.05, start, 0.3);
+        run_5_s(&mut w, hook);
         (w.bodies[rod].translation() - start).length() * 1e3
     };
     // parry's contacts roll the rod off the box and the table (metres); the exact line contact

@@ -113,7 +113,6 @@ fn resting_objects_stay_put_for_5_s() {
         );
         let moved = (now.translation.vector - start.translation.vector).norm();
         let turned = now.rotation.angle_to(&start.rotation).to_degrees();
-        println!("object {i}: {:.3} mm, {turned:.3}°", moved * 1e3);
         assert!(
             moved < 0.001 && turned < 0.5,
             "object {i} moved {:.2} mm, turned {turned:.2}°",
