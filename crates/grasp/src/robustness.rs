@@ -64,8 +64,18 @@ pub fn mu_required(grasp: &Grasp, shape: &Shape, gripper: &Gripper) -> f64 {
         return flat_pad_mu(grasp, shape, gripper);
     }
     match contacts_and_volume(grasp, shape, gripper) {
-        Some((c, volume)) => contact_mu(&c, grasp, volume),
+        Some((c, volume)) => contact_mu(&c, grasp, volume, &mass_centre(&shape.primitive), gripper),
         None => f64::INFINITY,
+    }
+}
+
+/// The primitive's centre of mass (uniform density): a sphere's centre, the middle of a
+/// cylinder's visible length, a box's middle.
+fn mass_centre(p: &Primitive) -> Point3<f64> {
+    match p {
+        Primitive::Sphere(s) => s.center,
+        Primitive::Cylinder { middle, .. } => *middle,
+        Primitive::Box { center, .. } => *center,
     }
 }
 
@@ -143,6 +153,12 @@ pub struct FingerContact {
     /// The normal's tilt from the closing axis toward the fingertips, rad: positive when the
     /// finger pushes the object out of the hand.
     pub tilt: f64,
+    /// The contact patch's length in the closing plane (the face within [`PAD_SINK`] of the
+    /// object), m; across it the patch is the finger's width.
+    pub length: f64,
+    /// The middle of that patch, base frame (the contact point where the patch is shorter than
+    /// the sampling step).
+    pub middle: Point3<f64>,
 }
 
 /// The two fingers' contacts for `grasp` on `shape`, from the fingers' inner faces
@@ -185,6 +201,12 @@ fn contacts_and_volume(
             normal,
             force: gripper.finger_torque / arm,
             tilt,
+            length: c.length,
+            middle: if c.middle[0].is_finite() {
+                origin + x * c.middle[0] + z * c.middle[1]
+            } else {
+                point
+            },
         });
     }
     Some(([out[0]?, out[1]?], volume))
@@ -192,10 +214,25 @@ fn contacts_and_volume(
 
 /// The friction the two contacts need to carry the primitive's weight and the squeeze of tilted
 /// normals: the friction forces fᵢ (in each contact's tangent plane) that balance
-/// Σ Nᵢ nᵢ + m g with the least total, and μ = maxᵢ |fᵢ| / Nᵢ; the normal forces Nᵢ are the
-/// fingers' torque-limited forces, the stronger one eased until the two push equally along the
-/// closing axis.
-fn contact_mu(c: &[FingerContact; 2], grasp: &Grasp, volume: f64) -> f64 {
+/// Σ Nᵢ nᵢ + m g with the least total; the normal forces Nᵢ are the fingers' torque-limited
+/// forces, the stronger one eased until the two push equally along the closing axis.
+///
+/// Two contacts leave the object free to turn about the line through them. An object whose
+/// centre of mass hangs below that line settles tilted; the weight's moment M about the line
+/// that is left once it has turned [`SETTLE_TILT_DEG`] (all of it where the centre of mass lies
+/// level with the line, beside it: a lying can grasped off its middle) is carried by the pads'
+/// torsional friction alone: at most μ Nᵢ ρᵢ about each normal, ρᵢ the mean lever of the
+/// patch, evenly pressed (the finger's width by [`FingerContact::length`]; w / 4 for a line
+/// across the pad). Shared so that both pads use the same fraction
+/// s = |M| / Σ ρᵢ Nᵢ |nᵢ · ê| of their limit, and combined with the force
+/// on the pad's limit ellipse: μ = maxᵢ √((|fᵢ| / Nᵢ)² + s²).
+fn contact_mu(
+    c: &[FingerContact; 2],
+    grasp: &Grasp,
+    volume: f64,
+    com: &Point3<f64>,
+    gripper: &Gripper,
+) -> f64 {
     let x = grasp.base_from_tool.rotation * Vector3::x();
     let y = grasp.base_from_tool.rotation * Vector3::y();
     let weight = Vector3::new(0.0, 0.0, -DENSITY * volume * G);
@@ -224,8 +261,36 @@ fn contact_mu(c: &[FingerContact; 2], grasp: &Grasp, volume: f64) -> f64 {
     }
     let m0 = (f[0] * f[0] + f[1] * f[1]).sqrt() / n[0];
     let m1 = (f[2] * f[2] + f[3] * f[3]).sqrt() / n[1];
-    m0.max(m1)
+    let Some(line) = (c[1].middle - c[0].middle).try_normalize(1e-9) else {
+        return m0.max(m1);
+    };
+    // The weight across the line, and the centre of mass's lever in the plane square to it:
+    // `below` the line along that weight, `beside` it across. Turned by θ, the object's weight
+    // has the moment m g (beside cos θ − below sin θ) about the line: one hung below it settles
+    // where that is nil, tilted; the pads need carry only what is left at SETTLE_TILT_DEG.
+    let across = weight - line * weight.dot(&line);
+    let Some(down) = across.try_normalize(1e-9) else {
+        return m0.max(m1);
+    };
+    let lever = com - c[0].middle;
+    let lever = lever - line * lever.dot(&line);
+    let below = lever.dot(&down);
+    let beside = (lever - down * below).norm();
+    let (sin, cos) = SETTLE_TILT_DEG.to_radians().sin_cos();
+    let moment = across.norm() * (beside * cos - below * sin).max(0.0);
+    let rho = |k: usize| torsion_lever(gripper.finger_width, c[k].length);
+    let capacity =
+        rho(0) * n[0] * c[0].normal.dot(&line).abs() + rho(1) * n[1] * c[1].normal.dot(&line).abs();
+    if moment > 0.0 && capacity <= 0.0 {
+        return f64::INFINITY;
+    }
+    let s = if moment > 0.0 { moment / capacity } else { 0.0 };
+    m0.hypot(s).max(m1.hypot(s))
 }
+
+/// How far a held object may turn in the hand about the line through its two contacts, degrees:
+/// the simulator's tipped threshold (`primgrasp_sim::judge::TIPPED_DEG`).
+pub const SETTLE_TILT_DEG: f64 = 20.0;
 
 /// The section of the primitive by the closing plane (through `origin`, spanned by the unit
 /// vectors `x` and `z`), as a convex polygon of [x, z] points in that frame in order of angle
@@ -263,6 +328,10 @@ struct Touch {
     angle: f64,
     point: [f64; 2],
     normal: [f64; 2],
+    /// How much of the face lies within [`PAD_SINK`] of the section at the touch, m, and the
+    /// middle of that part.
+    length: f64,
+    middle: [f64; 2],
 }
 
 /// The +x finger (`side` = 1) or its mirror (−1): its inner face at joint angle `q`.
@@ -325,6 +394,7 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
         }
     }
     let face = face_at(g, side, lo);
+    let (length, middle) = contact_patch(poly, &face);
     let centroid = {
         let n = poly.len() as f64;
         let s = poly
@@ -370,7 +440,81 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
         angle: hi,
         point: best.1,
         normal: best.2,
+        length,
+        middle,
     })
+}
+
+/// How far a pressed pad sinks into what it grips, m: the contact patch is the part of the
+/// face within this of the object (the simulator's fingers sink about 1 mm at its contact
+/// stiffness; a rubber-faced pad as much).
+pub const PAD_SINK: f64 = 0.001;
+
+/// The length of the polyline `face` within [`PAD_SINK`] of the closed polygon `poly`'s
+/// boundary, and the middle of that part (the touch's nearest point where none is that near):
+/// a flat face on a flat side touches along the whole overlap, a face on an edge or a curve over
+/// a few millimetres.
+fn contact_patch(poly: &[[f64; 2]], face: &[[f64; 2]]) -> (f64, [f64; 2]) {
+    const STEP: f64 = 0.0005;
+    // Only the section's edges that come within PAD_SINK of the face's bounding box can.
+    let (lo, hi) = face.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
+        },
+    );
+    let edges: Vec<([f64; 2], [f64; 2])> = (0..poly.len())
+        .map(|i| (poly[i], poly[(i + 1) % poly.len()]))
+        .filter(|(a, b)| {
+            a[0].max(b[0]) >= lo[0] - PAD_SINK
+                && a[0].min(b[0]) <= hi[0] + PAD_SINK
+                && a[1].max(b[1]) >= lo[1] - PAD_SINK
+                && a[1].min(b[1]) <= hi[1] + PAD_SINK
+        })
+        .collect();
+    let near = |p: [f64; 2]| {
+        edges
+            .iter()
+            .any(|(a, b)| point_segment(p, *a, *b).0 <= PAD_SINK)
+    };
+    let (mut length, mut sum) = (0.0, [0.0, 0.0]);
+    for w in face.windows(2) {
+        let (a, b) = (w[0], w[1]);
+        let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+        let n = (len / STEP).ceil().max(1.0) as usize;
+        for k in 0..n {
+            let t = (k as f64 + 0.5) / n as f64;
+            let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+            if near(p) {
+                let dl = len / n as f64;
+                length += dl;
+                sum = [sum[0] + p[0] * dl, sum[1] + p[1] * dl];
+            }
+        }
+    }
+    if length > 0.0 {
+        (length, [sum[0] / length, sum[1] / length])
+    } else {
+        (0.0, [f64::NAN, f64::NAN])
+    }
+}
+
+/// The mean distance from the middle of an evenly pressed `a` × `b` rectangle to its points:
+/// the lever of the most torque its friction resists, per unit of μ N. With d = √(a² + b²),
+/// d / 6 + a² / (12 b) · ln((b + d) / a) + b² / (12 a) · ln((a + d) / b); a / 4 for a line.
+fn torsion_lever(a: f64, b: f64) -> f64 {
+    let (a, b) = (a.max(b), a.min(b));
+    if a <= 0.0 {
+        return 0.0;
+    }
+    if b <= 1e-12 * a {
+        return a / 4.0;
+    }
+    let d = a.hypot(b);
+    d / 6.0 + a * a / (12.0 * b) * ((b + d) / a).ln() + b * b / (12.0 * a) * ((a + d) / b).ln()
 }
 
 /// The distance from `p` to the segment `a`–`b`, and the nearest point.
@@ -964,5 +1108,95 @@ mod tests {
         assert_eq!(flat_pad_mu(&top, &s, &g), f64::INFINITY);
         top.base_from_tool.translation.vector.z += 0.1;
         assert_eq!(mu_required(&top, &s, &g), f64::INFINITY);
+    }
+
+    #[test]
+    fn the_torsion_lever_is_a_rectangles_mean_distance_from_its_middle() {
+        // A square's is 0.3826 of its side; a line's a quarter of its length.
+        assert!((torsion_lever(0.02, 0.02) / 0.02 - 0.382_597_8).abs() < 1e-6);
+        assert!((torsion_lever(0.023, 0.0) - 0.023 / 4.0).abs() < 1e-15);
+        assert!((torsion_lever(0.023, 1e-7) - 0.023 / 4.0).abs() < 1e-7);
+        // The closed form against a midpoint sum over a 23 × 28 mm pad, either way round.
+        let (a, b, k) = (0.023, 0.028, 400);
+        let mut sum = 0.0;
+        for i in 0..k {
+            for j in 0..k {
+                let x = a * ((i as f64 + 0.5) / k as f64 - 0.5);
+                let y = b * ((j as f64 + 0.5) / k as f64 - 0.5);
+                sum += x.hypot(y);
+            }
+        }
+        let want = sum / (k * k) as f64;
+        assert!((torsion_lever(a, b) - want).abs() < 1e-7, "{want}");
+        assert!((torsion_lever(b, a) - want).abs() < 1e-7);
+    }
+
+    #[test]
+    fn a_grasp_beside_the_centre_of_mass_needs_the_pads_torsion() {
+        // Straight fingers whose faces come square to the 5 cm box's sides (knuckles 2.5 cm off
+        // the closing axis): each pad lies flush from the box's top edge to its fingertip.
+        let phi0 = 30f64.to_radians();
+        let (kx, kz) = (0.025, -0.045);
+        let mut face = [[0.0; 2]; 8];
+        for (j, p) in face.iter_mut().enumerate() {
+            let s = 0.088 * j as f64 / 7.0;
+            *p = [kx + s * phi0.sin(), kz + s * phi0.cos()];
+        }
+        let g = Gripper {
+            knuckle: [kx, kz],
+            inner_face: face,
+            inner_face_angle: 0.0,
+            ..Gripper::MICO
+        };
+        let s = upright_box();
+        let centred = grasps(&s, &g)
+            .into_iter()
+            .find(|x| x.label == "top")
+            .unwrap();
+        let y = centred.base_from_tool.rotation * Vector3::y();
+        let weight = DENSITY * 0.05 * 0.20 * 0.10 * G;
+        let mut last = 0.0;
+        for d in [0.0, 0.005, 0.02, 0.04, 0.06] {
+            let mut x = centred.clone();
+            x.base_from_tool.translation.vector += y * d;
+            x.g_p_prime += y * d;
+            let c = finger_contacts(&x, &s, &g).unwrap();
+            // Flush: the pad from the box's top (10 cm up) to the fingertip, 8.8 cm out along
+            // the face from the knuckle.
+            let origin_z = x.base_from_tool.translation.vector.z;
+            let tip = origin_z - (kz + 0.088);
+            let length = 0.10 - tip;
+            for k in &c {
+                assert!(k.tilt.abs() < 0.02, "{k:?}");
+                assert!(
+                    (k.length - length).abs() < 0.0015,
+                    "{} vs {length}",
+                    k.length
+                );
+            }
+            let n = c[0].force.min(c[1].force);
+            // The contact line runs through the pads' middles, half the pad under the top; the
+            // centre of mass lies `below` it and d beside it.
+            let below = 0.10 - k_len(&c) / 2.0 - 0.05;
+            let moment = weight
+                * (d * SETTLE_TILT_DEG.to_radians().cos()
+                    - below * SETTLE_TILT_DEG.to_radians().sin())
+                .max(0.0);
+            let rho = torsion_lever(g.finger_width, k_len(&c));
+            let want = (weight / (2.0 * n)).hypot(moment / (2.0 * n * rho));
+            let mu = mu_required(&x, &s, &g);
+            assert!((mu - want).abs() < 0.01 * want, "d {d}: μ {mu} vs {want}");
+            if d < below * SETTLE_TILT_DEG.to_radians().tan() {
+                // Hung below its contact line, the box settles less than 20° over: no torsion.
+                assert!((mu - weight / (2.0 * n)).abs() < 1e-9, "d {d}");
+            } else {
+                assert!(mu > last, "d {d}: μ {mu} after {last}");
+            }
+            last = mu;
+        }
+    }
+
+    fn k_len(c: &[FingerContact; 2]) -> f64 {
+        (c[0].length + c[1].length) / 2.0
     }
 }

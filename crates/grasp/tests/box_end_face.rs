@@ -6,6 +6,7 @@
 
 use nalgebra::{Point3, Vector3};
 use primgrasp_cloud::geom::Plane;
+use primgrasp_grasp::robustness::{self, finger_contacts};
 use primgrasp_grasp::{grasps, DepthRule, GraspKind, Gripper};
 use primgrasp_shape::classify::{Primitive, Shape};
 use primgrasp_shape::fit::PlanePatch;
@@ -20,6 +21,20 @@ fn patch(normal: Vector3<f64>, centroid: Point3<f64>) -> PlanePatch {
         centroid,
         inliers: Vec::new(),
     }
+}
+
+/// The mean distance from the middle of an `a` × `b` rectangle to its points (midpoint sum).
+fn torsion_lever(a: f64, b: f64) -> f64 {
+    let k = 200;
+    let mut sum = 0.0;
+    for i in 0..k {
+        for j in 0..k {
+            let x = a * ((i as f64 + 0.5) / k as f64 - 0.5);
+            let y = b * ((j as f64 + 0.5) / k as f64 - 0.5);
+            sum += x.hypot(y);
+        }
+    }
+    sum / (k * k) as f64
 }
 
 /// A 5 × 10 × 19 cm bottle-like box standing at (0.45, 0.1), yawed `yaw` (its thin axis v0
@@ -74,7 +89,29 @@ fn a_box_whose_end_faces_were_not_seen_is_grasped_on_the_end_toward_the_robot() 
         assert!((g.g_p - end).norm() < 1e-9, "yaw {yaw}: g_p {}", g.g_p);
         assert!((g.g_p_prime - center).norm() < 1e-9, "yaw {yaw}");
         assert!((g.width - 0.05).abs() < 1e-12);
-        assert!(g.mu_required < 0.3, "yaw {yaw}: μ {}", g.mu_required);
+        // The pads close square on the broad faces but touch only their first 28 mm past the
+        // end (the MICO's faces splay beyond), so the box's middle lies ahead of the line
+        // through the pads' middles, level with it: the weight's moment about that line is the
+        // pads' torsion to carry (robustness::contact_mu), on top of the weight's friction
+        // m g / 2N on parallel faces. It holds at the default μ 0.6, not at 0.3.
+        let c = finger_contacts(g, &s, &Gripper::MICO).unwrap();
+        let weight = robustness::DENSITY * 0.05 * 0.10 * 0.19 * robustness::G;
+        let n = c[0].force.min(c[1].force);
+        let lever = (center - c[0].middle).dot(&z);
+        let below = c[0].middle.z - center.z;
+        assert!(
+            lever > 0.03 && below.abs() < 1e-9,
+            "yaw {yaw}: {lever} {below}"
+        );
+        let moment = weight * lever * robustness::SETTLE_TILT_DEG.to_radians().cos();
+        let length = (c[0].length + c[1].length) / 2.0;
+        let rho = torsion_lever(Gripper::MICO.finger_width, length);
+        let want = (weight / (2.0 * n)).hypot(moment / (2.0 * n * rho));
+        assert!(
+            (g.mu_required - want).abs() < 0.01 * want && g.mu_required < 0.6,
+            "yaw {yaw}: μ {} vs {want}",
+            g.mu_required
+        );
     }
 }
 
