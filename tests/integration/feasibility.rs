@@ -400,3 +400,60 @@ fn a_pose_off_the_nominal_is_weighed_by_the_friction_the_grasp_needs_there() {
     eprintln!("{off_nominal} grasps moved, {improved} to a pose needing less friction");
     assert!(improved > 0, "no grasp found a less demanding pose");
 }
+
+/// Where the nominal pose's hand stands within the clearance of the target it closes on (the
+/// palm over the noisy top of a lying can: here with the clearance raised from 5 to 28 mm so
+/// that it does), the pose taken is the nominal one backed off along the approach by half or all
+/// of the TSR's depth tolerance: centred over the can and square to it, not slid along its axis
+/// or rolled about it as the region's other poses are. At the default clearance the nominal
+/// pose itself is taken.
+#[test]
+fn a_nominal_pose_too_near_its_target_backs_off_along_the_approach() {
+    use nalgebra::Vector3;
+    let robot = mico();
+    let (scan, scene, det) = detected("mug_and_lying_can.toml", 1);
+    let mut seen = 0;
+    for (clearance, backs_off) in [(0.005, false), (0.028, true)] {
+        let params = FeasibilityParams {
+            clearance,
+            ..FeasibilityParams::default()
+        };
+        let depth = params.tsr.depth;
+        let world = scene_world(&scan.cloud, &scene, params.table_thickness).unwrap();
+        let checker = Checker::new(&robot, world, Gripper::MICO, params);
+        for (o, d) in scene.objects.iter().zip(&det) {
+            let Ok((shape, grasps)) = d else { continue };
+            for (k, g) in grasps.iter().enumerate() {
+                if g.label != "top-lateral" {
+                    continue;
+                }
+                let Verdict::Feasible { tool, .. } = checker.check(o.id, g, shape, k as u64) else {
+                    panic!(
+                        "clearance {clearance}: object {} grasp {k} not feasible",
+                        o.id
+                    );
+                };
+                let back = g.base_from_tool.inverse() * tool;
+                let t = back.translation.vector;
+                let want: &[f64] = if backs_off {
+                    &[depth / 2.0, depth]
+                } else {
+                    &[0.0]
+                };
+                assert!(
+                    want.iter()
+                        .any(|b| (t - Vector3::new(0.0, 0.0, -b)).norm() < 1e-4)
+                        && back.rotation.angle() < 1e-3,
+                    "clearance {clearance}: object {}: moved {t:?}, turned {} rad",
+                    o.id,
+                    back.rotation.angle()
+                );
+                seen += 1;
+            }
+        }
+    }
+    assert_eq!(
+        seen, 2,
+        "the lying can's top-lateral grasp, at each clearance"
+    );
+}

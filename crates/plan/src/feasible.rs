@@ -370,6 +370,11 @@ impl<'a> Checker<'a> {
         let mut best: Option<Verdict> = None;
         let mut weighed = 0;
         let mut rng = rand_pcg::Pcg64Mcg::seed_from_u64(seed ^ 2);
+        // Where the nominal pose reaches the target but stands within the clearance of it (the
+        // palm over a noisy top), the nominal pose backed off along the approach, half and all
+        // of the TSR's depth tolerance, comes next: centred and square, where the region's
+        // other poses slide along it or tilt.
+        let mut retreats: Vec<(Isometry3<f64>, Vec<f64>)> = Vec::new();
         for attempt in 0..self.params.attempts {
             let left = self.params.budget.saturating_sub(start.elapsed());
             if left.is_zero() {
@@ -381,8 +386,13 @@ impl<'a> Checker<'a> {
             // Alternate: the nominal pose first, then IK into the region (minimising the TSR
             // distance, which finds the region fastest but lands on its bounds), then IK to a
             // pose sampled inside it (which spreads the solutions over the region).
-            let solved = match attempt % 2 {
-                0 => {
+            let retreat = retreats.pop();
+            let solved = match (&retreat, attempt % 2) {
+                (Some((target, near)), _) => {
+                    ik.options.max_attempts = (self.params.restarts / 4).max(1);
+                    ik.solve(target, near)
+                }
+                (None, 0) => {
                     let target = if attempt == 0 {
                         tsr.nominal()
                     } else {
@@ -391,7 +401,7 @@ impl<'a> Checker<'a> {
                     ik.options.max_attempts = (self.params.restarts / 4).max(1);
                     ik.solve(&target, &from)
                 }
-                _ => ik.solve_projected(|t| tsr.nearest(t, 1.0).1, &from),
+                (None, _) => ik.solve_projected(|t| tsr.nearest(t, 1.0).1, &from),
             };
             let q = match solved {
                 Ok(q) => q,
@@ -404,6 +414,15 @@ impl<'a> Checker<'a> {
             from = ik.random_config();
             if let Some(c) = self.contact_at(&q, Some(object_id)) {
                 let with = classify(&c, object_id);
+                if attempt == 0 && with == "target" {
+                    let nominal = tsr.nominal();
+                    let d = self.params.tsr.depth;
+                    // Popped from the end: the nearer retreat first.
+                    for back in [d, d / 2.0] {
+                        let t = nominal * Translation3::from(Vector3::new(0.0, 0.0, -back));
+                        retreats.push((t, q.clone()));
+                    }
+                }
                 note(
                     Reason::CollisionAtGrasp,
                     format!("at the grasp: {c}"),
