@@ -40,6 +40,7 @@ pub struct Recorded {
 }
 
 /// A PointCloud2 topic of a recording, as the stream has seen it.
+#[derive(Clone)]
 struct CloudTopic {
     /// Its serialization.
     encoding: Encoding,
@@ -317,6 +318,7 @@ fn chunk_records_fit(records: &[u8]) -> Result<(), String> {
 
 /// The message selection both containers share: every topic seen (for the messages),
 /// PointCloud2 ones with their counts, and for each of those its `index`-th message once seen.
+#[derive(Clone)]
 struct Selector<'p> {
     pick: Pick<'p>,
     /// Also gather `/tf` and `/tf_static` (and read to the end of the recording for them).
@@ -521,6 +523,19 @@ fn feed(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), RecordingError> {
         })
         .map_err(RecordingError::Db3);
     }
+    // One pass that decompresses each chunk once; where the file is anything but well formed,
+    // it is read again from the same state the checked way, which reports what is wrong.
+    let before = sel.clone();
+    if feed_mcap(bytes, sel).is_ok() {
+        return Ok(());
+    }
+    *sel = before;
+    feed_mcap_checked(bytes, sel)
+}
+
+/// Reads an MCAP file into `sel` the checked way: every chunk's bounds first
+/// ([`check_chunks`]), then the mcap crate's `MessageStream`, whose errors name what is wrong.
+fn feed_mcap_checked(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), RecordingError> {
     check_chunks(bytes)?;
     let stream =
         mcap::MessageStream::new(bytes).map_err(|e| RecordingError::Mcap(e.to_string()))?;
@@ -540,6 +555,125 @@ fn feed(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), RecordingError> {
         }
     }
     Ok(())
+}
+
+/// Reads a well-formed MCAP file's messages into `sel` in one pass, decompressing each chunk
+/// once: the records as the mcap crate's `MessageStream` yields them (its `parse_record` and
+/// `ChannelAccumulator`, so the same channels and schemas), after the same bounds as
+/// [`check_chunks`] on every chunk, those after the message asked for included. Err(()) where
+/// anything is out of the ordinary (a bound, a record cut short, a missing header, footer or
+/// end magic, an unknown channel or compression, a chunk that does not decompress to its
+/// claimed size): the caller then reads the file the checked way, which reports the fault in
+/// its own words, or reads what the crate reads.
+fn feed_mcap(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), ()> {
+    use mcap::records::Record;
+    if !bytes.starts_with(mcap::MAGIC) {
+        return Err(());
+    }
+    let frame = |buf: &[u8], at: usize| -> Result<(u8, usize, usize), ()> {
+        let op = *buf.get(at).ok_or(())?;
+        let len = u64::from_le_bytes(
+            buf.get(at + 1..at + 9)
+                .ok_or(())?
+                .try_into()
+                .map_err(|_| ())?,
+        );
+        let end = usize::try_from(len)
+            .ok()
+            .and_then(|l| (at + 9).checked_add(l))
+            .filter(|&e| e <= buf.len())
+            .ok_or(())?;
+        Ok((op, at + 9, end))
+    };
+    let mut acc = mcap::read::ChannelAccumulator::default();
+    let mut offering = true;
+    let mut each = |record: Record<'_>, offering: &mut bool| -> Result<(), ()> {
+        match record {
+            Record::Schema { header, data } => acc.add_schema_from_slice(header, &data),
+            Record::Channel(c) => acc.add_channel(c),
+            Record::Message { header, data } if *offering => {
+                let ch = acc.get(header.channel_id).ok_or(())?;
+                let kind = || {
+                    ch.schema
+                        .as_ref()
+                        .map_or_else(|| ch.message_encoding.clone(), |s| s.name.clone())
+                };
+                let what = mcap_carries(&ch);
+                if sel
+                    .offer(&ch.topic, &kind, what, &data, header.log_time)
+                    .is_break()
+                {
+                    *offering = false;
+                }
+                Ok(())
+            }
+            _ => Ok(()),
+        }
+        .map_err(|_| ())
+    };
+    let mut at = mcap::MAGIC.len();
+    let mut first = true;
+    loop {
+        let (op, body, end) = frame(bytes, at)?;
+        if std::mem::take(&mut first) && op != 0x01 {
+            return Err(());
+        }
+        if op == 0x02 {
+            // The footer, then the end magic and nothing more.
+            return if &bytes[end..] == mcap::MAGIC {
+                Ok(())
+            } else {
+                Err(())
+            };
+        }
+        if op == 0x06 {
+            let Record::Chunk { header, data } =
+                mcap::parse_record(op, &bytes[body..end]).map_err(|_| ())?
+            else {
+                return Err(());
+            };
+            // check_chunks' bound: a stored chunk claims its own size, a compressed one at
+            // most MAX_CHUNK_RATIO times its bytes (plus 1 MiB).
+            let stored = data.len() as u64;
+            let bound = if header.compression.is_empty() {
+                stored
+            } else {
+                stored
+                    .saturating_mul(MAX_CHUNK_RATIO)
+                    .saturating_add(1 << 20)
+            };
+            if header.uncompressed_size > bound {
+                return Err(());
+            }
+            let inner = decompress(
+                header.compression.as_bytes(),
+                &data,
+                header.uncompressed_size,
+            )
+            .ok()
+            .flatten()
+            .filter(|d| d.len() as u64 == header.uncompressed_size)
+            .ok_or(())?;
+            chunk_records_fit(&inner).map_err(|_| ())?;
+            if offering {
+                let mut k = 0;
+                while k < inner.len() {
+                    let (op, body, end) = frame(&inner, k)?;
+                    each(
+                        mcap::parse_record(op, &inner[body..end]).map_err(|_| ())?,
+                        &mut offering,
+                    )?;
+                    k = end;
+                }
+            }
+        } else if offering {
+            each(
+                mcap::parse_record(op, &bytes[body..end]).map_err(|_| ())?,
+                &mut offering,
+            )?;
+        }
+        at = end;
+    }
 }
 
 /// The first bytes of a zstd frame.
@@ -933,6 +1067,92 @@ mod bag_tests {
         )
         .unwrap();
         assert_eq!(r.cloud.points[0], [0.0, 0.0, 2.0]);
+    }
+
+    /// The one-pass read (each chunk decompressed once) is what a well-formed MCAP file takes,
+    /// and it gives what the checked read (the chunks' bounds, then the mcap crate's stream)
+    /// gives, message for message, whichever message is asked for; a file cut short, or with a
+    /// chunk claiming more than it holds, is left to the checked read and its words.
+    #[test]
+    fn the_one_pass_mcap_read_gives_the_checked_reads_messages() {
+        let clouds: Vec<Cloud> = (0..3).map(|k| cloud(1.0 + k as f32)).collect();
+        for enc in [Encoding::Ros1, Encoding::Cdr] {
+            let one =
+                write_recording_bytes(&[("/a", &clouds)], &Header::at(1_000_000_000, "cam"), enc)
+                    .unwrap();
+            let two = write_recording_bytes(
+                &[("/a", &clouds), ("/b", &clouds[..1])],
+                &Header::at(1_000_000_000, "cam"),
+                enc,
+            )
+            .unwrap();
+            for (bytes, picks) in [
+                (
+                    &one,
+                    vec![
+                        Pick::default(),
+                        Pick {
+                            topic: None,
+                            index: 2,
+                        },
+                        Pick {
+                            topic: None,
+                            index: 3,
+                        },
+                    ],
+                ),
+                (
+                    &two,
+                    vec![
+                        Pick::default(),
+                        Pick {
+                            topic: Some("/a"),
+                            index: 1,
+                        },
+                        Pick {
+                            topic: Some("/b"),
+                            index: 0,
+                        },
+                        Pick {
+                            topic: Some("/c"),
+                            index: 0,
+                        },
+                    ],
+                ),
+            ] {
+                for pick in picks {
+                    for tf in [false, true] {
+                        let start = || {
+                            let mut sel = Selector::new(pick);
+                            if tf {
+                                sel.tf = Some(crate::tf::TfTree::default());
+                            }
+                            sel
+                        };
+                        let mut fast = start();
+                        assert_eq!(feed_mcap(bytes, &mut fast), Ok(()), "{enc:?} {pick:?}");
+                        let mut checked = start();
+                        feed_mcap_checked(bytes, &mut checked).unwrap();
+                        assert_eq!(fast.finish(), checked.finish(), "{enc:?} {pick:?} tf {tf}");
+                    }
+                }
+            }
+            // Cut short, or a chunk's claim raised past what it holds: not the one pass's.
+            let mut sel = Selector::new(Pick::default());
+            assert_eq!(feed_mcap(&one[..one.len() / 2], &mut sel), Err(()));
+            assert_eq!(feed_mcap(&one[..one.len() - 1], &mut sel), Err(()));
+            let mut lie = one.clone();
+            // The first chunk record, walking the records from the magic.
+            let mut at = mcap::MAGIC.len();
+            while lie[at] != 0x06 {
+                at += 9 + u64::from_le_bytes(lie[at + 1..at + 9].try_into().unwrap()) as usize;
+            }
+            let claimed = at + 9 + 16;
+            let size = u64::from_le_bytes(lie[claimed..claimed + 8].try_into().unwrap());
+            lie[claimed..claimed + 8].copy_from_slice(&(size + 1).to_le_bytes());
+            assert_eq!(feed_mcap(&lie, &mut sel), Err(()));
+            assert!(read_recording_bytes(&lie, Pick::default()).is_err());
+        }
     }
 
     #[test]
