@@ -20,13 +20,13 @@ fn main() -> anyhow::Result<()> {
         for edge_tol in [0.02, 0.03, 0.05] {
             for circle_tol in [0.006, 0.008, 0.01] {
                 for rim_band in [0.015, 0.02, 0.03] {
-                    for radius_tol in [0.1, 0.2, 0.3] {
+                    for bend_tol in [0.15, 0.3, 0.45] {
                         grid.push(JoinParts {
                             top_tol,
                             edge_tol,
                             circle_tol,
                             rim_band,
-                            radius_tol,
+                            bend_tol,
                             ..d
                         });
                     }

@@ -12,7 +12,7 @@
 //!    near wall and, through its opening, the inside of its far wall; the rim's ends, seen edge
 //!    on, drop out and leave the two apart. They are joined when their tops are level, one
 //!    circle in the table plane runs through both (within `circle_tol`, RMS), its centre lies
-//!    between them, and each wall alone bends about that centre (`radius_tol`): the far wall's
+//!    between them, and each wall alone bends about that centre (its middle farther from it than the chord between its ends): the far wall's
 //!    inside is concave toward the sensor, where another object's front would be convex.
 //!
 //! Both tests need a level top (`top_tol`): two objects of one height side by side behind an
@@ -42,9 +42,10 @@ pub struct JoinParts {
     pub circle_tol: f64,
     /// A container's walls: the circle is fitted to the voxels this far under the higher top, m.
     pub rim_band: f64,
-    /// A container's walls: each wall's own circle has its radius and centre within this
-    /// fraction of the joint circle's radius of it.
-    pub radius_tol: f64,
+    /// A container's walls: each wall bulges away from the circle's centre by this fraction or
+    /// less more or less than an arc of the circle between the same angles would
+    /// ([`bend_about`]).
+    pub bend_tol: f64,
     /// A container's walls: the largest radius of that circle, m.
     pub max_radius: f64,
 }
@@ -59,7 +60,7 @@ impl Default for JoinParts {
             min_lines: 5,
             circle_tol: 0.006,
             rim_band: 0.03,
-            radius_tol: 0.3,
+            bend_tol: 0.3,
             max_radius: 0.15,
         }
     }
@@ -296,10 +297,8 @@ fn container(a: &Part<'_>, b: &Part<'_>, plane: &Plane, p: &JoinParts) -> bool {
     // circles, or of an oval, fit one circle too; a second can's front bends about its own).
     for q in [a, b] {
         let own: Vec<[f64; 2]> = q.voxels.iter().filter(rim).map(flat).collect();
-        match fit_circle(&own) {
-            Some((cq, rq))
-                if (rq - r).abs() <= p.radius_tol * r
-                    && (cq[0] - c[0]).hypot(cq[1] - c[1]) <= p.radius_tol * r => {}
+        match bend_about(&own, c, r) {
+            Some(b) if (b - 1.0).abs() <= p.bend_tol => {}
             _ => return false,
         }
     }
@@ -312,6 +311,63 @@ fn container(a: &Part<'_>, b: &Part<'_>, plane: &Plane, p: &JoinParts) -> bool {
     };
     let (da, db) = (mean(a), mean(b));
     da[0] * db[0] + da[1] * db[1] < 0.0
+}
+
+/// How much the 2-D points `q`, an arc seen of some wall, bulge away from `c`, as a fraction of
+/// what an arc of the circle about `c` of radius `r` between the same angles would: the middle
+/// third of the arc (by angle about `c`) against the chord between its first and last tenths.
+/// An arc of that circle gives 1; an arc of a tighter circle more (a wall of another object, or
+/// of an oval, that the joint circle happens to run through), a flatter one less, and one
+/// bending the other way, as a second object's front does about its own centre, a negative
+/// figure. None when the arc is too short to tell. No free circle is fitted to the one wall: on
+/// a wall of a third of a pot's rim, in Kinect noise, that fit's centre wanders 3-20 % of the
+/// radius (the learn split's pots), where this ratio stays within 12 % of 1.
+fn bend_about(q: &[[f64; 2]], c: [f64; 2], r: f64) -> Option<f64> {
+    if q.len() < 10 {
+        return None;
+    }
+    // Angles about c, measured from the points' mean direction (no wrap within a wall).
+    let (mx, my) = q
+        .iter()
+        .fold((0.0, 0.0), |s, p| (s.0 + p[0] - c[0], s.1 + p[1] - c[1]));
+    let base = my.atan2(mx);
+    let wrap = |a: f64| {
+        (a + std::f64::consts::PI).rem_euclid(std::f64::consts::TAU) - std::f64::consts::PI
+    };
+    let polar: Vec<(f64, f64, [f64; 2])> = q
+        .iter()
+        .map(|p| {
+            let (dx, dy) = (p[0] - c[0], p[1] - c[1]);
+            (wrap(dy.atan2(dx) - base), dx.hypot(dy), *p)
+        })
+        .collect();
+    let (lo, hi) = polar
+        .iter()
+        .fold((f64::INFINITY, f64::NEG_INFINITY), |(l, h), x| {
+            (l.min(x.0), h.max(x.0))
+        });
+    let span = hi - lo;
+    let part = |from: f64, to: f64| -> Vec<&(f64, f64, [f64; 2])> {
+        polar
+            .iter()
+            .filter(|x| x.0 >= lo + from * span && x.0 <= lo + to * span)
+            .collect()
+    };
+    let (first, middle, last) = (part(0.0, 0.1), part(1.0 / 3.0, 2.0 / 3.0), part(0.9, 1.0));
+    if span <= 0.0 || first.is_empty() || middle.is_empty() || last.is_empty() {
+        return None;
+    }
+    let mean_point = |v: &[&(f64, f64, [f64; 2])]| {
+        let n = v.len() as f64;
+        v.iter()
+            .fold([0.0, 0.0], |s, x| [s[0] + x.2[0] / n, s[1] + x.2[1] / n])
+    };
+    let (e0, e1) = (mean_point(&first), mean_point(&last));
+    let chord = ((e0[0] + e1[0]) / 2.0 - c[0]).hypot((e0[1] + e1[1]) / 2.0 - c[1]);
+    let r_mid = middle.iter().map(|x| x.1).sum::<f64>() / middle.len() as f64;
+    let between = wrap((e1[1] - c[1]).atan2(e1[0] - c[0]) - (e0[1] - c[1]).atan2(e0[0] - c[0]));
+    let want = r * (1.0 - (between / 2.0).cos());
+    (want > 0.0).then(|| (r_mid - chord) / want)
 }
 
 /// The least-squares (Kåsa) circle through 2-D points: (centre, radius).
@@ -476,6 +532,40 @@ mod tests {
         assert_eq!(run([1.0, 1.1], 0.8, [0.1, 0.1]).0.len(), 2);
         // Tops 3 cm apart: two objects.
         assert_eq!(run([1.0, 1.0], 0.8, [0.1, 0.13]).0.len(), 2);
+    }
+
+    #[test]
+    fn a_walls_bend_is_its_bulge_against_the_circles() {
+        let arc = |cx: f64, r: f64, from: f64, to: f64| -> Vec<[f64; 2]> {
+            (0..=60)
+                .map(|k| {
+                    let t = (from + (to - from) * k as f64 / 60.0).to_radians();
+                    [cx + r * t.cos(), r * t.sin()]
+                })
+                .collect()
+        };
+        // An arc of the circle itself: 1, whatever its span.
+        for span in [40.0, 100.0, 170.0] {
+            let b = bend_about(
+                &arc(0.6, 0.08, 180.0 - span / 2.0, 180.0 + span / 2.0),
+                [0.6, 0.0],
+                0.08,
+            )
+            .unwrap();
+            assert!((b - 1.0).abs() < 0.02, "{span}: {b}");
+        }
+        // The walls of the test above moved 8 cm apart: each a 100° arc of 8 cm, which one
+        // 11.6 cm circle fits within 3.2 mm RMS; each bulges a third more than that circle's arc.
+        let near = arc(0.6, 0.08, 130.0, 230.0);
+        let b = bend_about(&near, [0.64, 0.0], 0.1165).unwrap();
+        assert!(b > 1.3, "{b}");
+        // A front bending about its own centre beyond it, and a straight wall.
+        let b = bend_about(&arc(0.8, 0.08, 130.0, 230.0), [0.6, 0.0], 0.12).unwrap();
+        assert!(b < 0.0, "{b}");
+        let straight: Vec<[f64; 2]> = (0..=60).map(|k| [0.52, -0.06 + 0.002 * k as f64]).collect();
+        let b = bend_about(&straight, [0.6, 0.0], 0.08).unwrap();
+        assert!(b.abs() < 0.05, "{b}");
+        assert_eq!(bend_about(&near[..5], [0.6, 0.0], 0.08), None);
     }
 
     #[test]
