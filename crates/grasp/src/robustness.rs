@@ -505,7 +505,7 @@ fn contact_patch(poly: &[[f64; 2]], face: &[[f64; 2]]) -> (f64, [f64; 2]) {
 /// The mean distance from the middle of an evenly pressed `a` × `b` rectangle to its points:
 /// the lever of the most torque its friction resists, per unit of μ N. With d = √(a² + b²),
 /// d / 6 + a² / (12 b) · ln((b + d) / a) + b² / (12 a) · ln((a + d) / b); a / 4 for a line.
-fn torsion_lever(a: f64, b: f64) -> f64 {
+pub fn torsion_lever(a: f64, b: f64) -> f64 {
     let (a, b) = (a.max(b), a.min(b));
     if a <= 0.0 {
         return 0.0;

@@ -6,7 +6,7 @@
 
 use nalgebra::{Point3, Vector3};
 use primgrasp_cloud::geom::Plane;
-use primgrasp_grasp::robustness::{self, finger_contacts};
+use primgrasp_grasp::robustness::{self, finger_contacts, torsion_lever};
 use primgrasp_grasp::{grasps, DepthRule, GraspKind, Gripper};
 use primgrasp_shape::classify::{Primitive, Shape};
 use primgrasp_shape::fit::PlanePatch;
@@ -21,20 +21,6 @@ fn patch(normal: Vector3<f64>, centroid: Point3<f64>) -> PlanePatch {
         centroid,
         inliers: Vec::new(),
     }
-}
-
-/// The mean distance from the middle of an `a` × `b` rectangle to its points (midpoint sum).
-fn torsion_lever(a: f64, b: f64) -> f64 {
-    let k = 200;
-    let mut sum = 0.0;
-    for i in 0..k {
-        for j in 0..k {
-            let x = a * ((i as f64 + 0.5) / k as f64 - 0.5);
-            let y = b * ((j as f64 + 0.5) / k as f64 - 0.5);
-            sum += x.hypot(y);
-        }
-    }
-    sum / (k * k) as f64
 }
 
 /// A 5 × 10 × 19 cm bottle-like box standing at (0.45, 0.1), yawed `yaw` (its thin axis v0

@@ -42,9 +42,9 @@ pub struct JoinParts {
     pub circle_tol: f64,
     /// A container's walls: the circle is fitted to the voxels this far under the higher top, m.
     pub rim_band: f64,
-    /// A container's walls: each wall bulges away from the circle's centre by this fraction or
-    /// less more or less than an arc of the circle between the same angles would
-    /// ([`bend_about`]).
+    /// A container's walls: each wall's bulge away from the circle's centre (the middle third
+    /// of its arc against the chord between its ends) is within this fraction of what the
+    /// circle's own arc between the same angles bulges.
     pub bend_tol: f64,
     /// A container's walls: the largest radius of that circle, m.
     pub max_radius: f64,

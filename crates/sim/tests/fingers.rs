@@ -97,3 +97,13 @@ fn the_faces_splay_out_below_one_radian_and_close_in_above() {
     assert!(slope(0.8) > 0.2, "{}", slope(0.8));
     assert!(slope(1.2) < 0.0, "{}", slope(1.2));
 }
+
+/// The grasp score lets a held object settle as far about its contact line as the simulator's
+/// judge lets it tip (`robustness::SETTLE_TILT_DEG`): the two must stay one figure.
+#[test]
+fn the_scores_settle_tilt_is_the_judges_tipped_threshold() {
+    assert_eq!(
+        primgrasp_grasp::robustness::SETTLE_TILT_DEG,
+        primgrasp_sim::judge::TIPPED_DEG
+    );
+}
