@@ -188,6 +188,14 @@ fn quiet_catch<R>(f: impl FnOnce() -> R) -> Result<R, String> {
 /// this is an error here rather than an allocation of exabytes.
 pub const MAX_CHUNK_RATIO: u64 = 1024;
 
+/// The most a chunk of `compressed` bytes may claim uncompressed: [`MAX_CHUNK_RATIO`] times
+/// them, plus 1 MiB.
+fn compressed_bound(compressed: u64) -> u64 {
+    compressed
+        .saturating_mul(MAX_CHUNK_RATIO)
+        .saturating_add(1 << 20)
+}
+
 /// Checks every top-level chunk's claimed uncompressed size before the mcap crate allocates it:
 /// stored chunks must claim their own size, compressed ones at most [`MAX_CHUNK_RATIO`] times
 /// it (plus 1 MiB). Stops quietly where the framing itself breaks (the reader reports that).
@@ -217,10 +225,7 @@ fn check_chunks(bytes: &[u8]) -> Result<(), RecordingError> {
                     let bound = if compression.is_empty() {
                         stored
                     } else {
-                        stored
-                            .min(there)
-                            .saturating_mul(MAX_CHUNK_RATIO)
-                            .saturating_add(1 << 20)
+                        compressed_bound(stored.min(there))
                     };
                     if claimed > bound {
                         return Err(RecordingError::Mcap(format!(
@@ -633,14 +638,12 @@ fn feed_mcap(bytes: &[u8], sel: &mut Selector<'_>) -> Result<(), ()> {
                 return Err(());
             };
             // check_chunks' bound: a stored chunk claims its own size, a compressed one at
-            // most MAX_CHUNK_RATIO times its bytes (plus 1 MiB).
+            // most compressed_bound of its bytes.
             let stored = data.len() as u64;
             let bound = if header.compression.is_empty() {
                 stored
             } else {
-                stored
-                    .saturating_mul(MAX_CHUNK_RATIO)
-                    .saturating_add(1 << 20)
+                compressed_bound(stored)
             };
             if header.uncompressed_size > bound {
                 return Err(());
@@ -683,7 +686,7 @@ const ZSTD_MAGIC: [u8; 4] = [0x28, 0xB5, 0x2F, 0xFD];
 /// size (plus 1 MiB): a claim past that is refused, as a chunk's is.
 fn unzstd_file(bytes: &[u8]) -> Result<Vec<u8>, RecordingError> {
     use std::io::Read;
-    let limit = (bytes.len() as u64).saturating_mul(MAX_CHUNK_RATIO) + (1 << 20);
+    let limit = compressed_bound(bytes.len() as u64);
     let mut out = Vec::new();
     zstd::stream::read::Decoder::new(bytes)
         .and_then(|d| d.take(limit + 1).read_to_end(&mut out))

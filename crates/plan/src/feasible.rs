@@ -374,7 +374,9 @@ impl<'a> Checker<'a> {
         // palm over a noisy top), the nominal pose backed off along the approach, half and all
         // of the TSR's depth tolerance, comes next: centred and square, where the region's
         // other poses slide along it or tilt.
-        let mut retreats: Vec<(Isometry3<f64>, Vec<f64>)> = Vec::new();
+        // IK to them starts from the nominal pose's solution.
+        let mut retreats: Vec<Isometry3<f64>> = Vec::new();
+        let mut nominal_q: Vec<f64> = Vec::new();
         for attempt in 0..self.params.attempts {
             let left = self.params.budget.saturating_sub(start.elapsed());
             if left.is_zero() {
@@ -386,11 +388,10 @@ impl<'a> Checker<'a> {
             // Alternate: the nominal pose first, then IK into the region (minimising the TSR
             // distance, which finds the region fastest but lands on its bounds), then IK to a
             // pose sampled inside it (which spreads the solutions over the region).
-            let retreat = retreats.pop();
-            let solved = match (&retreat, attempt % 2) {
-                (Some((target, near)), _) => {
+            let solved = match (retreats.pop(), attempt % 2) {
+                (Some(target), _) => {
                     ik.options.max_attempts = (self.params.restarts / 4).max(1);
-                    ik.solve(target, near)
+                    ik.solve(&target, &nominal_q)
                 }
                 (None, 0) => {
                     let target = if attempt == 0 {
@@ -418,10 +419,10 @@ impl<'a> Checker<'a> {
                     let nominal = tsr.nominal();
                     let d = self.params.tsr.depth;
                     // Popped from the end: the nearer retreat first.
-                    for back in [d, d / 2.0] {
-                        let t = nominal * Translation3::from(Vector3::new(0.0, 0.0, -back));
-                        retreats.push((t, q.clone()));
-                    }
+                    retreats = [d, d / 2.0]
+                        .map(|back| nominal * Translation3::from(Vector3::new(0.0, 0.0, -back)))
+                        .to_vec();
+                    nominal_q = q.clone();
                 }
                 note(
                     Reason::CollisionAtGrasp,
