@@ -304,10 +304,14 @@ fn section(
     z: &Vector3<f64>,
 ) -> Option<(Vec<[f64; 2]>, f64)> {
     // An interior point: the middle of the first closing line, from the fingertips back toward
-    // the palm, that crosses the primitive.
+    // the palm, that crosses the primitive by at least [`GRAZE`]. (One that only grazes it,
+    // fingertips closing just at a can's far side, leaves that point on the boundary, and the
+    // rays along the tangent miss.)
     let (c0, volume) = (0..=20).find_map(|k| {
         let c = grasp.g_p_prime - z * (0.005 * k as f64);
-        crossing_t(p, &c, x).map(|h| (c + x * ((h.t_in + h.t_out) / 2.0), h.volume))
+        crossing_t(p, &c, x)
+            .filter(|h| h.t_out - h.t_in >= GRAZE)
+            .map(|h| (c + x * ((h.t_in + h.t_out) / 2.0), h.volume))
     })?;
     let mut poly = Vec::with_capacity(SECTION_RAYS);
     for k in 0..SECTION_RAYS {
@@ -319,6 +323,10 @@ fn section(
     }
     Some((poly, volume))
 }
+
+/// The shortest chord of a closing line through a section that [`section`] takes for the
+/// section's interior, m.
+const GRAZE: f64 = 1e-4;
 
 /// Rays cast to trace a section (every 2°).
 const SECTION_RAYS: usize = 180;
@@ -351,7 +359,8 @@ pub(crate) fn face_at(g: &Gripper, side: f64, q: f64) -> [[f64; 2]; 8] {
 /// touches.
 fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
     const CLOSED: f64 = 1.35;
-    let hits = |q: f64| overlaps(poly, &face_at(g, side, q));
+    let hull = Hull::of(poly);
+    let hits = |q: f64| overlaps_within(poly, &hull, &face_at(g, side, q));
     if hits(0.0) {
         return None;
     }
@@ -374,7 +383,7 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
         }
         let q = k as f64 * step;
         let face = face_at(g, side, q);
-        if overlaps(poly, &face) {
+        if overlaps_within(poly, &hull, &face) {
             break q;
         }
         let clear = (separation(poly, &face) / (reach * step)).floor();
@@ -414,7 +423,12 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
             n = [-n[0], -n[1]];
         }
         for p in poly {
-            let (d, foot) = point_segment(*p, a, b);
+            // The root only for a candidate: d² < best² wherever d < best.
+            let (d2, foot) = point_segment_sq(*p, a, b);
+            if d2 > best.0 * best.0 {
+                continue;
+            }
+            let d = d2.sqrt();
             if d < best.0 {
                 best = (d, [(p[0] + foot[0]) / 2.0, (p[1] + foot[1]) / 2.0], n);
             }
@@ -430,7 +444,11 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
             n = [-n[0], -n[1]];
         }
         for p in &face {
-            let (d, foot) = point_segment(*p, a, b);
+            let (d2, foot) = point_segment_sq(*p, a, b);
+            if d2 > best.0 * best.0 {
+                continue;
+            }
+            let d = d2.sqrt();
             if d < best.0 - 1e-9 {
                 best = (d, [(p[0] + foot[0]) / 2.0, (p[1] + foot[1]) / 2.0], n);
             }
@@ -456,33 +474,33 @@ pub const PAD_SINK: f64 = 0.001;
 /// a few millimetres.
 fn contact_patch(poly: &[[f64; 2]], face: &[[f64; 2]]) -> (f64, [f64; 2]) {
     const STEP: f64 = 0.0005;
-    // Only the section's edges that come within PAD_SINK of the face's bounding box can.
-    let (lo, hi) = face.iter().fold(
-        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
-        |(lo, hi), p| {
-            (
-                [lo[0].min(p[0]), lo[1].min(p[1])],
-                [hi[0].max(p[0]), hi[1].max(p[1])],
-            )
-        },
-    );
-    let edges: Vec<([f64; 2], [f64; 2])> = (0..poly.len())
-        .map(|i| (poly[i], poly[(i + 1) % poly.len()]))
-        .filter(|(a, b)| {
-            a[0].max(b[0]) >= lo[0] - PAD_SINK
-                && a[0].min(b[0]) <= hi[0] + PAD_SINK
-                && a[1].max(b[1]) >= lo[1] - PAD_SINK
-                && a[1].min(b[1]) <= hi[1] + PAD_SINK
-        })
-        .collect();
-    let near = |p: [f64; 2]| {
-        edges
-            .iter()
-            .any(|(a, b)| point_segment(p, *a, *b).0 <= PAD_SINK)
-    };
     let (mut length, mut sum) = (0.0, [0.0, 0.0]);
+    let mut edges: Vec<([f64; 2], [f64; 2])> = Vec::new();
     for w in face.windows(2) {
         let (a, b) = (w[0], w[1]);
+        // Only the section's edges that come within PAD_SINK of this segment's bounding box
+        // can be within it of a point on the segment.
+        let lo = [a[0].min(b[0]), a[1].min(b[1])];
+        let hi = [a[0].max(b[0]), a[1].max(b[1])];
+        edges.clear();
+        edges.extend(
+            (0..poly.len())
+                .map(|i| (poly[i], poly[(i + 1) % poly.len()]))
+                .filter(|(a, b)| {
+                    a[0].max(b[0]) >= lo[0] - PAD_SINK
+                        && a[0].min(b[0]) <= hi[0] + PAD_SINK
+                        && a[1].max(b[1]) >= lo[1] - PAD_SINK
+                        && a[1].min(b[1]) <= hi[1] + PAD_SINK
+                }),
+        );
+        if edges.is_empty() {
+            continue;
+        }
+        let near = |p: [f64; 2]| {
+            edges
+                .iter()
+                .any(|(a, b)| point_segment(p, *a, *b).0 <= PAD_SINK)
+        };
         let len = (b[0] - a[0]).hypot(b[1] - a[1]);
         let n = (len / STEP).ceil().max(1.0) as usize;
         for k in 0..n {
@@ -519,6 +537,13 @@ pub fn torsion_lever(a: f64, b: f64) -> f64 {
 
 /// The distance from `p` to the segment `a`–`b`, and the nearest point.
 fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
+    let (d2, f) = point_segment_sq(p, a, b);
+    (d2.sqrt(), f)
+}
+
+/// The squared distance from `p` to the segment `a`–`b`, and the nearest point (the square
+/// root is monotone, so the nearest of many needs one root, not one each).
+fn point_segment_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
     let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
     let l2 = dx * dx + dz * dz;
     let t = if l2 > 0.0 {
@@ -527,34 +552,107 @@ fn point_segment(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
         0.0
     };
     let f = [a[0] + t * dx, a[1] + t * dz];
-    (((p[0] - f[0]).powi(2) + (p[1] - f[1]).powi(2)).sqrt(), f)
+    ((p[0] - f[0]).powi(2) + (p[1] - f[1]).powi(2), f)
 }
 
 /// The distance between the polyline `face` and the closed polygon `poly` when they do not
 /// overlap: the least distance of a vertex of either to a segment of the other.
+///
+/// A pair is measured only where the squared distance between their bounding boxes, which no
+/// pair inside them can beat, is below the least found so far: the same least distance, from
+/// the few section vertices and edges that face the finger.
 fn separation(poly: &[[f64; 2]], face: &[[f64; 2]]) -> f64 {
+    let (flo, fhi) = bounds(face);
+    // The squared distance between the boxes [alo, ahi] and [flo, fhi].
+    let gap = |alo: [f64; 2], ahi: [f64; 2]| {
+        let dx = (flo[0] - ahi[0]).max(alo[0] - fhi[0]).max(0.0);
+        let dz = (flo[1] - ahi[1]).max(alo[1] - fhi[1]).max(0.0);
+        dx * dx + dz * dz
+    };
     let mut best = f64::INFINITY;
-    for w in face.windows(2) {
-        for p in poly {
-            best = best.min(point_segment(*p, w[0], w[1]).0);
+    for p in poly {
+        if gap(*p, *p) >= best {
+            continue;
+        }
+        for w in face.windows(2) {
+            best = best.min(point_segment_sq(*p, w[0], w[1]).0);
         }
     }
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let lo = [a[0].min(b[0]), a[1].min(b[1])];
+        let hi = [a[0].max(b[0]), a[1].max(b[1])];
+        if gap(lo, hi) >= best {
+            continue;
+        }
         for p in face {
-            best = best.min(point_segment(*p, a, b).0);
+            best = best.min(point_segment_sq(*p, a, b).0);
         }
     }
-    best
+    best.sqrt()
 }
 
 /// Whether the polyline `face` meets the convex polygon `poly` (a vertex inside, or two edges
 /// crossing).
+#[cfg(test)]
 fn overlaps(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
+    overlaps_within(poly, &Hull::of(poly), face)
+}
+
+/// The bounding box of `points`: (min, max) corners.
+fn bounds(points: &[[f64; 2]]) -> ([f64; 2], [f64; 2]) {
+    points.iter().fold(
+        ([f64::INFINITY; 2], [f64::NEG_INFINITY; 2]),
+        |(lo, hi), p| {
+            (
+                [lo[0].min(p[0]), lo[1].min(p[1])],
+                [hi[0].max(p[0]), hi[1].max(p[1])],
+            )
+        },
+    )
+}
+
+/// What [`overlaps_within`] needs of a convex polygon besides its vertices: its bounding box,
+/// and an interior point to find the edge a face point lies beyond.
+struct Hull {
+    lo: [f64; 2],
+    hi: [f64; 2],
+    centre: [f64; 2],
+}
+
+impl Hull {
+    fn of(poly: &[[f64; 2]]) -> Hull {
+        let (lo, hi) = bounds(poly);
+        let n = poly.len().max(1) as f64;
+        let sum = poly
+            .iter()
+            .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
+        Hull {
+            lo,
+            hi,
+            centre: [sum[0] / n, sum[1] / n],
+        }
+    }
+}
+
+/// [`overlaps`] with the polygon's [`Hull`] given: a face point outside its box is not inside
+/// the polygon, and a face segment whose box misses it crosses no edge. A point inside the box
+/// is inside the polygon when no edge has it on the other side from the rest (the edges are
+/// tried from the one in its direction from the centre, where an outside point's are: the
+/// polygon's vertices run in order of angle, as [`section`] traces them).
+fn overlaps_within(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]]) -> bool {
+    let (lo, hi) = (&hull.lo, &hull.hi);
+    let in_box = |p: &[f64; 2]| p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1];
+    let n = poly.len();
     let inside = |p: [f64; 2]| {
+        let turn = (p[1] - hull.centre[1]).atan2(p[0] - hull.centre[0]);
+        let first = ((turn.rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU * n as f64)
+            as usize)
+            .min(n.saturating_sub(1));
         let mut sign = 0.0;
-        for i in 0..poly.len() {
-            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        for j in 0..n {
+            let i = (first + j) % n;
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
             let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
             if c.abs() < 1e-15 {
                 continue;
@@ -567,7 +665,7 @@ fn overlaps(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
         }
         true
     };
-    if face.iter().any(|p| inside(*p)) {
+    if face.iter().any(|p| in_box(p) && inside(*p)) {
         return true;
     }
     let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
@@ -577,6 +675,9 @@ fn overlaps(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
         // Two segments cross only where their bounding boxes overlap.
         let (x0, x1) = (w[0][0].min(w[1][0]), w[0][0].max(w[1][0]));
         let (z0, z1) = (w[0][1].min(w[1][1]), w[0][1].max(w[1][1]));
+        if x1 < lo[0] || x0 > hi[0] || z1 < lo[1] || z0 > hi[1] {
+            continue;
+        }
         for i in 0..poly.len() {
             let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
             if a[0].max(b[0]) < x0
@@ -817,6 +918,122 @@ mod tests {
                     (Some(q), Some(t)) => proptest::prop_assert!(t > q - 0.01 && t <= q, "{t} not in ({}, {q}]", q - 0.01),
                     (e, t) => proptest::prop_assert!(false, "every step {e:?}, skipping {t:?}"),
                 }
+            }
+        }
+    }
+
+    /// The plain forms of the pruned geometry, as it was first written: every edge, every pair.
+    fn overlaps_plain(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
+        let inside = |p: [f64; 2]| {
+            let mut sign = 0.0;
+            for i in 0..poly.len() {
+                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                let c = (b[0] - a[0]) * (p[1] - a[1]) - (b[1] - a[1]) * (p[0] - a[0]);
+                if c.abs() < 1e-15 {
+                    continue;
+                }
+                if sign == 0.0 {
+                    sign = c.signum();
+                } else if c.signum() != sign {
+                    return false;
+                }
+            }
+            true
+        };
+        if face.iter().any(|p| inside(*p)) {
+            return true;
+        }
+        let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
+            (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
+        };
+        face.windows(2).any(|w| {
+            (0..poly.len()).any(|i| {
+                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                let (d1, d2) = (cross(a, b, w[0]), cross(a, b, w[1]));
+                let (d3, d4) = (cross(w[0], w[1], a), cross(w[0], w[1], b));
+                d1 * d2 < 0.0 && d3 * d4 < 0.0
+            })
+        })
+    }
+
+    fn separation_plain(poly: &[[f64; 2]], face: &[[f64; 2]]) -> f64 {
+        let mut best = f64::INFINITY;
+        for w in face.windows(2) {
+            for p in poly {
+                best = best.min(point_segment(*p, w[0], w[1]).0);
+            }
+        }
+        for i in 0..poly.len() {
+            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+            for p in face {
+                best = best.min(point_segment(*p, a, b).0);
+            }
+        }
+        best
+    }
+
+    fn contact_patch_plain(poly: &[[f64; 2]], face: &[[f64; 2]]) -> (f64, [f64; 2]) {
+        const STEP: f64 = 0.0005;
+        let near = |p: [f64; 2]| {
+            (0..poly.len())
+                .any(|i| point_segment(p, poly[i], poly[(i + 1) % poly.len()]).0 <= PAD_SINK)
+        };
+        let (mut length, mut sum) = (0.0, [0.0, 0.0]);
+        for w in face.windows(2) {
+            let (a, b) = (w[0], w[1]);
+            let len = (b[0] - a[0]).hypot(b[1] - a[1]);
+            let n = (len / STEP).ceil().max(1.0) as usize;
+            for k in 0..n {
+                let t = (k as f64 + 0.5) / n as f64;
+                let p = [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])];
+                if near(p) {
+                    let dl = len / n as f64;
+                    length += dl;
+                    sum = [sum[0] + p[0] * dl, sum[1] + p[1] * dl];
+                }
+            }
+        }
+        if length > 0.0 {
+            (length, [sum[0] / length, sum[1] / length])
+        } else {
+            (0.0, [f64::NAN, f64::NAN])
+        }
+    }
+
+    proptest::proptest! {
+        /// The pruned overlap, clearance and contact-patch tests give exactly what testing
+        /// every edge and every pair gives: a finger at any angle against a section of any
+        /// size, shape and place (a 2°-ray polygon of an ellipse, as `section` traces one).
+        #[test]
+        fn the_pruned_geometry_equals_the_plain_one(
+            cx in -0.06f64..0.06,
+            cz in -0.02f64..0.12,
+            a in 0.003f64..0.08,
+            b in 0.003f64..0.08,
+            turn in 0.0f64..std::f64::consts::PI,
+            q in 0.0f64..1.35,
+        ) {
+            let g = Gripper::MICO;
+            let (s, c) = turn.sin_cos();
+            let poly: Vec<[f64; 2]> = (0..SECTION_RAYS)
+                .map(|k| {
+                    let t = std::f64::consts::TAU * k as f64 / SECTION_RAYS as f64;
+                    let (u, v) = (a * t.cos(), b * t.sin());
+                    [cx + c * u - s * v, cz + s * u + c * v]
+                })
+                .collect();
+            for side in [1.0, -1.0] {
+                let face = face_at(&g, side, q);
+                proptest::prop_assert_eq!(overlaps(&poly, &face), overlaps_plain(&poly, &face));
+                let (sep, plain) = (separation(&poly, &face), separation_plain(&poly, &face));
+                proptest::prop_assert!(sep.to_bits() == plain.to_bits(), "{} vs {}", sep, plain);
+                let (l, m) = contact_patch(&poly, &face);
+                let (lp, mp) = contact_patch_plain(&poly, &face);
+                proptest::prop_assert!(l.to_bits() == lp.to_bits(), "{} vs {}", l, lp);
+                proptest::prop_assert!(
+                    m.iter().zip(&mp).all(|(x, y)| x.to_bits() == y.to_bits()),
+                    "{:?} vs {:?}", m, mp
+                );
             }
         }
     }

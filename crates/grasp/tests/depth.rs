@@ -56,6 +56,18 @@ fn closing(x: &Grasp) -> Vector3<f64> {
     x.base_from_tool.rotation * Vector3::x()
 }
 
+/// `x` moved `by` back along its approach (g_p stays), with the friction it needs there.
+fn back(x: &Grasp, by: f64, s: &Shape, g: &Gripper) -> Grasp {
+    let v = approach(x) * by;
+    let mut y = x.clone();
+    y.base_from_tool.translation.vector -= v;
+    y.g_p_prime -= v;
+    y.g1 -= v;
+    y.g2 -= v;
+    y.mu_required = primgrasp_grasp::robustness::mu_required(&y, s, g);
+    y
+}
+
 #[test]
 fn a_lying_cylinders_top_lateral_grasp_closes_at_or_below_its_axis() {
     let g = Gripper::MICO;
@@ -280,4 +292,31 @@ fn side_grasps_close_above_the_centre_of_mass_with_the_fingers_on_the_wall() {
     let s = cylinder(true, 0.03, 0.04);
     let x = labelled(&s, &g, "side");
     assert!((x.g_p_prime.z - 0.02).abs() < 1e-9, "{}", x.g_p_prime.z);
+}
+
+/// Fingertips that close just at a can's far side (a 4 cm can, 2 cm past its axis) cross its
+/// section on a tangent: the score traces the section from the first closing line that crosses
+/// it by more than a graze, not from the tangent's point on the boundary, so it is finite there
+/// and continuous on either side.
+#[test]
+fn the_score_is_finite_and_continuous_with_the_fingertips_at_a_cans_far_side() {
+    let g = Gripper::MICO;
+    let r = 0.02;
+    let s = cylinder(true, r, 0.12);
+    let x = labelled(&s, &g, "side");
+    let a = approach(&x);
+    let c = Point3::new(0.45, 0.1, x.g_p_prime.z);
+    // Back to the tips on the far wall: 2 r past g_p.
+    let deeper = (x.g_p_prime - x.g_p).dot(&a) - 2.0 * r;
+    let tangent = back(&x, deeper, &s, &g);
+    assert!(((c - tangent.g_p_prime).dot(&a) + r).abs() < 1e-9);
+    let near = [-0.0005, 0.0005].map(|d| back(&tangent, d, &s, &g).mu_required);
+    assert!(tangent.mu_required.is_finite(), "{}", tangent.mu_required);
+    for m in near {
+        assert!(
+            (m - tangent.mu_required).abs() < 0.02,
+            "μ {} at the tangent, {m} half a millimetre off",
+            tangent.mu_required
+        );
+    }
 }
