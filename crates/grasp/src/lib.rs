@@ -12,7 +12,8 @@
 //! - The approach runs from g_p into the object: −ŷ for side grasps, −ẑ for top and pinch
 //!   grasps, −ĉ_pr opposite a handle, −n into a box face.
 //! - g'_p = g_p + approach · depth, by the gripper's [`DepthRule`]: the paper's min(half the
-//!   object's depth along the approach, `max_depth`), or (default) to the widest section.
+//!   object's depth along the approach, `max_depth`), or (default) to the widest section, and
+//!   deeper within the palm's and the table's bounds where that needs less friction.
 //! - The tool frame's origin is [`Gripper::tip_depth`] behind g'_p along the approach, so the
 //!   fingertips close at g'_p: `pad_depth`, or less for an object so wide that the fingers meet
 //!   it still splayed, their tips short of `pad_depth` (the MICO's are 18 mm out at 0.24 rad, a
@@ -39,8 +40,10 @@ pub enum DepthRule {
     /// To the primitive's widest section and `depth_margin` past it (beyond the paper): the axis
     /// of a lying cylinder, the axis line of a side-grasped upright one, the equator of a sphere,
     /// the middle of a box face; half the finger length below the rim of a top-grasped can.
-    /// Bounded by the palm (`pad_depth + palm_depth − PALM_CLEARANCE`) and by the table (the
-    /// fingertips stay `TABLE_CLEARANCE` above the object's bottom).
+    /// Deeper still, in 5 mm steps, where the robustness score says the grasp needs less
+    /// friction there (not for pinch grasps). Bounded by the palm
+    /// (`pad_depth + palm_depth − PALM_CLEARANCE`) and by the table (the fingertips stay
+    /// `TABLE_CLEARANCE` above the object's bottom).
     #[default]
     Widest,
 }
@@ -288,6 +291,7 @@ pub fn toward_robot(c: &Point3<f64>) -> Vector3<f64> {
     }
 }
 
+/// The grasp at the rule's depth, and the deepest it may go ([`Depth::cap`]).
 #[allow(clippy::too_many_arguments)]
 fn make(
     kind: GraspKind,
@@ -295,14 +299,14 @@ fn make(
     g_p: Point3<f64>,
     approach: Vector3<f64>,
     closing: Vector3<f64>,
-    depth: f64,
+    depth: Depth,
     width: f64,
     g: &Gripper,
-) -> Option<Grasp> {
+) -> Option<(Grasp, f64)> {
     let z = approach.try_normalize(1e-9)?;
     let x = (closing - z * closing.dot(&z)).try_normalize(1e-6)?;
     let y = z.cross(&x);
-    let g_p_prime = g_p + z * depth.max(0.0);
+    let g_p_prime = g_p + z * depth.at.max(0.0);
     let r = Rotation3::from_matrix_unchecked(Matrix3::from_columns(&[x, y, z]));
     let origin = g_p_prime - z * g.tip_depth(width);
     let pose = Isometry3::from_parts(
@@ -310,7 +314,7 @@ fn make(
         UnitQuaternion::from_rotation_matrix(&r),
     );
     let half = x * (g.opening / 2.0);
-    Some(Grasp {
+    let grasp = Grasp {
         kind,
         label,
         base_from_tool: pose,
@@ -320,18 +324,100 @@ fn make(
         g2: g_p_prime - half,
         width,
         mu_required: f64::INFINITY,
-    })
+    };
+    Some((grasp, depth.cap))
+}
+
+/// How deep g'_p lies past g_p, and how deep it may go.
+#[derive(Debug, Clone, Copy, PartialEq)]
+struct Depth {
+    /// The rule's depth, m.
+    at: f64,
+    /// The deepest the palm and the table allow, m ([`DepthRule::Widest`]; `at` otherwise): the
+    /// grasp goes as deep as lowers the friction it needs ([`deepen`]).
+    cap: f64,
 }
 
 /// How deep g'_p lies past g_p under the gripper's [`DepthRule`]: `paper` is the paper's depth
 /// (before its cap), `widest` the depth of the widest section plus the margin, `room` what the
 /// table leaves (fingertips [`TABLE_CLEARANCE`] above the object's bottom), `width` what the
 /// fingers close on (the palm's reach, [`Gripper::reach_at`]).
-fn depth(g: &Gripper, paper: f64, widest: f64, room: f64, width: f64) -> f64 {
+fn depth(g: &Gripper, paper: f64, widest: f64, room: f64, width: f64) -> Depth {
     match g.depth_rule {
-        DepthRule::Paper => paper.clamp(0.0, g.max_depth),
-        DepthRule::Widest => widest.min(g.reach_at(width)).min(room).max(0.0),
+        DepthRule::Paper => {
+            let at = paper.clamp(0.0, g.max_depth);
+            Depth { at, cap: at }
+        }
+        DepthRule::Widest => {
+            let cap = g.reach_at(width).min(room).max(0.0);
+            Depth {
+                at: widest.min(cap).max(0.0),
+                cap,
+            }
+        }
     }
+}
+
+impl Depth {
+    /// The rule's depth, with no deeper search.
+    fn fixed(self) -> Depth {
+        Depth {
+            cap: self.at,
+            ..self
+        }
+    }
+}
+
+/// The steps in which [`deepen`] tries deeper poses, m.
+pub const DEEPEN_STEP: f64 = 0.005;
+/// How much less friction a deeper pose must need to be taken over a shallower one.
+pub const DEEPEN_GAIN: f64 = 0.01;
+
+/// `x` moved `by` further along its approach: its pose, g'_p, g1 and g2 (g_p stays).
+fn shifted(x: &Grasp, by: f64) -> Grasp {
+    let v = x.base_from_tool.rotation * Vector3::z() * by;
+    let mut y = x.clone();
+    y.base_from_tool.translation.vector += v;
+    y.g_p_prime += v;
+    y.g1 += v;
+    y.g2 += v;
+    y
+}
+
+/// The grasp `x` at its rule's depth, or deeper, down to `cap` past g_p, whichever needs the
+/// least friction ([`robustness::mu_required`], scored every [`DEEPEN_STEP`]). A deeper pose is
+/// judged by the worse of its own need and that of the pose one step shallower, and taken only
+/// when that is [`DEEPEN_GAIN`] below the need at the rule's depth: the score's touch moves from
+/// one segment of the finger's face to the next in steps, and the planner may take the pose
+/// back along the approach by half its TSR's 1 cm depth tolerance when it stands too near the
+/// object. The MICO's fingers meet a wide object splayed, so their distal pads squeeze it out
+/// of the hand; nearer the palm the object meets faces that the fingers reach turned further
+/// in, nearer parallel.
+fn deepen(x: Grasp, cap: f64, shape: &Shape, g: &Gripper) -> Grasp {
+    let mu = robustness::mu_required(&x, shape, g);
+    let at = (x.g_p_prime - x.g_p).dot(&(x.base_from_tool.rotation * Vector3::z()));
+    let room = cap - at;
+    let mut best = Grasp {
+        mu_required: mu,
+        ..x.clone()
+    };
+    if room < DEEPEN_STEP / 2.0 {
+        return best;
+    }
+    let (mut judged_best, mut prev) = (mu, mu);
+    let steps = (room / DEEPEN_STEP).ceil() as usize;
+    for k in 1..=steps {
+        let by = (k as f64 * DEEPEN_STEP).min(room);
+        let mut y = shifted(&x, by);
+        y.mu_required = robustness::mu_required(&y, shape, g);
+        let judged = y.mu_required.max(prev);
+        prev = y.mu_required;
+        if judged < judged_best - DEEPEN_GAIN {
+            judged_best = judged;
+            best = y;
+        }
+    }
+    best
 }
 
 /// How far below the mean height of a box's points its top face's patch may lie, m: range
@@ -429,13 +515,16 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + y * r + z * (h / 2.0),
                     -z,
                     y,
+                    // Just under the rim, never deeper: the wall the pads close on is not
+                    // the primitive's, so the score cannot weigh a deeper pose.
                     depth(
                         g,
                         h / 2.0,
                         (h / 2.0).min(PINCH_DEPTH),
                         h - TABLE_CLEARANCE,
                         PINCH_WALL,
-                    ),
+                    )
+                    .fixed(),
                     PINCH_WALL,
                     g,
                 ));
@@ -555,7 +644,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
             // Beyond the paper: a box whose end faces (along v1) the camera did not see, one seen
             // square to its broad face, still has them where its points' extent ends; the side
             // grasp goes on the one toward the robot, closing across v0 as the paper's.
-            let sides = out.iter().any(|x| x.kind == GraspKind::Side);
+            let sides = out.iter().any(|x| x.0.kind == GraspKind::Side);
             if !sides && g.depth_rule == DepthRule::Widest {
                 let out_n = if v1.dot(&toward_robot(center)) >= 0.0 {
                     *v1
@@ -575,8 +664,7 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
             }
         }
     }
-    for x in &mut out {
-        x.mu_required = robustness::mu_required(x, shape, g);
-    }
-    out
+    out.into_iter()
+        .map(|(x, cap)| deepen(x, cap, shape, g))
+        .collect()
 }

@@ -69,24 +69,55 @@ fn a_box_whose_end_faces_were_not_seen_is_grasped_on_the_end_toward_the_robot() 
             end.coords.xy().norm() < (center + z * 0.05).coords.xy().norm(),
             "yaw {yaw}: approaches from the far end"
         );
-        // It closes across the thin side, the fingertips on the box's middle (the widest
-        // rule's mid-face), the end face 5 cm before them.
+        // It closes across the thin side. The widest rule puts the fingertips on the box's
+        // middle (mid-face), the end face 5 cm before them; deepening may take them further
+        // along the approach, within the palm's reach, when that needs less friction.
         assert!(x.cross(&v0).norm() < 1e-9, "yaw {yaw}: closing {x}");
         assert!((g.g_p - end).norm() < 1e-9, "yaw {yaw}: g_p {}", g.g_p);
-        assert!((g.g_p_prime - center).norm() < 1e-9, "yaw {yaw}");
+        let past = (g.g_p_prime - center).dot(&z);
+        assert!(
+            (g.g_p_prime - center - z * past).norm() < 1e-9 && past > -1e-9,
+            "yaw {yaw}: g'_p {}",
+            g.g_p_prime
+        );
+        assert!(
+            (g.g_p_prime - g.g_p).norm() <= Gripper::MICO.reach_at(0.05) + 1e-9,
+            "yaw {yaw}: {past} past the middle"
+        );
         assert!((g.width - 0.05).abs() < 1e-12);
+        let mut mid = g.clone();
+        mid.base_from_tool.translation.vector -= z * past;
+        mid.g_p_prime -= z * past;
+        mid.g1 -= z * past;
+        mid.g2 -= z * past;
+        let at_mid = robustness::mu_required(&mid, &s, &Gripper::MICO);
+        assert!(
+            past < 1e-9 || g.mu_required <= at_mid - primgrasp_grasp::DEEPEN_GAIN,
+            "yaw {yaw}: {past} deeper for μ {} against {at_mid}",
+            g.mu_required
+        );
         // The pads close square on the broad faces but touch only their first 28 mm past the
         // end (the MICO's faces splay beyond), so the box's middle lies ahead of the line
         // through the pads' middles, level with it: the weight's moment about that line is the
         // pads' torsion to carry (robustness::contact_mu), on top of the weight's friction
-        // m g / 2N on parallel faces. It holds at the default μ 0.6, not at 0.3.
+        // m g / 2N on parallel faces. At the middle it needs μ 0.43; taken 2 cm deeper, the
+        // pads' middles come nearer the box's middle and it holds at μ 0.3.
+        assert!(
+            (at_mid - 0.43).abs() < 0.01,
+            "yaw {yaw}: μ {at_mid} at the middle"
+        );
+        assert!(
+            past > 0.0 && g.mu_required < 0.3,
+            "yaw {yaw}: {past} past the middle, μ {}",
+            g.mu_required
+        );
         let c = finger_contacts(g, &s, &Gripper::MICO).unwrap();
         let weight = robustness::DENSITY * 0.05 * 0.10 * 0.19 * robustness::G;
         let n = c[0].force.min(c[1].force);
         let lever = (center - c[0].middle).dot(&z);
         let below = c[0].middle.z - center.z;
         assert!(
-            lever > 0.03 && below.abs() < 1e-9,
+            lever > 0.0 && below.abs() < 1e-9,
             "yaw {yaw}: {lever} {below}"
         );
         let moment = weight * lever * robustness::SETTLE_TILT_DEG.to_radians().cos();

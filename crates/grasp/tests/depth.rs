@@ -68,6 +68,32 @@ fn back(x: &Grasp, by: f64, s: &Shape, g: &Gripper) -> Grasp {
     y
 }
 
+/// A grasp taken deeper than its rule's depth (`extra` m further) must need
+/// [`primgrasp_grasp::DEEPEN_GAIN`] less friction than at the rule's depth, and stay within the
+/// palm's reach.
+fn assert_deepened_for_less_friction(x: &Grasp, extra: f64, s: &Shape, g: &Gripper) {
+    assert!(
+        extra > -1e-9,
+        "{}: {extra} m shallower than its rule",
+        x.label
+    );
+    assert!(
+        (x.g_p_prime - x.g_p).dot(&approach(x)) <= g.reach_at(x.width) + 1e-9,
+        "{}: past the palm's reach",
+        x.label
+    );
+    if extra > 1e-9 {
+        let rule = back(x, extra, s, g);
+        assert!(
+            x.mu_required <= rule.mu_required - primgrasp_grasp::DEEPEN_GAIN,
+            "{}: {extra} m deeper for μ {} against {}",
+            x.label,
+            x.mu_required,
+            rule.mu_required
+        );
+    }
+}
+
 #[test]
 fn a_lying_cylinders_top_lateral_grasp_closes_at_or_below_its_axis() {
     let g = Gripper::MICO;
@@ -115,26 +141,29 @@ fn an_upright_cans_side_grasp_closes_on_its_axis_line() {
         let a = approach(&x);
         // The axis point at the grasp's height (side grasps close above the centroid, below).
         let c = Point3::new(0.45, 0.1, x.g_p_prime.z);
-        // The axis lies on the pads: between the fingertips and PAD_LENGTH behind them.
+        // The tips pass the axis by the gripper's margin, or as far as the palm lets them: a
+        // 9 cm can meets the fingers splayed, their tips 32 mm out instead of 40, so the palm's
+        // clearance stops them 17 mm past the axis. Deeper only where that needs less friction.
+        let past = g.depth_margin.min(g.reach_at(2.0 * r) - r);
         let along = (c - x.g_p_prime).dot(&a);
+        assert_deepened_for_less_friction(&x, -along - past, &s, &g);
+        assert!(past > 0.015, "r {r}: {past}");
+        // At the rule's depth the axis lies on the pads: between the fingertips and
+        // PAD_LENGTH behind them,
+        let rule = back(&x, -along - past, &s, &g);
+        let along = (c - rule.g_p_prime).dot(&a);
         assert!(
             (-PAD_LENGTH..=0.0).contains(&along),
             "r {r}: axis {along} m along the approach"
         );
-        // and on the closing plane through g'_p (no offset across the fingers).
-        let off = (c - x.g_p_prime) - a * along;
+        // and on the closing plane through g'_p (no offset across the fingers), at any depth.
+        let off = (c - x.g_p_prime) - a * (c - x.g_p_prime).dot(&a);
         assert!(off.dot(&(x.base_from_tool.rotation * Vector3::y())).abs() < 1e-9);
-        // The tips pass the axis by the gripper's margin, or as far as the palm lets them: a
-        // 9 cm can meets the fingers splayed, their tips 32 mm out instead of 40, so the palm's
-        // clearance stops them 17 mm past the axis.
-        let past = g.depth_margin.min(g.reach_at(2.0 * r) - r);
-        assert!((-along - past).abs() < 1e-9, "r {r}: {} past", -along);
-        assert!(past > 0.015, "r {r}: {past}");
         // Pads square to the closing axis would meet the surface at θ = 0 there, so all their
         // friction would carry the weight. (The 9 cm can: its axis now lies 17 mm behind the
         // tips, between the estimate's 5 mm samples of the pads, which see θ ≈ 4°: μ 0.147
         // against m g / 2F = 0.099 at θ = 0.)
-        let flat = primgrasp_grasp::robustness::flat_pad_mu(&x, &s, &g);
+        let flat = primgrasp_grasp::robustness::flat_pad_mu(&rule, &s, &g);
         let bound = if past < g.depth_margin { 0.15 } else { 0.1 };
         assert!(flat < bound, "r {r}: {flat}");
     }
@@ -145,11 +174,10 @@ fn an_upright_cans_top_grasp_reaches_half_the_finger_length_below_the_rim() {
     let g = Gripper::MICO;
     let s = cylinder(true, 0.033, 0.12);
     let x = labelled(&s, &g, "top");
-    assert!(
-        (0.12 - x.g_p_prime.z - g.finger_length / 2.0).abs() < 1e-9,
-        "{}",
-        x.g_p_prime.z
-    );
+    // At least half the finger length below the rim; deeper only for less friction.
+    let below = 0.12 - x.g_p_prime.z;
+    assert_deepened_for_less_friction(&x, below - g.finger_length / 2.0, &s, &g);
+    assert!(x.g_p_prime.z >= TABLE_CLEARANCE - 1e-9, "{}", x.g_p_prime.z);
     // A short can: the tips stop TABLE_CLEARANCE above the table.
     let s = cylinder(true, 0.033, 0.04);
     let x = labelled(&s, &g, "top");
@@ -180,11 +208,7 @@ fn a_spheres_grasps_close_past_its_equator_within_the_palms_reach() {
     );
     for x in grasps(&s, &g) {
         let along = (Point3::new(0.45, 0.0, 0.04) - x.g_p_prime).dot(&approach(&x));
-        assert!(
-            (along + g.depth_margin).abs() < 1e-9,
-            "{}: {along}",
-            x.label
-        );
+        assert_deepened_for_less_friction(&x, -along - g.depth_margin, &s, &g);
         assert!((x.g_p_prime - x.g_p).norm() <= g.reach() + 1e-9);
     }
 }
@@ -293,7 +317,6 @@ fn side_grasps_close_above_the_centre_of_mass_with_the_fingers_on_the_wall() {
     let x = labelled(&s, &g, "side");
     assert!((x.g_p_prime.z - 0.02).abs() < 1e-9, "{}", x.g_p_prime.z);
 }
-
 /// Fingertips that close just at a can's far side (a 4 cm can, 2 cm past its axis) cross its
 /// section on a tangent: the score traces the section from the first closing line that crosses
 /// it by more than a graze, not from the tangent's point on the boundary, so it is finite there

@@ -163,7 +163,8 @@ impl Rank {
 
 #[derive(Clone, Copy, ValueEnum, PartialEq, Eq)]
 enum GraspDepth {
-    /// To the primitive's widest section, plus a margin (beyond the paper).
+    /// To the primitive's widest section, plus a margin, or deeper where that needs less
+    /// friction (beyond the paper).
     Widest,
     /// The paper's Tables II–IV: min(half the object's depth, 3 cm) past g_p.
     Paper,
