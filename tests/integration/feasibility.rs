@@ -457,3 +457,80 @@ fn a_nominal_pose_too_near_its_target_backs_off_along_the_approach() {
         "the lying can's top-lateral grasp, at each clearance"
     );
 }
+
+/// The fingers must close on the target without meeting the table on the way: a lying can's
+/// top-lateral grasp at its nominal pose closes clear of it, and the same pose rolled 15° about
+/// the can's axis (a hand tilted within its TSR), whose open fingers stand clear of the table,
+/// drives the lower finger into it as it closes (`Checker::closing_contact`); `check` does not
+/// take such a pose.
+#[test]
+fn the_fingers_close_on_the_target_without_meeting_the_table() {
+    use nalgebra::{Isometry3, UnitQuaternion, Vector3};
+    use primgrasp_robot::{IkOptions, IkSolver};
+    use primgrasp_world::{Contact, ObstacleKind};
+    let robot = mico();
+    let (scan, scene, det) = detected("mug_and_lying_can.toml", 1);
+    let params = FeasibilityParams::default();
+    let world = scene_world(&scan.cloud, &scene, params.table_thickness).unwrap();
+    let checker = Checker::new(&robot, world, Gripper::MICO, params);
+    let mut seen = 0;
+    for (o, d) in scene.objects.iter().zip(&det) {
+        let Ok((shape, grasps)) = d else { continue };
+        for (k, g) in grasps.iter().enumerate() {
+            if g.label != "top-lateral" {
+                continue;
+            }
+            let Verdict::Feasible { q, tool, .. } = checker.check(o.id, g, shape, k as u64) else {
+                panic!("object {} grasp {k} not feasible", o.id);
+            };
+            assert!(
+                checker.closing_contact(&q, o.id, g.width).is_none(),
+                "{:?}",
+                checker.closing_contact(&q, o.id, g.width)
+            );
+            // Rolled about the tool's y axis (across the closing axis, along the can's): 10°
+            // still closes clear; at 15° either way the lower fingertip, 1 cm above the table
+            // at the nominal pose, reaches it as the fingers close.
+            for (deg, hits) in [
+                (10.0f64, false),
+                (-10.0, false),
+                (15.0, true),
+                (-15.0, true),
+            ] {
+                let rolled = tool
+                    * Isometry3::from_parts(
+                        Default::default(),
+                        UnitQuaternion::from_axis_angle(&Vector3::y_axis(), deg.to_radians()),
+                    );
+                // Seeded, and bounded by attempts rather than the default 5 ms, so that the
+                // test does not depend on the machine's speed.
+                let mut ik = IkSolver::new(
+                    &robot.arm,
+                    IkOptions {
+                        budget: std::time::Duration::from_secs(10),
+                        max_attempts: 400,
+                        seed: 1,
+                        ..IkOptions::default()
+                    },
+                );
+                let q2 = ik.solve(&rolled, &q).expect("IK for the rolled pose");
+                let open = checker.contact_at(&q2, Some(o.id));
+                assert!(open.is_none(), "rolled {deg}°, fingers open: {open:?}");
+                let c = checker.closing_contact(&q2, o.id, g.width);
+                let on_table = matches!(
+                    &c,
+                    Some(Contact::World {
+                        obstacle: ObstacleKind::Table,
+                        link
+                    }) if link.contains("finger")
+                );
+                assert!(
+                    on_table == hits && (hits || c.is_none()),
+                    "rolled {deg}°: {c:?}"
+                );
+            }
+            seen += 1;
+        }
+    }
+    assert_eq!(seen, 1, "the lying can's top-lateral grasp");
+}

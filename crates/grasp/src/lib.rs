@@ -368,7 +368,7 @@ impl Depth {
     }
 }
 
-/// The steps in which [`deepen`] tries deeper poses, m.
+/// The steps in which a grasp of [`DepthRule::Widest`] tries deeper poses, m.
 pub const DEEPEN_STEP: f64 = 0.005;
 /// How much less friction a deeper pose must need to be taken over a shallower one.
 pub const DEEPEN_GAIN: f64 = 0.01;

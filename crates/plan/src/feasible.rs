@@ -6,8 +6,9 @@
 //! 2. `out_of_reach`: the grasp's tool origin is farther from the shoulder than the arm
 //!    reaches (measured by sampling the arm), plus the TSR's own slack;
 //! 3. IK into the grasp's TSR, retried from random seeds within a time budget; each solution
-//!    is checked for collision at the grasp (the fingers may touch the target: they close on it)
-//!    and at the pre-grasp, `pregrasp` m back along the approach, reached by IK from the grasp
+//!    is checked for collision at the grasp (the fingers may touch the target: they close on it),
+//!    along the fingers' close (they must not meet the table or another object on the way to
+//!    the target: `Checker::closing_contact`) and at the pre-grasp, `pregrasp` m back along the approach, reached by IK from the grasp
 //!    configuration (nothing may touch there). The first solution that passes both makes the
 //!    grasp `feasible`. Otherwise the most frequent failure is the reason: `ik_failed`,
 //!    `collision_at_grasp` or `collision_at_pregrasp`, with what touched what.
@@ -54,6 +55,10 @@ pub struct FeasibilityParams {
     /// cylinder rolled 30° about its axis, a side grasp turned 30° about a can.
     pub robust_poses: usize,
 }
+
+/// How many finger angles [`Checker::closing_contact`] checks between open and closed on the
+/// object.
+pub const CLOSING_SAMPLES: usize = 4;
 
 /// The default clearance, m: what the independent validator (`primgrasp validate`) checks along
 /// the whole motion, so that a plan that passes the planner's sampled checks passes it too.
@@ -294,6 +299,30 @@ impl<'a> Checker<'a> {
         self.collider.first_contact(&poses, &self.world, &allowed)
     }
 
+    /// The first obstacle a finger meets as the fingers close at configuration `q`, from open
+    /// to where they meet an object `width` wide ([`Gripper::angle_at_gap`]), checked at
+    /// [`CLOSING_SAMPLES`] even steps of that angle: the table under a hand tilted within its
+    /// TSR, or a neighbouring object. The fingers may touch the target, the other links do not
+    /// move, and only contact counts, not the clearance.
+    pub fn closing_contact(&self, q: &[f64], target: usize, width: f64) -> Option<Contact> {
+        let tree = &self.robot.tree;
+        let (roots, _) = tree.fingers();
+        let close = self.gripper.angle_at_gap(width);
+        let fingers = &self.fingers;
+        let allowed = |link: usize, o: ObstacleKind| {
+            !fingers.contains(&link) || o == ObstacleKind::Object(target)
+        };
+        let mut poses = Vec::with_capacity(tree.links.len());
+        (1..=CLOSING_SAMPLES).find_map(|k| {
+            let angle = close * k as f64 / CLOSING_SAMPLES as f64;
+            tree.link_poses_with_fingers(q, &vec![angle; roots.len()], &mut poses);
+            match self.collider.first_contact(&poses, &self.world, &allowed) {
+                Some(c @ Contact::World { .. }) => Some(c),
+                _ => None,
+            }
+        })
+    }
+
     /// The verdict on `grasp` of object `object_id`, whose analysed shape is `shape`.
     pub fn check(
         &self,
@@ -427,6 +456,15 @@ impl<'a> Checker<'a> {
                 note(
                     Reason::CollisionAtGrasp,
                     format!("at the grasp: {c}"),
+                    Some(with),
+                );
+                continue;
+            }
+            if let Some(c) = self.closing_contact(&q, object_id, grasp.width) {
+                let with = classify(&c, object_id);
+                note(
+                    Reason::CollisionAtGrasp,
+                    format!("closing the fingers: {c}"),
                     Some(with),
                 );
                 continue;

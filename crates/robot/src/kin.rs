@@ -103,6 +103,56 @@ impl Tree {
             out.push(pose);
         }
     }
+
+    /// The gripper's fingers: the links of moving joints that are held while planning and whose
+    /// parent is not (the proximal phalanges), and for every link the finger it rides with (its
+    /// index into the first list).
+    pub fn fingers(&self) -> (Vec<usize>, Vec<Option<usize>>) {
+        let held = |i: usize| matches!(self.links[i].source, Source::Held(_));
+        let mut owner: Vec<Option<usize>> = vec![None; self.links.len()];
+        let mut roots = Vec::new();
+        for i in 0..self.links.len() {
+            let root = held(i)
+                && self.links[i].motion != Motion::Fixed
+                && self.links[i].parent.is_some_and(|p| !held(p));
+            if root {
+                owner[i] = Some(roots.len());
+                roots.push(i);
+            } else if let Some(p) = self.links[i].parent {
+                if held(i) || self.links[i].motion == Motion::Fixed {
+                    owner[i] = owner[p];
+                }
+            }
+        }
+        (roots, owner)
+    }
+
+    /// [`Tree::link_poses`] with the fingers (in [`Tree::fingers`] order) at `finger_angles`,
+    /// rad, instead of their held values (a finger without an angle: 0).
+    pub fn link_poses_with_fingers(
+        &self,
+        q: &[f64],
+        finger_angles: &[f64],
+        out: &mut Vec<Isometry3<f64>>,
+    ) {
+        let (roots, _) = self.fingers();
+        out.clear();
+        for (i, l) in self.links.iter().enumerate() {
+            let v = match roots.iter().position(|&r| r == i) {
+                Some(k) => finger_angles.get(k).copied().unwrap_or(0.0),
+                None => match l.source {
+                    Source::Planned(j) => q.get(j).copied().unwrap_or(0.0),
+                    Source::Held(v) => v,
+                },
+            };
+            let local = l.origin * l.motion.at(v);
+            let pose = match l.parent {
+                Some(p) => out[p] * local,
+                None => local,
+            };
+            out.push(pose);
+        }
+    }
 }
 
 /// The serial chain from the base link to the tool link over the planning joints.

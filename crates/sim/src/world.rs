@@ -7,7 +7,6 @@ use crate::{
 use nalgebra::{Isometry3, Point3, Translation3, UnitQuaternion, Vector3};
 use parry3d_f64::shape::SharedShape;
 use parry3d_f64::transformation::vhacd::VHACDParameters;
-use primgrasp_robot::kin::{Motion, Source};
 use primgrasp_robot::{LinkGeometry, Robot};
 use primgrasp_synth::solid::{ObjectSolid, Solid};
 use primgrasp_synth::{ObjectSpec, SceneSpec, TableSpec};
@@ -171,49 +170,19 @@ pub(crate) struct SimWorld<'a> {
 }
 
 /// The fingers of `robot`: the links of moving joints that are held while planning and whose
-/// parent is not (the proximal phalanges), and for every link the finger it rides with.
+/// parent is not (the proximal phalanges), and for every link the finger it rides with
+/// ([`primgrasp_robot::kin::Tree::fingers`]).
 pub fn fingers(robot: &Robot) -> (Vec<usize>, Vec<Option<usize>>) {
-    let tree = &robot.tree;
-    let held = |i: usize| matches!(tree.links[i].source, Source::Held(_));
-    let mut owner: Vec<Option<usize>> = vec![None; tree.links.len()];
-    let mut roots = Vec::new();
-    for i in 0..tree.links.len() {
-        let root = held(i)
-            && tree.links[i].motion != Motion::Fixed
-            && tree.links[i].parent.is_some_and(|p| !held(p));
-        if root {
-            owner[i] = Some(roots.len());
-            roots.push(i);
-        } else if let Some(p) = tree.links[i].parent {
-            if held(i) || tree.links[i].motion == Motion::Fixed {
-                owner[i] = owner[p];
-            }
-        }
-    }
-    (roots, owner)
+    robot.tree.fingers()
 }
 
 /// Every link's pose at arm configuration `q` with the fingers (in [`fingers`] order) at
 /// `finger_angles`, rad.
 pub fn link_poses(robot: &Robot, q: &[f64], finger_angles: &[f64]) -> Vec<Isometry3<f64>> {
-    let (roots, _) = fingers(robot);
-    let tree = &robot.tree;
-    let mut out: Vec<Isometry3<f64>> = Vec::with_capacity(tree.links.len());
-    for (i, l) in tree.links.iter().enumerate() {
-        let v = match roots.iter().position(|&r| r == i) {
-            Some(k) => finger_angles.get(k).copied().unwrap_or(0.0),
-            None => match l.source {
-                Source::Planned(j) => q.get(j).copied().unwrap_or(0.0),
-                Source::Held(v) => v,
-            },
-        };
-        let local = l.origin * l.motion.at(v);
-        let pose = match l.parent {
-            Some(p) => out[p] * local,
-            None => local,
-        };
-        out.push(pose);
-    }
+    let mut out = Vec::with_capacity(robot.tree.links.len());
+    robot
+        .tree
+        .link_poses_with_fingers(q, finger_angles, &mut out);
     out
 }
 
