@@ -223,8 +223,11 @@ pub struct Checker<'a> {
     pub shoulder: Point3<f64>,
     /// Largest shoulder–tool distance over sampled configurations, m.
     pub reach: f64,
-    /// Finger links (under a held moving joint), which may touch the target at the grasp.
+    /// Finger links (the links that ride with a finger, `Tree::fingers`), which may touch the
+    /// target at the grasp.
     pub fingers: Vec<usize>,
+    /// The fingers' own links (the proximal phalanges), which close.
+    pub finger_roots: Vec<usize>,
 }
 
 impl<'a> Checker<'a> {
@@ -266,15 +269,9 @@ impl<'a> Checker<'a> {
         // Joint 1 turns the shoulder about the base axis; its centre line is what matters.
         shoulder.x = 0.0;
         shoulder.y = 0.0;
-        // Fingers: links under a held moving joint, and their descendants.
-        let tree = &robot.tree;
-        let mut fingers = Vec::new();
-        for (i, l) in tree.links.iter().enumerate() {
-            let held = matches!(l.source, Source::Held(_)) && l.motion != Motion::Fixed;
-            if held || l.parent.is_some_and(|p| fingers.contains(&p)) {
-                fingers.push(i);
-            }
-        }
+        // The fingers (proximal phalanges) and every link that rides with one.
+        let (finger_roots, owner) = robot.tree.fingers();
+        let fingers = (0..owner.len()).filter(|&i| owner[i].is_some()).collect();
         Checker {
             robot,
             collider,
@@ -284,6 +281,7 @@ impl<'a> Checker<'a> {
             shoulder,
             reach,
             fingers,
+            finger_roots,
         }
     }
 
@@ -306,16 +304,17 @@ impl<'a> Checker<'a> {
     /// move, and only contact counts, not the clearance.
     pub fn closing_contact(&self, q: &[f64], target: usize, width: f64) -> Option<Contact> {
         let tree = &self.robot.tree;
-        let (roots, _) = tree.fingers();
+        let roots = &self.finger_roots;
         let close = self.gripper.angle_at_gap(width);
         let fingers = &self.fingers;
         let allowed = |link: usize, o: ObstacleKind| {
             !fingers.contains(&link) || o == ObstacleKind::Object(target)
         };
         let mut poses = Vec::with_capacity(tree.links.len());
+        let mut angles = vec![0.0; roots.len()];
         (1..=CLOSING_SAMPLES).find_map(|k| {
-            let angle = close * k as f64 / CLOSING_SAMPLES as f64;
-            tree.link_poses_with_fingers(q, &vec![angle; roots.len()], &mut poses);
+            angles.fill(close * k as f64 / CLOSING_SAMPLES as f64);
+            tree.link_poses_with_fingers(q, roots, &angles, &mut poses);
             match self.collider.first_contact(&poses, &self.world, &allowed) {
                 Some(c @ Contact::World { .. }) => Some(c),
                 _ => None,

@@ -127,15 +127,15 @@ impl Tree {
         (roots, owner)
     }
 
-    /// [`Tree::link_poses`] with the fingers (in [`Tree::fingers`] order) at `finger_angles`,
-    /// rad, instead of their held values (a finger without an angle: 0).
+    /// [`Tree::link_poses`] with the fingers `roots` (the first list of [`Tree::fingers`]) at
+    /// `finger_angles`, rad, instead of their held values (a finger without an angle: 0).
     pub fn link_poses_with_fingers(
         &self,
         q: &[f64],
+        roots: &[usize],
         finger_angles: &[f64],
         out: &mut Vec<Isometry3<f64>>,
     ) {
-        let (roots, _) = self.fingers();
         out.clear();
         for (i, l) in self.links.iter().enumerate() {
             let v = match roots.iter().position(|&r| r == i) {

@@ -12,8 +12,9 @@
 //!    near wall and, through its opening, the inside of its far wall; the rim's ends, seen edge
 //!    on, drop out and leave the two apart. They are joined when their tops are level, one
 //!    circle in the table plane runs through both (within `circle_tol`, RMS), its centre lies
-//!    between them, and each wall alone bends about that centre (its middle farther from it than the chord between its ends): the far wall's
-//!    inside is concave toward the sensor, where another object's front would be convex.
+//!    between them, and each wall alone bends about that centre (its middle farther from it
+//!    than the chord between its ends): the far wall's inside is concave toward the sensor,
+//!    where another object's front would be convex.
 //!
 //! Both tests need a level top (`top_tol`): two objects of one height side by side behind an
 //! occluder are the case they cannot tell apart, and the README counts it.

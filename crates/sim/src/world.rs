@@ -182,7 +182,7 @@ pub fn link_poses(robot: &Robot, q: &[f64], finger_angles: &[f64]) -> Vec<Isomet
     let mut out = Vec::with_capacity(robot.tree.links.len());
     robot
         .tree
-        .link_poses_with_fingers(q, finger_angles, &mut out);
+        .link_poses_with_fingers(q, &robot.tree.fingers().0, finger_angles, &mut out);
     out
 }
 
