@@ -207,6 +207,43 @@ fn bad_input_gets_one_sentence_and_no_file() {
     );
 }
 
+/// `--only` picks entries out of the full run: every entry's placement and noise are drawn all
+/// the same, so a view reproduces the full run's (it had drawn afresh for the subset, and a miss
+/// seen in the full table could not be looked at alone).
+#[test]
+fn eval_grasps_only_gives_the_full_runs_views() {
+    let run = |only: &str| {
+        run_json(
+            bin()
+                .args([
+                    "eval", "grasps", "--only", only, "--runs", "1", "--seed", "3",
+                ])
+                .args(["--no-ground-truth", "--json", "--quiet"]),
+        )
+    };
+    // Both apples, then the red one alone: it is the second entry of the first run.
+    let both = run("Apple");
+    let red = run("Apple (red)");
+    let both = both.as_array().unwrap();
+    let red = red.as_array().unwrap();
+    assert_eq!((both.len(), red.len()), (2, 1), "{both:?} {red:?}");
+    assert_eq!(both[1]["name"], "Apple (red)");
+    for field in [
+        "entry",
+        "outcome",
+        "detail",
+        "lift_height_m",
+        "mu_required",
+        "label",
+    ] {
+        assert_eq!(
+            red[0][field], both[1][field],
+            "{field}: {} against {}",
+            red[0], both[1]
+        );
+    }
+}
+
 #[test]
 fn eval_grasps_saves_each_miss_as_a_scene_and_plan_that_replay_to_the_same_outcome() {
     let dir = temp_dir("eval-misses");

@@ -122,11 +122,15 @@ pub struct GraspEvalParams<'a> {
     /// Write every view that is planned but not held here, as a scene file and its plan, so
     /// that `primgrasp simulate DIR/X.toml DIR/X.plan.json --html X.html` replays it.
     pub save_misses: Option<&'a Path>,
+    /// Only the entries whose name contains this (`--only`). Every entry's placements and
+    /// noise seeds are drawn all the same, so a view of a subset is the full run's view.
+    pub only: Option<&'a str>,
 }
 
 /// Runs every view; deterministic in `p.seed`.
 ///
-/// The placements and noise seeds are drawn first, in catalogue order; then every view is
+/// The placements and noise seeds are drawn first, in catalogue order (for every entry, also
+/// those `p.only` leaves out, so that a subset's views are the full run's); then every view is
 /// rendered, detected, planned and replayed on every core (rayon). Each planner has its own seed
 /// (`PickParams::seed`) and each replay its own rapier world, so the results do not depend on
 /// the number of threads or the order they run in.
@@ -149,11 +153,14 @@ pub fn run_grasps(
     // One task per placement: (entry, pose, jitter, noise seed).
     let mut tasks: Vec<(usize, Pose, [f64; 2], u64)> = Vec::new();
     for (ei, e) in entries.iter().enumerate() {
+        let selected = p.only.is_none_or(|o| e.name.contains(o));
         for pose in poses(e) {
             for _ in 0..p.runs {
                 let jitter = [rng.random_range(-0.02..0.02), rng.random_range(-0.02..0.02)];
                 let noise_seed: u64 = rng.random();
-                tasks.push((ei, pose, jitter, noise_seed));
+                if selected {
+                    tasks.push((ei, pose, jitter, noise_seed));
+                }
             }
         }
     }

@@ -612,7 +612,7 @@ enum EvalCmd {
         /// Skip the ground-truth-primitive pass.
         #[arg(long)]
         no_ground_truth: bool,
-        /// Only the catalogue entries whose name contains this.
+        /// Only the catalogue entries whose name contains this (their views are the full run's).
         #[arg(long)]
         only: Option<String>,
         /// Write every planned view that is not held into this folder as a scene file and
@@ -1325,9 +1325,8 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
             }
             entries.extend(meshes);
             if let Some(o) = &only {
-                entries.retain(|e| e.name.contains(o.as_str()));
                 anyhow::ensure!(
-                    !entries.is_empty(),
+                    entries.iter().any(|e| e.name.contains(o.as_str())),
                     "--only {o:?}: no catalogue entry matches"
                 );
             }
@@ -1355,6 +1354,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
                 design_friction: rank.design_friction(),
                 ground_truth: !no_ground_truth,
                 save_misses: save_misses.as_deref(),
+                only: only.as_deref(),
             };
             let t = Instant::now();
             let mut bar: Option<primgrasp::progress::Progress> = None;
