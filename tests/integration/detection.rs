@@ -624,6 +624,15 @@ fn a_detected_box_is_modelled_where_the_box_is_and_needs_the_friction_the_true_b
                 extents.z * 1e3,
                 true_extents.z * 1e3
             );
+            // The top is the top face's plane, not the highest of its noisy points (which
+            // stood 2-4 mm above it: a 5 cm box came out 5.4 cm tall).
+            let (top, true_top) = (center.z + extents.z / 2.0, v[2] + true_extents.z / 2.0);
+            assert!(
+                (top - true_top).abs() < 0.0015,
+                "{what}: top {:.1} mm, the box's {:.1}",
+                top * 1e3,
+                true_top * 1e3
+            );
             for x in grasps {
                 let Some(want) = true_grasps
                     .iter()

@@ -242,10 +242,10 @@ fn fifty_random_pick_scenes_give_no_invalid_plan() {
 
 #[test]
 fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
-    // Three scenes of the 1000-scene soak (seeds 266, 268, 906) that the planner, checking
+    // Three scenes of the 1000-scene soak (seeds 268, 320, 906) that the planner, checking
     // its URDF primitives for contact only, plans within the validator's 5 mm of an object or
-    // the table: on the approach with a fingertip 4.3 mm from a bowl and 3.0 mm from a box, and
-    // in transit with a fingertip 4.4 mm over the table. With its 5 mm clearance
+    // the table: in transit with a fingertip 4.4 and 4.3 mm over the table, and on the approach
+    // with a fingertip 3.0 mm from a box. With its 5 mm clearance
     // every one plans and passes the independent validator. These pins follow the grasps and
     // the scans: on 2026-12-22 the side grasps' new height took seeds 90, 183 and 682 out of
     // the set, and the box side grasps' TSR (no slide above the face) took 556; later that day
@@ -261,15 +261,17 @@ fn the_planners_clearance_keeps_plans_the_contact_only_check_lets_too_close() {
     // their places. That evening grasps going deeper where the friction score says so, and the
     // fingers' close checked against the table, changed the plans of 9, 352 and 355 (contact
     // only, 9 now keeps 8.0 mm); 266 and 268, the two offenders of the first 300 contact-only
-    // tables, took their places. The scenes are drawn from a catalogue that includes ../shared's
-    // YCB meshes.
+    // tables, took their places. On 2026-12-24, later, boxes modelled to their top face's plane
+    // and scored with the pressed finger's second contact changed 266's grasp (contact only, it
+    // now keeps 29.5 mm); 320, the first offender of that run after 268 (7 in 1000), took its
+    // place. The scenes are drawn from a catalogue that includes ../shared's YCB meshes.
     let Some(shared) = crate::common::shared_dir() else {
         crate::common::skip_without_shared("the soak's clearance regression scenes");
         return;
     };
     let robot = primgrasp_robot::Robot::builtin_mico().unwrap();
     let meshes = &shared.join("data/meshes");
-    for seed in [266, 268, 906] {
+    for seed in [268, 320, 906] {
         let run = |clearance_m| {
             let p = primgrasp::soak::SoakParams {
                 scenes: 1,

@@ -110,6 +110,13 @@ pub struct Gripper {
     /// The finger joint angle at which `inner_face` is given, rad.
     #[serde(default = "mico_inner_face_angle")]
     pub inner_face_angle: f64,
+    /// Each phalanx's own inner face, proximal then distal, like `inner_face` ([x, z] in the
+    /// tool frame at `inner_face_angle`, knuckle to fingertip). The two overlap where the distal
+    /// phalanx's upper end lies just behind the proximal one's lower end; `inner_face` is the
+    /// nearer of the two. A second contact is on the other phalanx than the first
+    /// ([`robustness::PAD_PRESS`]). MICO: ray casts of each finger hull alone.
+    #[serde(default = "mico_phalanges")]
+    pub phalanges: [[[f64; 2]; 7]; 2],
     /// Which depth rule the grasps follow (not in the file: `--grasp-depth`).
     #[serde(skip)]
     pub depth_rule: DepthRule,
@@ -141,6 +148,9 @@ fn mico_inner_face() -> [[f64; 2]; 8] {
 }
 fn mico_inner_face_angle() -> f64 {
     Gripper::MICO.inner_face_angle
+}
+fn mico_phalanges() -> [[[f64; 2]; 7]; 2] {
+    Gripper::MICO.phalanges
 }
 
 impl Gripper {
@@ -180,6 +190,26 @@ impl Gripper {
             [0.0395, 0.0425],
         ],
         inner_face_angle: 0.9,
+        phalanges: [
+            [
+                [0.0258, -0.045],
+                [0.0274, -0.025],
+                [0.0287, -0.010],
+                [0.0295, 0.000],
+                [0.0303, 0.002],
+                [0.0321, 0.004],
+                [0.0340, 0.005],
+            ],
+            [
+                [0.0327, -0.008],
+                [0.0306, -0.006],
+                [0.0297, -0.004],
+                [0.0295, 0.001],
+                [0.0311, 0.010],
+                [0.0346, 0.025],
+                [0.0394, 0.042],
+            ],
+        ],
         depth_rule: DepthRule::Widest,
     };
 

@@ -146,9 +146,12 @@ pub struct FingerContact {
     pub angle: f64,
     /// The contact point, base frame.
     pub point: Point3<f64>,
-    /// The contact normal pointing into the object, base frame (unit).
+    /// The contact normal pointing into the object, base frame (unit); where the pressed finger
+    /// also bears on a second point of a box ([`PAD_PRESS`]), the direction of the two normal
+    /// forces' resultant.
     pub normal: Vector3<f64>,
-    /// The normal force the finger presses with at its torque limit, N.
+    /// The normal force the finger presses with at its torque limit, N (with a second contact,
+    /// the resultant's magnitude).
     pub force: f64,
     /// The normal's tilt from the closing axis toward the fingertips, rad: positive when the
     /// finger pushes the object out of the hand.
@@ -185,21 +188,55 @@ fn contacts_and_volume(
     let (section, volume) = section(&shape.primitive, grasp, &origin, &x, &z)?;
     let mut out = [None, None];
     for (k, side) in [1.0, -1.0].into_iter().enumerate() {
-        let c = finger_touch(&section, gripper, side)?;
-        let point = origin + x * c.point[0] + z * c.point[1];
-        let normal = (x * c.normal[0] + z * c.normal[1]).normalize();
+        // A second, pressed contact only on a box: its section is the box's outline (flat
+        // faces meeting at an edge, as the real box's), so what the finger presses a millimetre
+        // or two past its touch is the same face. A cylinder stands for cans, cups and rings
+        // whose rims are rolled, flared or hollow: on the YCB mug and the Tape ring the
+        // simulator's fingers bear only on the rim where the solid cylinder has a wall below it.
+        let pressed = matches!(shape.primitive, Primitive::Box { .. });
+        let c = finger_touch(&section, gripper, side, pressed)?;
         // Normal force from the torque: τ = N · |r × n| about the knuckle.
-        let r = [
-            c.point[0] - side * gripper.knuckle[0],
-            c.point[1] - gripper.knuckle[1],
-        ];
-        let arm = (r[0] * c.normal[1] - r[1] * c.normal[0]).abs().max(1e-3);
-        let tilt = c.normal[1].atan2(c.normal[0].abs());
+        let arm = |p: [f64; 2], n: [f64; 2]| {
+            let r = [p[0] - side * gripper.knuckle[0], p[1] - gripper.knuckle[1]];
+            (r[0] * n[1] - r[1] * n[0]).abs().max(1e-3)
+        };
+        // Pressed in, the finger bears on each contact as far as it sinks there (PAD_PRESS at
+        // the touch, the rest of the gap at a second contact): N_i = κ w_i, with κ from the
+        // torque, Σ N_i |r_i × n_i| = τ. The two act as one contact along their resultant.
+        let (p2, n2, force) = match c.second {
+            Some((sink, sp, sn)) => {
+                let (w1, w2) = (PAD_PRESS, sink);
+                let kappa =
+                    gripper.finger_torque / (w1 * arm(c.point, c.normal) + w2 * arm(sp, sn));
+                let v = [
+                    kappa * (w1 * c.normal[0] + w2 * sn[0]),
+                    kappa * (w1 * c.normal[1] + w2 * sn[1]),
+                ];
+                let f = v[0].hypot(v[1]);
+                let w = w2 / (w1 + w2);
+                (
+                    [
+                        c.point[0] + w * (sp[0] - c.point[0]),
+                        c.point[1] + w * (sp[1] - c.point[1]),
+                    ],
+                    [v[0] / f, v[1] / f],
+                    f,
+                )
+            }
+            None => (
+                c.point,
+                c.normal,
+                gripper.finger_torque / arm(c.point, c.normal),
+            ),
+        };
+        let point = origin + x * p2[0] + z * p2[1];
+        let normal = (x * n2[0] + z * n2[1]).normalize();
+        let tilt = n2[1].atan2(n2[0].abs());
         out[k] = Some(FingerContact {
             angle: c.angle,
             point,
             normal,
-            force: gripper.finger_torque / arm,
+            force,
             tilt,
             length: c.length,
             middle: if c.middle[0].is_finite() {
@@ -340,13 +377,32 @@ struct Touch {
     /// middle of that part.
     length: f64,
     middle: [f64; 2],
+    /// A second contact, pressed [`PAD_PRESS`] in at the touch ([`second_contact`]): its
+    /// penetration, point and normal.
+    second: Option<(f64, [f64; 2], [f64; 2])>,
 }
+
+/// How far a finger stalled at its torque limit sinks into what it grips, m: the simulator's
+/// fingers sink 1.5-2.1 mm into a gripped box at the MICO's 1 N·m (its contact stiffness; a
+/// rubber-faced pad as much). A feature of the face that the touch leaves nearer the object
+/// than this presses on it too.
+pub const PAD_PRESS: f64 = 0.002;
+
+/// How far a second contact's normal must turn from the first's to count as another contact,
+/// degrees (nearer, it is the same contact's patch running on along the face).
+pub const SECOND_CONTACT_DEG: f64 = 10.0;
 
 /// The +x finger (`side` = 1) or its mirror (−1): its inner face at joint angle `q`.
 pub(crate) fn face_at(g: &Gripper, side: f64, q: f64) -> [[f64; 2]; 8] {
+    turned(g, &g.inner_face, side, q)
+}
+
+/// A polyline of the finger given at `inner_face_angle` (its face, or one phalanx's), turned to
+/// joint angle `q`, on the `side` finger.
+fn turned<const N: usize>(g: &Gripper, face: &[[f64; 2]; N], side: f64, q: f64) -> [[f64; 2]; N] {
     let (s, c) = (q - g.inner_face_angle).sin_cos();
     let (kx, kz) = (g.knuckle[0], g.knuckle[1]);
-    g.inner_face.map(|[px, pz]| {
+    face.map(|[px, pz]| {
         // Closing turns the fingertip toward the closing axis: about the knuckle, by q.
         let (rx, rz) = (px - kx, pz - kz);
         let (qx, qz) = (rx * c - rz * s, rx * s + rz * c);
@@ -357,7 +413,7 @@ pub(crate) fn face_at(g: &Gripper, side: f64, q: f64) -> [[f64; 2]; 8] {
 /// The finger's first touch on the convex polygon `poly` as it closes from 0 to its closed
 /// limit (1.35 rad, where the MICO's fingertips meet); None when it overlaps at 0 or never
 /// touches.
-fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
+fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Option<Touch> {
     const CLOSED: f64 = 1.35;
     let hull = Hull::of(poly);
     let hits = |q: f64| overlaps_within(poly, &hull, &face_at(g, side, q));
@@ -454,13 +510,123 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64) -> Option<Touch> {
             }
         }
     }
+    let rate1 = {
+        let r = [best.1[0] - side * g.knuckle[0], best.1[1] - g.knuckle[1]];
+        (r[0] * best.2[1] - r[1] * best.2[0]).abs()
+    };
+    let second = if pressed {
+        second_contact(poly, g, side, lo, centroid, best.1, best.2, rate1)
+    } else {
+        None
+    };
     Some(Touch {
         angle: hi,
         point: best.1,
         normal: best.2,
         length,
         middle,
+        second,
     })
+}
+
+/// The finger's second contact: the feature pair of one phalanx's face
+/// ([`Gripper::phalanges`], at joint angle `q`) and the section `poly` (an object vertex
+/// against the interior of a face segment, or a face vertex against an object edge) that the
+/// finger, turned on until it sinks [`PAD_PRESS`] at its touch (at `first_point`, normal
+/// `first`, closing on the object at `rate1` m/rad), presses deepest; on the other phalanx than
+/// the touch's (a convex link meets a convex object in one patch, with one normal), and with a
+/// normal more than [`SECOND_CONTACT_DEG`] from the touch's. Its sink then, point and normal.
+/// A splayed finger pressed on a box's top edge with its proximal phalanx also presses the
+/// upper end of its distal phalanx on the box's side, just below the edge.
+#[allow(clippy::too_many_arguments)]
+fn second_contact(
+    poly: &[[f64; 2]],
+    g: &Gripper,
+    side: f64,
+    q: f64,
+    centroid: [f64; 2],
+    first_point: [f64; 2],
+    first: [f64; 2],
+    rate1: f64,
+) -> Option<(f64, [f64; 2], [f64; 2])> {
+    const DQ: f64 = 1e-4;
+    let links = g.phalanges.map(|f| turned(g, &f, side, q));
+    let near = |f: &[[f64; 2]; 7]| {
+        f.windows(2)
+            .map(|w| point_segment_sq(first_point, w[0], w[1]).0)
+            .fold(f64::INFINITY, f64::min)
+    };
+    // The touch is on the phalanx whose face passes nearer its point; search the other.
+    let other_link = if near(&links[0]) <= near(&links[1]) {
+        1
+    } else {
+        0
+    };
+    let face = links[other_link];
+    let ahead = turned(g, &g.phalanges[other_link], side, q + DQ);
+    let turn = PAD_PRESS / rate1.max(1e-9);
+    let cos_max = SECOND_CONTACT_DEG.to_radians().cos();
+    let inward = |a: [f64; 2], b: [f64; 2]| {
+        let mut n = [-(b[1] - a[1]), b[0] - a[0]];
+        let len = (n[0] * n[0] + n[1] * n[1]).sqrt().max(1e-12);
+        n = [n[0] / len, n[1] / len];
+        if (centroid[0] - a[0]) * n[0] + (centroid[1] - a[1]) * n[1] < 0.0 {
+            n = [-n[0], -n[1]];
+        }
+        n
+    };
+    let other = |n: [f64; 2]| n[0] * first[0] + n[1] * first[1] < cos_max;
+    // The face's point at segment j's parameter t moves along n at this many m per rad.
+    let rate = |j: usize, t: f64, n: [f64; 2]| {
+        let at = |f: &[[f64; 2]; 7]| {
+            let (a, b) = (f[j], f[(j + 1).min(6)]);
+            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
+        };
+        let (p, p1) = (at(&face), at(&ahead));
+        ((p1[0] - p[0]) * n[0] + (p1[1] - p[1]) * n[1]) / DQ
+    };
+    let mut best: Option<(f64, [f64; 2], [f64; 2])> = None;
+    // `on`: the contact's point on the object, which must be another than the touch's (a
+    // corner of the object in the crease between the phalanges bears on both through itself,
+    // as one contact).
+    let mut take = |gap: f64, r: f64, p: [f64; 2], f: [f64; 2], n: [f64; 2], on: [f64; 2]| {
+        let sink = r * turn - gap;
+        let apart = (on[0] - first_point[0]).hypot(on[1] - first_point[1]) > PAD_SINK;
+        if apart && gap <= PAD_PRESS && sink > 0.0 && best.is_none_or(|b| sink > b.0) {
+            best = Some((sink, [(p[0] + f[0]) / 2.0, (p[1] + f[1]) / 2.0], n));
+        }
+    };
+    for j in 0..face.len() - 1 {
+        let (a, b) = (face[j], face[j + 1]);
+        let n = inward(a, b);
+        if !other(n) {
+            continue;
+        }
+        let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
+        let l2 = (dx * dx + dz * dz).max(1e-24);
+        for p in poly {
+            let t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dz) / l2;
+            if t <= 0.0 || t >= 1.0 {
+                continue; // a face vertex is nearest: the next loop's pair
+            }
+            let (d2, f) = point_segment_sq(*p, a, b);
+            // The face closes on the object vertex along the segment's normal, −n.
+            take(d2.sqrt(), -rate(j, t, n), *p, f, n, *p);
+        }
+    }
+    for i in 0..poly.len() {
+        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        let n = inward(a, b);
+        if !other(n) {
+            continue;
+        }
+        for (j, p) in face.iter().enumerate() {
+            let (d2, f) = point_segment_sq(*p, a, b);
+            // The face vertex moves into the object, along the edge's inward normal n.
+            take(d2.sqrt(), rate(j, 0.0, n), *p, f, n, f);
+        }
+    }
+    best
 }
 
 /// How far a pressed pad sinks into what it grips, m: the contact patch is the part of the
@@ -912,7 +1078,7 @@ mod tests {
                 } else {
                     (1..=135).map(|k| k as f64 * 0.01).find(|&q| overlaps(&poly, &face_at(&g, side, q)))
                 };
-                let touch = finger_touch(&poly, &g, side).map(|t| t.angle);
+                let touch = finger_touch(&poly, &g, side, false).map(|t| t.angle);
                 match (every, touch) {
                     (None, None) => {}
                     (Some(q), Some(t)) => proptest::prop_assert!(t > q - 0.01 && t <= q, "{t} not in ({}, {q}]", q - 0.01),

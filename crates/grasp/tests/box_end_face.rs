@@ -100,10 +100,12 @@ fn a_box_whose_end_faces_were_not_seen_is_grasped_on_the_end_toward_the_robot() 
         // end (the MICO's faces splay beyond), so the box's middle lies ahead of the line
         // through the pads' middles, level with it: the weight's moment about that line is the
         // pads' torsion to carry (robustness::contact_mu), on top of the weight's friction
-        // m g / 2N on parallel faces. At the middle it needs μ 0.43; taken 2 cm deeper, the
-        // pads' middles come nearer the box's middle and it holds at μ 0.3.
+        // m g / 2N on parallel faces. At the middle the first touch alone needs μ 0.43; pressed
+        // in, the other phalanx bears on the face too (robustness::PAD_PRESS), which can only
+        // ease it (0.40); taken 2 cm deeper, the pads' middles come nearer the box's middle and
+        // it holds at μ 0.3.
         assert!(
-            (at_mid - 0.43).abs() < 0.01,
+            (0.35..0.44).contains(&at_mid),
             "yaw {yaw}: μ {at_mid} at the middle"
         );
         assert!(

@@ -145,7 +145,8 @@ pub enum Primitive {
     Box {
         /// b_c: the points' centroid (the paper's; it lies toward the faces the camera sees).
         centroid: Point3<f64>,
-        /// The middle of the box: of the points' extent along v0, v1 and z.
+        /// The middle of the box: of the points' extent along v0, v1 and z, up to the top face's
+        /// plane where its highest points are that plane's range noise.
         center: Point3<f64>,
         /// Minor horizontal principal axis (our reading of the paper's v0: the grasp's closing axis).
         v0: Vector3<f64>,
@@ -387,7 +388,23 @@ pub fn analyse_with_normals(
                         (a.0.min(v), a.1.max(v))
                     })
             };
-            let (r0, r1, rz) = (range(&v0), range(&v1), range(&up));
+            let (r0, r1, mut rz) = (range(&v0), range(&v1), range(&up));
+            // The top face is the highest level plane. Range noise scatters its points a few
+            // millimetres either side of it, so the highest of them stands above the box (a 5 cm
+            // box seen from 1 m came out 5.4 cm tall); the plane does not. Within twice the fit
+            // distance above the plane that scatter is all there is, and the plane is the top.
+            let cos30 = 30f64.to_radians().cos();
+            let top = planes
+                .iter()
+                .filter(|pl| pl.plane.normal.dot(&up).abs() >= cos30)
+                .map(|pl| (pl.centroid - centroid).dot(&up))
+                .fold(f64::NEG_INFINITY, f64::max);
+            if top.is_finite()
+                && top > rz.0
+                && (0.0..=2.0 * params.fit.distance).contains(&(rz.1 - top))
+            {
+                rz.1 = top;
+            }
             let extents = Vector3::new(r0.1 - r0.0, r1.1 - r1.0, rz.1 - rz.0);
             // The points crowd on the faces the camera sees (the top and the near sides), so
             // their mean lies up to half a side toward the camera and above the middle; the

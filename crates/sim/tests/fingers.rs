@@ -14,9 +14,14 @@ use primgrasp_world::convert::{point_to_parry, pose_to_parry, vec_to_parry};
 /// The +x finger's inner face at finger angle `q`: for each z (tool frame), the x where a ray
 /// from the closing plane's centre line along +x first meets the finger's hulls.
 fn traced(q: f64, zs: &[f64]) -> Vec<Option<f64>> {
+    traced_links(q, zs, None)
+}
+
+/// [`traced`] against one phalanx's hull alone (0: proximal, 1: distal), or both.
+fn traced_links(q: f64, zs: &[f64], phalanx: Option<usize>) -> Vec<Option<f64>> {
     let robot = Robot::builtin_mico().unwrap();
     let hulls = LinkHulls::load(&robot).unwrap();
-    let (_, owner) = fingers(&robot);
+    let (roots, owner) = fingers(&robot);
     let tip = robot.tree.index(robot.tip_link()).unwrap();
     let home = robot.named("Home").unwrap();
     let poses = link_poses(&robot, &home, &[q, q]);
@@ -24,6 +29,8 @@ fn traced(q: f64, zs: &[f64]) -> Vec<Option<f64>> {
         .by_link
         .iter()
         .filter(|(l, _)| owner[**l] == Some(0))
+        // The proximal phalanx is the finger's root link, the distal one the other.
+        .filter(|(l, _)| phalanx.is_none_or(|k| (**l == roots[0]) == (k == 0)))
         .map(|(l, v)| {
             let pts: Vec<_> = v.iter().map(point_to_parry).collect();
             (*l, SharedShape::convex_hull(&pts).unwrap())
@@ -46,10 +53,15 @@ fn traced(q: f64, zs: &[f64]) -> Vec<Option<f64>> {
 
 /// The model's face at angle `q`: the configured polyline turned about the knuckle, its x at `z`.
 fn model(g: &Gripper, q: f64, z: f64) -> Option<f64> {
+    polyline(g, &g.inner_face, q, z)
+}
+
+/// A polyline given at `inner_face_angle` (the face, or one phalanx's), turned to `q`: its x
+/// at `z`.
+fn polyline(g: &Gripper, face: &[[f64; 2]], q: f64, z: f64) -> Option<f64> {
     let (s, c) = (q - g.inner_face_angle).sin_cos();
     let [kx, kz] = g.knuckle;
-    let pts: Vec<[f64; 2]> = g
-        .inner_face
+    let pts: Vec<[f64; 2]> = face
         .iter()
         .map(|&[px, pz]| {
             let (rx, rz) = (px - kx, pz - kz);
@@ -82,6 +94,35 @@ fn the_configured_inner_face_matches_the_finger_hulls_at_every_closing_angle() {
             );
         }
         assert!(compared >= 8, "q {q}: only {compared} heights compared");
+    }
+}
+
+/// Each phalanx's own face (`phalanges`), which the score's second contact is searched on,
+/// matches that phalanx's hull alone, where the two overlap at the distal joint too.
+#[test]
+fn each_phalanx_face_matches_its_own_hull() {
+    let g = Gripper::MICO;
+    for q in [0.5, 0.7, 0.9, 1.1] {
+        for (k, face) in g.phalanges.iter().enumerate() {
+            let zs: Vec<f64> = (0..=100).map(|i| -0.06 + 0.001 * i as f64).collect();
+            let hull = traced_links(q, &zs, Some(k));
+            let mut compared = 0;
+            for (z, h) in zs.iter().zip(&hull) {
+                let (Some(h), Some(m)) = (h, polyline(&g, face, q, *z)) else {
+                    continue;
+                };
+                compared += 1;
+                // The second contact's gap is a millimetre or two: the faces must be finer.
+                assert!(
+                    (h - m).abs() < 5e-4,
+                    "q {q}, phalanx {k}: at z = {z:.3} the hull's face is at x = {h:.4}, the model's at {m:.4}"
+                );
+            }
+            assert!(
+                compared >= 8,
+                "q {q}, phalanx {k}: only {compared} heights compared"
+            );
+        }
     }
 }
 
