@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import concurrent.futures
+import threading
 import json
 import math
 import os
@@ -193,26 +194,43 @@ def test_feasible_to_dict_equals_the_cli_json(synthetic):
     assert any(v.tool_mu_required is not None for v in f)
 
 
-def test_four_threads_detect_identically_and_faster_than_serially(synthetic):
+def test_four_threads_detect_identically_and_detection_releases_the_gil(synthetic):
     clouds = [(pg.load_cloud(str(p)), pose) for _, p, pose in synthetic]
 
     def one(i):
         c, pose = clouds[i % len(clouds)]
         return strip_times(pg.detect(c, base_from_camera=pose).to_dict())
 
-    t = time.perf_counter()
     serial = [one(i) for i in range(8)]
-    t_serial = time.perf_counter() - t
-    t = time.perf_counter()
     with concurrent.futures.ThreadPoolExecutor(4) as ex:
         parallel = list(ex.map(one, range(8)))
-    t_parallel = time.perf_counter() - t
     assert parallel == serial
-    # The GIL is released during detection: on 2 or more cores 4 threads finish sooner.
-    import os
+    # The GIL is released during detection: while another thread is inside detect, this one
+    # runs. Held, it could run only at the call's ends (a pending switch is honoured at the
+    # first bytecode boundary), never in the middle fifth of a call. Counted, not timed: a
+    # wall-clock speed-up on a shared 2-core machine is a benchmark's business, not a test's.
+    calls = []
+    done = threading.Event()
+    c, pose = clouds[0]
 
-    if (os.cpu_count() or 1) >= 2:
-        assert t_parallel < 0.9 * t_serial, (t_parallel, t_serial)
+    def worker():
+        for _ in range(4):
+            t0 = time.perf_counter()
+            pg.detect(c, base_from_camera=pose)
+            calls.append((t0, time.perf_counter()))
+        done.set()
+
+    t = threading.Thread(target=worker)
+    ticks = []
+    t.start()
+    while not done.is_set():
+        ticks.append(time.perf_counter())
+    t.join()
+    middle = 0
+    for t0, t1 in calls:
+        lo, hi = t0 + 0.4 * (t1 - t0), t1 - 0.4 * (t1 - t0)
+        middle += sum(lo < x < hi for x in ticks)
+    assert middle > 100, (middle, calls[:1], len(ticks))
 
 
 def test_intent_tracker_is_confident_in_the_grasp_approached(synthetic):
