@@ -186,20 +186,17 @@ fn contacts_and_volume(
     let z = pose.rotation * Vector3::z();
     let origin = Point3::from(pose.translation.vector);
     let (section, volume) = section(&shape.primitive, grasp, &origin, &x, &z)?;
+    // A second, pressed contact only on a box: its section is the box's outline (flat faces
+    // meeting at an edge, as the real box's), so what the finger presses a millimetre or two
+    // past its touch is the same face. A cylinder stands for cans, cups and rings whose rims
+    // are rolled, flared or hollow: on the YCB mug and the Tape ring the simulator's fingers
+    // bear only on the rim where the solid cylinder has a wall below it.
+    let pressed = matches!(shape.primitive, Primitive::Box { .. });
     let mut out = [None, None];
     for (k, side) in [1.0, -1.0].into_iter().enumerate() {
-        // A second, pressed contact only on a box: its section is the box's outline (flat
-        // faces meeting at an edge, as the real box's), so what the finger presses a millimetre
-        // or two past its touch is the same face. A cylinder stands for cans, cups and rings
-        // whose rims are rolled, flared or hollow: on the YCB mug and the Tape ring the
-        // simulator's fingers bear only on the rim where the solid cylinder has a wall below it.
-        let pressed = matches!(shape.primitive, Primitive::Box { .. });
         let c = finger_touch(&section, gripper, side, pressed)?;
         // Normal force from the torque: τ = N · |r × n| about the knuckle.
-        let arm = |p: [f64; 2], n: [f64; 2]| {
-            let r = [p[0] - side * gripper.knuckle[0], p[1] - gripper.knuckle[1]];
-            (r[0] * n[1] - r[1] * n[0]).abs().max(1e-3)
-        };
+        let arm = |p: [f64; 2], n: [f64; 2]| knuckle_arm(gripper, side, p, n).max(1e-3);
         // Pressed in, the finger bears on each contact as far as it sinks there (PAD_PRESS at
         // the touch, the rest of the gap at a second contact): N_i = κ w_i, with κ from the
         // torque, Σ N_i |r_i × n_i| = τ. The two act as one contact along their resultant.
@@ -410,6 +407,26 @@ fn turned<const N: usize>(g: &Gripper, face: &[[f64; 2]; N], side: f64, q: f64) 
     })
 }
 
+/// The unit normal of the segment `a`–`b`, turned toward `centroid`: into the object for an
+/// edge of its section, and from the finger into the object for a segment of the face.
+fn toward(a: [f64; 2], b: [f64; 2], centroid: [f64; 2]) -> [f64; 2] {
+    let n = [-(b[1] - a[1]), b[0] - a[0]];
+    let len = (n[0] * n[0] + n[1] * n[1]).sqrt().max(1e-12);
+    let n = [n[0] / len, n[1] / len];
+    if (centroid[0] - a[0]) * n[0] + (centroid[1] - a[1]) * n[1] < 0.0 {
+        [-n[0], -n[1]]
+    } else {
+        n
+    }
+}
+
+/// |r × n| for the point `p` of the `side` finger and the normal `n`, r from the knuckle: the
+/// lever of a normal force about the finger joint, and how fast `p` closes along `n` per radian.
+fn knuckle_arm(g: &Gripper, side: f64, p: [f64; 2], n: [f64; 2]) -> f64 {
+    let r = [p[0] - side * g.knuckle[0], p[1] - g.knuckle[1]];
+    (r[0] * n[1] - r[1] * n[0]).abs()
+}
+
 /// The finger's first touch on the convex polygon `poly` as it closes from 0 to its closed
 /// limit (1.35 rad, where the MICO's fingertips meet); None when it overlaps at 0 or never
 /// touches.
@@ -472,12 +489,7 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
     let mut best = (f64::INFINITY, [0.0, 0.0], [0.0, 0.0]);
     for w in face.windows(2) {
         let (a, b) = (w[0], w[1]);
-        let mut n = [-(b[1] - a[1]), b[0] - a[0]];
-        let len = (n[0] * n[0] + n[1] * n[1]).sqrt().max(1e-12);
-        n = [n[0] / len, n[1] / len];
-        if (centroid[0] - a[0]) * n[0] + (centroid[1] - a[1]) * n[1] < 0.0 {
-            n = [-n[0], -n[1]];
-        }
+        let n = toward(a, b, centroid);
         for p in poly {
             // The root only for a candidate: d² < best² wherever d < best.
             let (d2, foot) = point_segment_sq(*p, a, b);
@@ -492,13 +504,7 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
     }
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-        let mut n = [-(b[1] - a[1]), b[0] - a[0]];
-        let len = (n[0] * n[0] + n[1] * n[1]).sqrt().max(1e-12);
-        n = [n[0] / len, n[1] / len];
-        // Into the object: toward the centroid.
-        if (centroid[0] - a[0]) * n[0] + (centroid[1] - a[1]) * n[1] < 0.0 {
-            n = [-n[0], -n[1]];
-        }
+        let n = toward(a, b, centroid);
         for p in &face {
             let (d2, foot) = point_segment_sq(*p, a, b);
             if d2 > best.0 * best.0 {
@@ -510,11 +516,8 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
             }
         }
     }
-    let rate1 = {
-        let r = [best.1[0] - side * g.knuckle[0], best.1[1] - g.knuckle[1]];
-        (r[0] * best.2[1] - r[1] * best.2[0]).abs()
-    };
     let second = if pressed {
+        let rate1 = knuckle_arm(g, side, best.1, best.2);
         second_contact(poly, g, side, lo, centroid, best.1, best.2, rate1)
     } else {
         None
@@ -529,15 +532,17 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
     })
 }
 
-/// The finger's second contact: the feature pair of one phalanx's face
-/// ([`Gripper::phalanges`], at joint angle `q`) and the section `poly` (an object vertex
-/// against the interior of a face segment, or a face vertex against an object edge) that the
-/// finger, turned on until it sinks [`PAD_PRESS`] at its touch (at `first_point`, normal
-/// `first`, closing on the object at `rate1` m/rad), presses deepest; on the other phalanx than
-/// the touch's (a convex link meets a convex object in one patch, with one normal), and with a
-/// normal more than [`SECOND_CONTACT_DEG`] from the touch's. Its sink then, point and normal.
-/// A splayed finger pressed on a box's top edge with its proximal phalanx also presses the
-/// upper end of its distal phalanx on the box's side, just below the edge.
+/// The finger's second contact: the vertex of one phalanx's face ([`Gripper::phalanges`], at
+/// joint angle `q`) that the finger, turned on until it sinks [`PAD_PRESS`] at its touch (at
+/// `first_point`, normal `first`, closing on the object at `rate1` m/rad), presses deepest into
+/// an edge of the section `poly`; on the other phalanx than the touch's (a convex link meets a
+/// convex object in one patch, with one normal), and with the edge's normal more than
+/// [`SECOND_CONTACT_DEG`] from the touch's. Its sink then, point and normal. A splayed finger
+/// pressed on a box's top edge with its proximal phalanx also presses the upper end of its
+/// distal phalanx on the box's side, just below the edge (traced in the simulator).
+///
+/// The mirror pair, an object vertex pressed into the other phalanx's face, is left out: in
+/// `eval grasps --runs 3` it changed 33 of 558 views and held 536 where this holds 539.
 #[allow(clippy::too_many_arguments)]
 fn second_contact(
     poly: &[[f64; 2]],
@@ -566,64 +571,26 @@ fn second_contact(
     let ahead = turned(g, &g.phalanges[other_link], side, q + DQ);
     let turn = PAD_PRESS / rate1.max(1e-9);
     let cos_max = SECOND_CONTACT_DEG.to_radians().cos();
-    let inward = |a: [f64; 2], b: [f64; 2]| {
-        let mut n = [-(b[1] - a[1]), b[0] - a[0]];
-        let len = (n[0] * n[0] + n[1] * n[1]).sqrt().max(1e-12);
-        n = [n[0] / len, n[1] / len];
-        if (centroid[0] - a[0]) * n[0] + (centroid[1] - a[1]) * n[1] < 0.0 {
-            n = [-n[0], -n[1]];
-        }
-        n
-    };
     let other = |n: [f64; 2]| n[0] * first[0] + n[1] * first[1] < cos_max;
-    // The face's point at segment j's parameter t moves along n at this many m per rad.
-    let rate = |j: usize, t: f64, n: [f64; 2]| {
-        let at = |f: &[[f64; 2]; 7]| {
-            let (a, b) = (f[j], f[(j + 1).min(6)]);
-            [a[0] + t * (b[0] - a[0]), a[1] + t * (b[1] - a[1])]
-        };
-        let (p, p1) = (at(&face), at(&ahead));
-        ((p1[0] - p[0]) * n[0] + (p1[1] - p[1]) * n[1]) / DQ
-    };
     let mut best: Option<(f64, [f64; 2], [f64; 2])> = None;
-    // `on`: the contact's point on the object, which must be another than the touch's (a
-    // corner of the object in the crease between the phalanges bears on both through itself,
-    // as one contact).
-    let mut take = |gap: f64, r: f64, p: [f64; 2], f: [f64; 2], n: [f64; 2], on: [f64; 2]| {
-        let sink = r * turn - gap;
-        let apart = (on[0] - first_point[0]).hypot(on[1] - first_point[1]) > PAD_SINK;
-        if apart && gap <= PAD_PRESS && sink > 0.0 && best.is_none_or(|b| sink > b.0) {
-            best = Some((sink, [(p[0] + f[0]) / 2.0, (p[1] + f[1]) / 2.0], n));
-        }
-    };
-    for j in 0..face.len() - 1 {
-        let (a, b) = (face[j], face[j + 1]);
-        let n = inward(a, b);
-        if !other(n) {
-            continue;
-        }
-        let (dx, dz) = (b[0] - a[0], b[1] - a[1]);
-        let l2 = (dx * dx + dz * dz).max(1e-24);
-        for p in poly {
-            let t = ((p[0] - a[0]) * dx + (p[1] - a[1]) * dz) / l2;
-            if t <= 0.0 || t >= 1.0 {
-                continue; // a face vertex is nearest: the next loop's pair
-            }
-            let (d2, f) = point_segment_sq(*p, a, b);
-            // The face closes on the object vertex along the segment's normal, −n.
-            take(d2.sqrt(), -rate(j, t, n), *p, f, n, *p);
-        }
-    }
     for i in 0..poly.len() {
         let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
-        let n = inward(a, b);
+        let n = toward(a, b, centroid);
         if !other(n) {
             continue;
         }
-        for (j, p) in face.iter().enumerate() {
+        for (p, p1) in face.iter().zip(&ahead) {
             let (d2, f) = point_segment_sq(*p, a, b);
-            // The face vertex moves into the object, along the edge's inward normal n.
-            take(d2.sqrt(), rate(j, 0.0, n), *p, f, n, f);
+            // How fast the vertex moves into the object, along the edge's inward normal n.
+            let rate = ((p1[0] - p[0]) * n[0] + (p1[1] - p[1]) * n[1]) / DQ;
+            let (gap, sink) = (d2.sqrt(), rate * turn - d2.sqrt());
+            // Its point on the object must lie more than PAD_SINK from the touch's: a corner
+            // of the object in the crease between the phalanges bears on both through itself,
+            // as one contact.
+            let apart = (f[0] - first_point[0]).hypot(f[1] - first_point[1]) > PAD_SINK;
+            if apart && gap <= PAD_PRESS && sink > 0.0 && best.is_none_or(|b| sink > b.0) {
+                best = Some((sink, [(p[0] + f[0]) / 2.0, (p[1] + f[1]) / 2.0], n));
+            }
         }
     }
     best
