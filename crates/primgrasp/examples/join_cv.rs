@@ -1,18 +1,28 @@
 //! Leave-one-scene-out cross-validation of the join's parameters (`primgrasp_segment::join`)
 //! over labelled clouds (the mOSD learn split), as `concave_cv` does for the concave split, with
-//! the same score (`evalsegment::sweep_score`). Ties go to the earlier setting in the grid's
-//! ascending order, not to the default, so that the held-out figure does not depend on which
-//! setting was made the default.
+//! the same score (`evalsegment::sweep_score`). Ties go to the middle of the plateau
+//! (`evalsegment::cross_validate_grid`: the tied setting with the most tied neighbours in the
+//! grid, then the earlier in its ascending order), not to the default, so that the held-out
+//! figure does not depend on which setting was made the default. `--earlier` sends ties to the
+//! earlier setting instead, as before 2026-12-24.
 //!
 //! `cargo run --release -p primgrasp --example join_cv -- ../shared/data/clouds/mosd_learn
 //! ../shared/data/clouds/learn{10,33,44}.pcd`
-use primgrasp::evalsegment::{cloud_files, cross_validate, cross_validation_report, run};
+use primgrasp::evalsegment::{
+    cloud_files, cross_validate, cross_validate_grid, cross_validation_report, run,
+};
 use primgrasp_segment::join::JoinParts;
 use primgrasp_segment::SegmentParams;
 use std::path::PathBuf;
 
 fn main() -> anyhow::Result<()> {
-    let inputs: Vec<PathBuf> = std::env::args().skip(1).map(PathBuf::from).collect();
+    let args: Vec<String> = std::env::args().skip(1).collect();
+    let earlier = args.iter().any(|a| a == "--earlier");
+    let inputs: Vec<PathBuf> = args
+        .iter()
+        .filter(|a| *a != "--earlier")
+        .map(PathBuf::from)
+        .collect();
     let files = cloud_files(&inputs)?;
     let d = JoinParts::default();
     let mut grid = Vec::new();
@@ -41,7 +51,11 @@ fn main() -> anyhow::Result<()> {
             ..Default::default()
         })
         .collect();
-    let cv = cross_validate(&files, &params)?;
+    let cv = if earlier {
+        cross_validate(&files, &params)?
+    } else {
+        cross_validate_grid(&files, &params, &[3, 3, 3, 3, 3])?
+    };
     let default = run(&files, None, &SegmentParams::default())?;
     let off = run(
         &files,

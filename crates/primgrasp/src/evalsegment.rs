@@ -608,6 +608,37 @@ mod tests {
         v.sort_by_key(|f| natural_key(f));
         assert_eq!(v[0], PathBuf::from("d/learn2.pcd"));
     }
+
+    #[test]
+    fn a_plateau_is_left_at_its_middle() {
+        // 3 × 3, all tied: the centre has 8 tied neighbours, an edge's middle 5, a corner 3.
+        assert_eq!(plateau_middle(&[1.0; 9], &[3, 3]), 4);
+        // One worse corner (index 0): the centre still has the most (7).
+        let mut s = [1.0; 9];
+        s[0] = 0.5;
+        assert_eq!(plateau_middle(&s, &[3, 3]), 4);
+        // The best alone beats a larger plateau of lower scores.
+        let s = [0.9, 0.9, 0.9, 0.9, 0.9, 0.9, 0.9, 0.9, 1.0];
+        assert_eq!(plateau_middle(&s, &[3, 3]), 8);
+        // 1-D: a plateau over 0..=3 of 5 values; 1 and 2 have two tied neighbours each, and the
+        // earlier wins; 4 is worse.
+        assert_eq!(plateau_middle(&[1.0, 1.0, 1.0, 1.0, 0.0], &[5]), 1);
+        // Along the last (fastest) parameter only: shape [2, 3], the row 0 tied at the top.
+        assert_eq!(plateau_middle(&[1.0, 1.0, 1.0, 0.0, 0.0, 0.0], &[2, 3]), 1);
+        // Along the first only: shape [3, 2], the first column tied.
+        assert_eq!(plateau_middle(&[1.0, 0.0, 1.0, 0.0, 1.0, 0.0], &[3, 2]), 2);
+    }
+
+    #[test]
+    fn a_grid_of_the_wrong_shape_is_refused() {
+        let e = cross_validate_grid(&[], &vec![SegmentParams::default(); 2], &[3])
+            .err()
+            .map(|e| e.to_string());
+        assert_eq!(
+            e.as_deref(),
+            Some("a grid of shape [3] has 3 settings, but 2 were given")
+        );
+    }
 }
 
 /// The score the parameter sweeps maximise, fixed before any sweep: (found objects + matched
@@ -639,21 +670,103 @@ pub struct CrossValidation {
 /// scenes segments it; ties go to the earlier setting. Every setting runs on every scene once
 /// (a scene's result does not depend on the others).
 pub fn cross_validate(files: &[PathBuf], grid: &[SegmentParams]) -> Result<CrossValidation> {
+    cross_validate_with(files, grid, &|scores: &[f64]| {
+        let top = scores.iter().copied().fold(f64::MIN, f64::max);
+        scores.iter().position(|&s| s == top).unwrap_or(0)
+    })
+}
+
+/// [`cross_validate`] over a full grid of `shape` (the number of values of each parameter, the
+/// last varying fastest, as nested loops build it), where ties go to the middle of the plateau:
+/// the tied setting with the most tied neighbours in the grid (one step or none along each
+/// parameter), then the earlier. Settings that segment the training scenes alike are told apart
+/// by how far they sit from a setting that does worse, not by the grid's order.
+pub fn cross_validate_grid(
+    files: &[PathBuf],
+    grid: &[SegmentParams],
+    shape: &[usize],
+) -> Result<CrossValidation> {
+    let cells: usize = shape.iter().product();
+    if cells != grid.len() || shape.is_empty() {
+        bail!(
+            "a grid of shape {shape:?} has {cells} settings, but {} were given",
+            grid.len()
+        );
+    }
+    cross_validate_with(files, grid, &|scores: &[f64]| plateau_middle(scores, shape))
+}
+
+/// The index of [`cross_validate_grid`]'s choice among `scores` laid out on a grid of `shape`.
+pub fn plateau_middle(scores: &[f64], shape: &[usize]) -> usize {
+    let top = scores.iter().copied().fold(f64::MIN, f64::max);
+    let tied = |g: usize| scores[g] == top;
+    let coords = |mut g: usize| {
+        let mut c = vec![0usize; shape.len()];
+        for (d, &n) in shape.iter().enumerate().rev() {
+            c[d] = g % n;
+            g /= n;
+        }
+        c
+    };
+    let index = |c: &[usize]| c.iter().zip(shape).fold(0, |g, (&x, &n)| g * n + x);
+    let neighbours = |g: usize| {
+        let c = coords(g);
+        // Every offset in {-1, 0, 1}^d but the zero one.
+        let mut count = 0;
+        for k in 0..3usize.pow(shape.len() as u32) {
+            let (mut k, mut n, mut zero) = (k, c.clone(), true);
+            let mut inside = true;
+            for (d, x) in n.iter_mut().enumerate() {
+                let step = k % 3;
+                k /= 3;
+                zero &= step == 1;
+                match step {
+                    0 if *x == 0 => inside = false,
+                    0 => *x -= 1,
+                    2 if *x + 1 == shape[d] => inside = false,
+                    2 => *x += 1,
+                    _ => {}
+                }
+            }
+            if inside && !zero && tied(index(&n)) {
+                count += 1;
+            }
+        }
+        count
+    };
+    let mut best = (0, None::<usize>);
+    for g in (0..scores.len()).filter(|&g| tied(g)) {
+        let n = neighbours(g);
+        if best.1.is_none_or(|b| n > b) {
+            best = (g, Some(n));
+        }
+    }
+    best.0
+}
+
+/// The cross-validation of [`cross_validate`], choosing among the settings' training scores with
+/// `pick`.
+fn cross_validate_with(
+    files: &[PathBuf],
+    grid: &[SegmentParams],
+    pick: &dyn Fn(&[f64]) -> usize,
+) -> Result<CrossValidation> {
     let results: Vec<Vec<SceneScore>> = grid
         .iter()
         .map(|p| run(files, None, p))
         .collect::<Result<_>>()?;
     let best = |keep: &dyn Fn(usize) -> bool| {
-        (0..results.len())
-            .map(|g| {
+        let scores: Vec<f64> = results
+            .iter()
+            .map(|r| {
                 let s: Vec<&SceneScore> = (0..files.len())
                     .filter(|&i| keep(i))
-                    .map(|i| &results[g][i])
+                    .map(|i| &r[i])
                     .collect();
-                (g, sweep_score(&s))
+                sweep_score(&s)
             })
-            .fold((0, f64::MIN), |a, b| if b.1 > a.1 { b } else { a })
-            .0
+            .collect();
+        pick(&scores)
     };
     let mut chosen = vec![0usize; grid.len()];
     let held_out: Vec<SceneScore> = (0..files.len())

@@ -54,13 +54,13 @@ pub struct JoinParts {
 impl Default for JoinParts {
     fn default() -> Self {
         Self {
-            top_tol: 0.01,
-            edge_tol: 0.02,
+            top_tol: 0.015,
+            edge_tol: 0.03,
             min_front_share: 0.8,
             front_margin: 0.02,
             min_lines: 5,
-            circle_tol: 0.006,
-            rim_band: 0.03,
+            circle_tol: 0.008,
+            rim_band: 0.02,
             bend_tol: 0.3,
             max_radius: 0.15,
         }
