@@ -433,8 +433,8 @@ fn knuckle_arm(g: &Gripper, side: f64, p: [f64; 2], n: [f64; 2]) -> f64 {
 fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Option<Touch> {
     const CLOSED: f64 = 1.35;
     let hull = Hull::of(poly);
-    let hits = |q: f64| overlaps_within(poly, &hull, &face_at(g, side, q));
-    if hits(0.0) {
+    let every: Vec<u32> = (0..poly.len() as u32).collect();
+    if overlaps_within(poly, &hull, &face_at(g, side, 0.0), &every) {
         return None;
     }
     let step = 0.01;
@@ -456,10 +456,10 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
         }
         let q = k as f64 * step;
         let face = face_at(g, side, q);
-        if overlaps_within(poly, &hull, &face) {
+        if overlaps_within(poly, &hull, &face, &every) {
             break q;
         }
-        let clear = (separation(poly, &face) / (reach * step)).floor();
+        let clear = (separation(poly, &hull, &face) / (reach * step)).floor();
         k += if clear.is_finite() && clear >= 1.0 {
             clear as usize
         } else {
@@ -467,6 +467,24 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
         };
     };
     let mut lo = hi - step;
+    // Within [lo, hi] no face point moves farther than `reach · step` from where it is at lo,
+    // so a face segment there can cross only the section's edges whose boxes meet the face's box
+    // at lo grown by that much: the bisection tests those alone (the same answers).
+    let near = {
+        let (flo, fhi) = bounds(&face_at(g, side, lo));
+        let m = reach * step * 1.01 + 1e-12;
+        let n = poly.len();
+        (0..n as u32)
+            .filter(|&i| {
+                let (a, b) = (poly[i as usize], poly[(i as usize + 1) % n]);
+                a[0].max(b[0]) >= flo[0] - m
+                    && a[0].min(b[0]) <= fhi[0] + m
+                    && a[1].max(b[1]) >= flo[1] - m
+                    && a[1].min(b[1]) <= fhi[1] + m
+            })
+            .collect::<Vec<u32>>()
+    };
+    let hits = |q: f64| overlaps_within(poly, &hull, &face_at(g, side, q), &near);
     for _ in 0..30 {
         let mid = (lo + hi) / 2.0;
         if hits(mid) {
@@ -693,9 +711,14 @@ fn point_segment_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
 ///
 /// A pair is measured only where the squared distance between their bounding boxes, which no
 /// pair inside them can beat, is below the least found so far: the same least distance, from
-/// the few section vertices and edges that face the finger.
-fn separation(poly: &[[f64; 2]], face: &[[f64; 2]]) -> f64 {
+/// the few section vertices and edges that face the finger. Both loops start at the section's
+/// vertex in the face's direction from the section's centre, so that the least found so far is
+/// small from the first pairs on (the least of the same pairs, in another order).
+fn separation(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]]) -> f64 {
     let (flo, fhi) = bounds(face);
+    let n = poly.len();
+    let first = hull.vertex_toward([(flo[0] + fhi[0]) / 2.0, (flo[1] + fhi[1]) / 2.0], n);
+    let order = || (first..n).chain(0..first);
     // The squared distance between the boxes [alo, ahi] and [flo, fhi].
     let gap = |alo: [f64; 2], ahi: [f64; 2]| {
         let dx = (flo[0] - ahi[0]).max(alo[0] - fhi[0]).max(0.0);
@@ -703,7 +726,8 @@ fn separation(poly: &[[f64; 2]], face: &[[f64; 2]]) -> f64 {
         dx * dx + dz * dz
     };
     let mut best = f64::INFINITY;
-    for p in poly {
+    for i in order() {
+        let p = &poly[i];
         if gap(*p, *p) >= best {
             continue;
         }
@@ -711,8 +735,8 @@ fn separation(poly: &[[f64; 2]], face: &[[f64; 2]]) -> f64 {
             best = best.min(point_segment_sq(*p, w[0], w[1]).0);
         }
     }
-    for i in 0..poly.len() {
-        let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+    for i in order() {
+        let (a, b) = (poly[i], poly[if i + 1 == n { 0 } else { i + 1 }]);
         let lo = [a[0].min(b[0]), a[1].min(b[1])];
         let hi = [a[0].max(b[0]), a[1].max(b[1])];
         if gap(lo, hi) >= best {
@@ -729,7 +753,8 @@ fn separation(poly: &[[f64; 2]], face: &[[f64; 2]]) -> f64 {
 /// crossing).
 #[cfg(test)]
 fn overlaps(poly: &[[f64; 2]], face: &[[f64; 2]]) -> bool {
-    overlaps_within(poly, &Hull::of(poly), face)
+    let every: Vec<u32> = (0..poly.len() as u32).collect();
+    overlaps_within(poly, &Hull::of(poly), face, &every)
 }
 
 /// The bounding box of `points`: (min, max) corners.
@@ -754,6 +779,14 @@ struct Hull {
 }
 
 impl Hull {
+    /// The index of the vertex (of `n`, traced in order of angle from the start at +x) in the
+    /// direction of `p` from the centre.
+    fn vertex_toward(&self, p: [f64; 2], n: usize) -> usize {
+        let turn = (p[1] - self.centre[1]).atan2(p[0] - self.centre[0]);
+        ((turn.rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU * n as f64) as usize)
+            .min(n.saturating_sub(1))
+    }
+
     fn of(poly: &[[f64; 2]]) -> Hull {
         let (lo, hi) = bounds(poly);
         let n = poly.len().max(1) as f64;
@@ -772,16 +805,15 @@ impl Hull {
 /// the polygon, and a face segment whose box misses it crosses no edge. A point inside the box
 /// is inside the polygon when no edge has it on the other side from the rest (the edges are
 /// tried from the one in its direction from the centre, where an outside point's are: the
-/// polygon's vertices run in order of angle, as [`section`] traces them).
-fn overlaps_within(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]]) -> bool {
+/// polygon's vertices run in order of angle, as [`section`] traces them). Crossings are sought
+/// only with the edges `edges` (edge i runs from vertex i to the next): all of them, or those
+/// that can meet the face at all.
+fn overlaps_within(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]], edges: &[u32]) -> bool {
     let (lo, hi) = (&hull.lo, &hull.hi);
     let in_box = |p: &[f64; 2]| p[0] >= lo[0] && p[0] <= hi[0] && p[1] >= lo[1] && p[1] <= hi[1];
     let n = poly.len();
     let inside = |p: [f64; 2]| {
-        let turn = (p[1] - hull.centre[1]).atan2(p[0] - hull.centre[0]);
-        let first = ((turn.rem_euclid(std::f64::consts::TAU) / std::f64::consts::TAU * n as f64)
-            as usize)
-            .min(n.saturating_sub(1));
+        let first = hull.vertex_toward(p, n);
         let mut sign = 0.0;
         for j in 0..n {
             let i = (first + j) % n;
@@ -811,8 +843,9 @@ fn overlaps_within(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]]) -> bool {
         if x1 < lo[0] || x0 > hi[0] || z1 < lo[1] || z0 > hi[1] {
             continue;
         }
-        for i in 0..poly.len() {
-            let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+        for &i in edges {
+            let i = i as usize;
+            let (a, b) = (poly[i], poly[(i + 1) % n]);
             if a[0].max(b[0]) < x0
                 || a[0].min(b[0]) > x1
                 || a[1].max(b[1]) < z0
@@ -1048,7 +1081,21 @@ mod tests {
                 let touch = finger_touch(&poly, &g, side, false).map(|t| t.angle);
                 match (every, touch) {
                     (None, None) => {}
-                    (Some(q), Some(t)) => proptest::prop_assert!(t > q - 0.01 && t <= q, "{t} not in ({}, {q}]", q - 0.01),
+                    (Some(q), Some(t)) => {
+                        proptest::prop_assert!(t > q - 0.01 && t <= q, "{t} not in ({}, {q}]", q - 0.01);
+                        // The bisection, which tests only the edges near the face, ends where
+                        // one that tests every edge does.
+                        let (mut lo, mut hi) = (q - 0.01, q);
+                        for _ in 0..30 {
+                            let mid = (lo + hi) / 2.0;
+                            if overlaps(&poly, &face_at(&g, side, mid)) {
+                                hi = mid;
+                            } else {
+                                lo = mid;
+                            }
+                        }
+                        proptest::prop_assert!(t.to_bits() == hi.to_bits(), "{t} vs {hi}");
+                    }
                     (e, t) => proptest::prop_assert!(false, "every step {e:?}, skipping {t:?}"),
                 }
             }
@@ -1158,7 +1205,7 @@ mod tests {
             for side in [1.0, -1.0] {
                 let face = face_at(&g, side, q);
                 proptest::prop_assert_eq!(overlaps(&poly, &face), overlaps_plain(&poly, &face));
-                let (sep, plain) = (separation(&poly, &face), separation_plain(&poly, &face));
+                let (sep, plain) = (separation(&poly, &Hull::of(&poly), &face), separation_plain(&poly, &face));
                 proptest::prop_assert!(sep.to_bits() == plain.to_bits(), "{} vs {}", sep, plain);
                 let (l, m) = contact_patch(&poly, &face);
                 let (lp, mp) = contact_patch_plain(&poly, &face);

@@ -90,14 +90,19 @@ impl Default for ColourCrease {
 
 /// CIE L*a*b* (D65) of a packed `0xAARRGGBB` sRGB colour.
 pub fn lab(rgba: u32) -> [f32; 3] {
-    let lin = |c: u32| {
-        let v = (c & 0xFF) as f64 / 255.0;
-        if v <= 0.04045 {
-            v / 12.92
-        } else {
-            ((v + 0.055) / 1.055).powf(2.4)
-        }
-    };
+    // The sRGB transfer function's 256 values, computed once (three `powf` a voxel before).
+    static LINEAR: std::sync::OnceLock<[f64; 256]> = std::sync::OnceLock::new();
+    let table = LINEAR.get_or_init(|| {
+        std::array::from_fn(|c| {
+            let v = c as f64 / 255.0;
+            if v <= 0.04045 {
+                v / 12.92
+            } else {
+                ((v + 0.055) / 1.055).powf(2.4)
+            }
+        })
+    });
+    let lin = |c: u32| table[(c & 0xFF) as usize];
     let (r, g, b) = (lin(rgba >> 16), lin(rgba >> 8), lin(rgba));
     let x = (0.4124 * r + 0.3576 * g + 0.1805 * b) / 0.95047;
     let y = 0.2126 * r + 0.7152 * g + 0.0722 * b;
@@ -204,16 +209,14 @@ pub fn split_concave(
         (4.0 * s / params.crease_deg.to_radians()).clamp(params.radius, 4.0 * params.radius);
     // Neighbours (each pair's distance computed once) and local normals at that radius.
     let (flat, start) = CellGrid::new(points, radius).neighbour_lists();
-    let mut adj: Vec<Vec<u32>> = vec![Vec::new(); n];
+    // Voxel i's neighbours but itself: its list after its first entry, itself.
+    let adj = |i: usize| &flat[start[i] + 1..start[i + 1]];
     let mut normals = vec![Vector3::zeros(); n];
     for i in 0..n {
         let near = &flat[start[i]..start[i + 1]];
         let mut m = Moments::with_origin(points[i]);
         for &j in near {
             m.add(&points[j as usize], 1.0);
-            if j as usize != i {
-                adj[i].push(j);
-            }
         }
         if near.len() >= 5 {
             let v: Vector3<f64> = sym3_eigen(&m.covariance()).vectors.column(0).into();
@@ -232,7 +235,7 @@ pub fn split_concave(
     };
     let mut seam = vec![false; n];
     for i in 0..n {
-        for &j in &adj[i] {
+        for &j in adj(i) {
             let j = j as usize;
             let (ni, nj) = (normals[i], normals[j]);
             if j <= i || ni.norm_squared() == 0.0 || nj.norm_squared() == 0.0 {
@@ -257,7 +260,7 @@ pub fn split_concave(
         if seam[i] {
             continue;
         }
-        for &j in &adj[i] {
+        for &j in adj(i) {
             if !seam[j as usize] {
                 let (a, b) = (find(&mut parent, i as u32), find(&mut parent, j));
                 if a != b {
@@ -283,7 +286,7 @@ pub fn split_concave(
     while !frontier.is_empty() {
         let mut next = Vec::new();
         for &i in &frontier {
-            for &j in &adj[i as usize] {
+            for &j in adj(i as usize) {
                 if comp[j as usize] == NONE {
                     comp[j as usize] = comp[i as usize];
                     next.push(j);
@@ -322,7 +325,7 @@ pub fn split_concave(
         for &(_, c) in &small {
             let mut links = std::collections::BTreeMap::<u32, usize>::new();
             for &i in &members[&c] {
-                for &j in &adj[i as usize] {
+                for &j in adj(i as usize) {
                     let mut d = comp[j as usize];
                     while let Some(&t) = merged_into.get(&d) {
                         d = t;
@@ -376,7 +379,7 @@ pub fn split_concave(
         // Per component, its bent internal edges: (concave, all).
         let mut bent = std::collections::BTreeMap::<u32, (usize, usize)>::new();
         for i in 0..n {
-            for &j in &adj[i] {
+            for &j in adj(i) {
                 let j = j as usize;
                 let (ni, nj) = (normals[i], normals[j]);
                 if j <= i
@@ -429,7 +432,7 @@ pub fn split_concave(
             if comp[i] != small {
                 continue;
             }
-            for &j in &adj[i] {
+            for &j in adj(i) {
                 let c = comp[j as usize];
                 if c != small {
                     *links.entry(c).or_default() += 1;
@@ -461,7 +464,7 @@ pub fn split_concave(
     loop {
         let mut across = std::collections::BTreeMap::<(u32, u32), (usize, usize)>::new();
         for i in 0..n {
-            for &j in &adj[i] {
+            for &j in adj(i) {
                 let j = j as usize;
                 let (a, b) = (comp[i], comp[j]);
                 let (ni, nj) = (normals[i], normals[j]);
