@@ -169,6 +169,72 @@ fn colour_separates_boxes_that_touch_nearly_flush() {
     );
 }
 
+/// The join's past-an-occluder rule needs level tops: a tennis ball (6.6 cm high) and a lying
+/// box (5 cm) seen on either side of a cereal box are two objects, not one surface running on
+/// behind it. A table of `eval soak` (seed 240, 2026-12-24) had them joined under a 1.5 cm top
+/// tolerance (noise brought their tops within it), and the lifted ball swept the box; the
+/// default's 1 cm keeps them apart.
+#[test]
+fn a_ball_and_a_lower_box_behind_one_box_are_not_joined() {
+    let dir = temp_dir("evalseg-ball-box");
+    let scene = dir.join("ball_box.toml");
+    std::fs::write(
+        &scene,
+        r#"[camera]
+position = [-0.3, 0.0, 0.672]
+look_at = [0.45, 0.0, -0.078]
+
+[table]
+center = [0.45, 0.0]
+size = [1.0, 1.4]
+top_z = -0.078
+
+[[objects]]
+kind = "sphere"
+position = [0.425, 0.268]
+radius = 0.033
+
+[[objects]]
+kind = "box"
+position = [0.424, -0.013]
+size = [0.13, 0.09, 0.05]
+yaw_deg = -45.0
+
+[[objects]]
+kind = "box"
+position = [0.315, 0.089]
+size = [0.19, 0.07, 0.27]
+yaw_deg = 45.0
+"#,
+    )
+    .unwrap();
+    for seed in ["1", "2", "3"] {
+        let cloud = dir.join(format!("ball_box_{seed}.pcd"));
+        run_ok(
+            bin()
+                .arg("synth")
+                .arg(&scene)
+                .arg("--out")
+                .arg(&cloud)
+                .args(["--seed", seed, "--quiet"]),
+        );
+        let j = run_json(
+            bin()
+                .args(["eval", "segment", "--json", "--subset", "clutter"])
+                .arg(&cloud),
+        );
+        let s = &j["scenes"][0];
+        assert_eq!(
+            (&s["clusters"], &s["matched_clusters"]),
+            (&3.into(), &3.into()),
+            "seed {seed}: {s}"
+        );
+        for o in s["objects"].as_array().unwrap() {
+            assert_eq!(o["found"], true, "seed {seed}: {o}");
+        }
+    }
+}
+
 /// An object seen in two pieces is one object (the renderer's labels, like mOSD's, count it
 /// once): the long box behind a tall one and the lying can behind a bottle come out whole, one
 /// cluster each, where without the join (`--no-join-parts`) each is two.

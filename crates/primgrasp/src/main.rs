@@ -672,7 +672,9 @@ enum EvalCmd {
         friction: f64,
         /// With --simulate: write every plan that is not held into this folder, as its ground
         /// truth, a pick scene file that plans it again, and the plan (replay one with
-        /// `primgrasp simulate DIR/soak-S.toml DIR/soak-S.plan.json`).
+        /// `primgrasp simulate DIR/soak-S.toml DIR/soak-S.plan.json`); and every scene that
+        /// was not planned, as its ground truth and pick scene file (`primgrasp pick
+        /// DIR/soak-S.toml` says why).
         #[arg(long, value_name = "DIR", requires = "simulate")]
         save_misses: Option<PathBuf>,
     },

@@ -297,7 +297,14 @@ pub fn run(
                             let r = replay(&draw, plan, hulls, params, &cache)?;
                             if let (Some(dir), false) = (&p.save_misses, r.outcome == Outcome::Held)
                             {
-                                save_miss(dir, s, &draw, plan, &r)?;
+                                let what = format!(
+                                    "{} of {}: {}: {}",
+                                    r.label,
+                                    r.target,
+                                    r.outcome.name(),
+                                    r.detail
+                                );
+                                save_miss(dir, s, &draw, Some(plan), &what)?;
                             }
                             sim = Some(r);
                         }
@@ -331,6 +338,19 @@ pub fn run(
                     detail: format!("{e:#}"),
                 },
             };
+            // A scene with no plan is a miss too, with --simulate: its ground truth and pick
+            // scene file, to plan it again.
+            if let (Some(dir), Some(_), SoakOutcome::NotPlanned { cause, detail }) =
+                (&p.save_misses, &p.simulate, &outcome)
+            {
+                save_miss(
+                    dir,
+                    s,
+                    &draw,
+                    None,
+                    &format!("not planned: {cause}: {detail}"),
+                )?;
+            }
             progress();
             Ok(SoakScene {
                 index,
@@ -348,13 +368,13 @@ pub fn run(
 
 /// Writes soak scene `seed`'s miss into `dir`: `soak-SEED.scene.toml` (the ground truth),
 /// `soak-SEED.toml` (a pick scene file with the soak's start, noise and planner seeds, which
-/// plans it again) and `soak-SEED.plan.json`.
+/// plans it again) and, when it was planned, `soak-SEED.plan.json`.
 fn save_miss(
     dir: &Path,
     seed: u64,
     draw: &SoakDraw,
-    plan: &primgrasp_plan::Plan,
-    r: &SoakSim,
+    plan: Option<&primgrasp_plan::Plan>,
+    what: &str,
 ) -> anyhow::Result<()> {
     use anyhow::Context;
     std::fs::create_dir_all(dir)
@@ -363,18 +383,17 @@ fn save_miss(
     let truth = dir.join(format!("{stem}.scene.toml"));
     let scene = dir.join(format!("{stem}.toml"));
     let plan_path = dir.join(format!("{stem}.plan.json"));
-    let replay = format!(
-        "# replay: primgrasp simulate {} {}\n",
-        scene.display(),
-        plan_path.display()
-    );
+    let replay = match plan {
+        Some(_) => format!(
+            "# replay: primgrasp simulate {} {}\n",
+            scene.display(),
+            plan_path.display()
+        ),
+        None => String::new(),
+    };
     let header = format!(
-        "# eval soak, scene seed {seed} ({}): {} of {}: {}: {}\n{replay}",
+        "# eval soak, scene seed {seed} ({}): {what}\n{replay}",
         draw.names.join(", "),
-        r.label,
-        r.target,
-        r.outcome.name(),
-        r.detail
     );
     crate::evalgrasps::write_truth(&draw.setup.spec, &truth, &header)?;
     let input = &draw.setup.input;
@@ -387,8 +406,13 @@ fn save_miss(
         input.seed
     );
     primgrasp_cloud::io::write_atomic(&scene, text.as_bytes())?;
-    let json = crate::pickcmd::plan_json(&input.robot, plan, false);
-    primgrasp_cloud::io::write_atomic(&plan_path, serde_json::to_string_pretty(&json)?.as_bytes())?;
+    if let Some(plan) = plan {
+        let json = crate::pickcmd::plan_json(&input.robot, plan, false);
+        primgrasp_cloud::io::write_atomic(
+            &plan_path,
+            serde_json::to_string_pretty(&json)?.as_bytes(),
+        )?;
+    }
     Ok(())
 }
 

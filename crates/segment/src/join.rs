@@ -54,7 +54,7 @@ pub struct JoinParts {
 impl Default for JoinParts {
     fn default() -> Self {
         Self {
-            top_tol: 0.015,
+            top_tol: 0.01,
             edge_tol: 0.03,
             min_front_share: 0.8,
             front_margin: 0.02,
