@@ -349,3 +349,56 @@ fn eval_soak_simulates_each_plan_and_saves_misses_that_replay_and_replan_to_the_
         assert_eq!(rep["lift_height_m"], s["sim"]["lift_height_m"], "{rep}");
     }
 }
+
+/// A soak table with no plan is saved too, with --save-misses: its ground truth and a pick
+/// scene file (no plan), and `pick` on that file fails with the soak's reason. (Of the first 8
+/// tables, seed 6 or 8 is not planned, with or without the YCB meshes in the catalogue.)
+#[test]
+fn eval_soak_saves_an_unplanned_table_that_pick_plans_again_to_the_same_reason() {
+    let dir = temp_dir("soak-unplanned");
+    let scenes = run_json(
+        bin()
+            .args(["eval", "soak", "--scenes", "8", "--seed", "1", "--simulate"])
+            .args(["--json", "--quiet", "--save-misses"])
+            .arg(&dir),
+    );
+    let s = scenes
+        .as_array()
+        .unwrap()
+        .iter()
+        .find(|s| s["outcome"] == "not_planned")
+        .unwrap_or_else(|| panic!("no unplanned table: {scenes}"));
+    let seed = s["seed"].as_u64().unwrap();
+    let scene = dir.join(format!("soak-{seed}.toml"));
+    assert!(dir.join(format!("soak-{seed}.scene.toml")).is_file());
+    assert!(!dir.join(format!("soak-{seed}.plan.json")).exists());
+    let text = std::fs::read_to_string(&scene).unwrap();
+    let objects: Vec<&str> = s["objects"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .map(|o| o.as_str().unwrap())
+        .collect();
+    assert!(
+        text.starts_with(&format!(
+            "# eval soak, scene seed {seed} ({}): not planned: {}: {}",
+            objects.join(", "),
+            s["cause"].as_str().unwrap(),
+            s["detail"].as_str().unwrap()
+        )),
+        "{text}\n{s}"
+    );
+    let out = bin()
+        .arg("pick")
+        .arg(&scene)
+        .arg("--out")
+        .arg(dir.join("plan.json"))
+        .output()
+        .unwrap();
+    assert!(!out.status.success());
+    let err = String::from_utf8_lossy(&out.stderr);
+    assert!(err.contains("nothing can be picked"), "{err}");
+    // The soak's reason is the last grasp's, which pick lists too.
+    let detail = s["detail"].as_str().unwrap();
+    assert!(err.contains(detail), "{detail:?} not in {err}");
+}
