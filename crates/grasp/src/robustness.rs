@@ -836,25 +836,44 @@ fn overlaps_within(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]], edges: &[u
     let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
         (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
     };
-    for w in face.windows(2) {
-        // Two segments cross only where their bounding boxes overlap.
-        let (x0, x1) = (w[0][0].min(w[1][0]), w[0][0].max(w[1][0]));
-        let (z0, z1) = (w[0][1].min(w[1][1]), w[0][1].max(w[1][1]));
-        if x1 < lo[0] || x0 > hi[0] || z1 < lo[1] || z0 > hi[1] {
+    // Two segments cross only where their bounding boxes overlap: the face segments that reach
+    // the polygon's box, each with its box, and an edge tried against them only where its box
+    // meets the union of theirs (any crossing is found: the same answer as every pair).
+    let segs: Vec<(usize, [f64; 4])> = face
+        .windows(2)
+        .enumerate()
+        .filter_map(|(k, w)| {
+            let (x0, x1) = (w[0][0].min(w[1][0]), w[0][0].max(w[1][0]));
+            let (z0, z1) = (w[0][1].min(w[1][1]), w[0][1].max(w[1][1]));
+            (!(x1 < lo[0] || x0 > hi[0] || z1 < lo[1] || z0 > hi[1]))
+                .then_some((k, [x0, x1, z0, z1]))
+        })
+        .collect();
+    let Some(all) = segs.iter().map(|s| s.1).reduce(|a, b| {
+        [
+            a[0].min(b[0]),
+            a[1].max(b[1]),
+            a[2].min(b[2]),
+            a[3].max(b[3]),
+        ]
+    }) else {
+        return false;
+    };
+    for &i in edges {
+        let i = i as usize;
+        let (a, b) = (poly[i], poly[(i + 1) % n]);
+        let (ex0, ex1) = (a[0].min(b[0]), a[0].max(b[0]));
+        let (ez0, ez1) = (a[1].min(b[1]), a[1].max(b[1]));
+        if ex1 < all[0] || ex0 > all[1] || ez1 < all[2] || ez0 > all[3] {
             continue;
         }
-        for &i in edges {
-            let i = i as usize;
-            let (a, b) = (poly[i], poly[(i + 1) % n]);
-            if a[0].max(b[0]) < x0
-                || a[0].min(b[0]) > x1
-                || a[1].max(b[1]) < z0
-                || a[1].min(b[1]) > z1
-            {
+        for &(k, [x0, x1, z0, z1]) in &segs {
+            if ex1 < x0 || ex0 > x1 || ez1 < z0 || ez0 > z1 {
                 continue;
             }
-            let (d1, d2) = (cross(a, b, w[0]), cross(a, b, w[1]));
-            let (d3, d4) = (cross(w[0], w[1], a), cross(w[0], w[1], b));
+            let (p, q) = (face[k], face[k + 1]);
+            let (d1, d2) = (cross(a, b, p), cross(a, b, q));
+            let (d3, d4) = (cross(p, q, a), cross(p, q, b));
             if d1 * d2 < 0.0 && d3 * d4 < 0.0 {
                 return true;
             }
