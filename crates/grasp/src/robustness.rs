@@ -495,13 +495,7 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
     }
     let face = face_at(g, side, lo);
     let (length, middle) = contact_patch(poly, &face);
-    let centroid = {
-        let n = poly.len() as f64;
-        let s = poly
-            .iter()
-            .fold([0.0, 0.0], |a, p| [a[0] + p[0], a[1] + p[1]]);
-        [s[0] / n, s[1] / n]
-    };
+    let centroid = hull.centre;
     // The closest pair of features: an object vertex against a face segment (the face's
     // normal), or a face vertex against an object edge (the edge's normal).
     let mut best = (f64::INFINITY, [0.0, 0.0], [0.0, 0.0]);
