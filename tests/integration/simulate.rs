@@ -294,6 +294,39 @@ fn eval_grasps_saves_each_miss_as_a_scene_and_plan_that_replay_to_the_same_outco
     // At the default μ and masses the same plan holds the ball.
     let rep = run_json(bin().arg("simulate").arg(&scene).arg(&plan).arg("--json"));
     assert_eq!(rep["outcome"], "held", "{rep}");
+    // The header's synth line renders the cloud the view was detected on: detected again, the
+    // planned grasp is there, with the friction the view's grasp needed (to rounding: the PCD
+    // stores the points as f32 and the pose goes through text).
+    let line = text
+        .lines()
+        .find(|l| l.starts_with("# the cloud it was planned on: primgrasp synth "))
+        .unwrap_or_else(|| panic!("no synth line: {text}"));
+    let seed = line
+        .split_whitespace()
+        .skip_while(|w| *w != "--seed")
+        .nth(1)
+        .unwrap();
+    let (pcd, truth) = crate::common::synth(&dir, &[scene.to_str().unwrap(), "--seed", seed]);
+    let det = run_json(bin().arg("detect").arg(&pcd).args([
+        "--camera-pose",
+        &crate::common::pose_arg(&truth),
+        "--json",
+    ]));
+    let planned: serde_json::Value =
+        serde_json::from_slice(&std::fs::read(&plan).unwrap()).unwrap();
+    let want = planned["grasp"]["mu_required"].as_f64().unwrap();
+    assert_eq!(Some(want), v["mu_required"].as_f64(), "{v}");
+    let found = det["objects"][0]["grasps"]
+        .as_array()
+        .unwrap()
+        .iter()
+        .any(|g| {
+            g["label"] == planned["grasp"]["label"]
+                && g["mu_required"]
+                    .as_f64()
+                    .is_some_and(|m| (m - want).abs() < 1e-9)
+        });
+    assert!(found, "seed {seed}: no grasp needing {want} in {det}");
 }
 
 #[test]

@@ -220,7 +220,7 @@ pub fn run_grasps(
                     finish_view(&mut v, &job, hulls, &p.sim);
                     if let (Some(dir), Some(o)) = (p.save_misses, v.outcome) {
                         if o != Outcome::Held {
-                            save_miss(dir, &v, &job, robot)?;
+                            save_miss(dir, &v, &job, robot, noise_seed)?;
                         }
                     }
                 }
@@ -356,19 +356,27 @@ pub fn miss_stem(v: &GraspView) -> String {
 }
 
 /// Writes a view's scene (its ground truth, as a synthetic scene file) and plan.
-fn save_miss(dir: &Path, v: &GraspView, job: &Job, robot: &Robot) -> anyhow::Result<()> {
+fn save_miss(
+    dir: &Path,
+    v: &GraspView,
+    job: &Job,
+    robot: &Robot,
+    noise_seed: u64,
+) -> anyhow::Result<()> {
     use anyhow::Context;
     std::fs::create_dir_all(dir)
         .with_context(|| format!("--save-misses {}: cannot create the folder", dir.display()))?;
     let stem = miss_stem(v);
     let scene = dir.join(format!("{stem}.toml"));
     let header = format!(
-        "# eval grasps: {}, {:?} grasps, not held: {}\n# replay: primgrasp simulate {} {}\n",
+        "# eval grasps: {}, {:?} grasps, not held: {}\n# replay: primgrasp simulate {} {}\n\
+         # the cloud it was planned on: primgrasp synth {} --seed {noise_seed} --out {stem}.pcd\n",
         view_title(v.name, v.yaw_deg, v.lying),
         v.mode,
         v.detail,
         scene.display(),
-        dir.join(format!("{stem}.plan.json")).display()
+        dir.join(format!("{stem}.plan.json")).display(),
+        scene.display(),
     );
     write_truth(&job.setup.spec, &scene, &header)?;
     let plan = crate::pickcmd::plan_json(robot, &job.plan, false);
