@@ -179,12 +179,18 @@ fn the_side_grasp_of_a_mug_is_opposite_its_handle() {
 }
 
 #[test]
-fn a_bowl_is_fitted_standing_and_pinched_just_below_its_rim() {
-    // A bowl's curved wall fits a wide cylinder tilted ~55° as well as a standing one; the
+fn a_bowl_is_fitted_standing_and_pinched_with_the_whole_pad_below_its_rim() {
+    // A bowl's curved wall fits a wide cylinder tilted 11-71° as well as a standing one; the
     // resting-pose prior stands it up, so the pinch closes on the rim nearest the robot (it
-    // closed 5 cm above the rim, on air, before).
-    let (radius, height) = (0.08, 0.06);
-    for (seed, x, y) in [(1, 0.46, -0.02), (2, 0.44, 0.05), (3, 0.50, -0.06)] {
+    // closed 5 cm above the rim, on air, before). The 7 cm bowls at seeds 2 and 38 fit at
+    // 10.8° and 11.5°, inside the 25° the prior let through until 2026-12-24.
+    for (seed, x, y, radius, height) in [
+        (1, 0.46, -0.02, 0.08, 0.06),
+        (2, 0.44, 0.05, 0.08, 0.06),
+        (3, 0.50, -0.06, 0.08, 0.06),
+        (2, 0.515, 0.072, 0.07, 0.05),
+        (38, 0.477, -0.011, 0.07, 0.05),
+    ] {
         let spec = SceneSpec {
             objects: vec![ObjectSpec::Bowl {
                 position: [x, y],
@@ -223,16 +229,25 @@ fn a_bowl_is_fitted_standing_and_pinched_just_below_its_rim() {
             cylinder.radius
         );
         let pinch = grasps.iter().find(|g| g.label == "pinch-rim").unwrap();
-        // On the rim: 8 cm from the bowl's axis, toward the robot, within 1 cm; the fingertips
-        // 0-2.5 cm below the rim's top.
+        // On the rim: its radius from the bowl's axis, toward the robot, within 1 cm; the
+        // fingertips the pads' flat length below the rim's top as detected (the whole pad on
+        // the wall), or as far as the wall's visible extent leaves 1 cm (2.4 cm at seed 2), and
+        // 1.5-3.5 cm below the true rim (the pads' 1.5 cm held the 0.3 kg bowl in no view of
+        // `eval grasps`).
         let from_axis = (pinch.g_p.xy().coords - nalgebra::Vector2::new(x, y)).norm();
         assert!(
             (from_axis - radius).abs() < 0.01,
             "seed {seed}: {from_axis:.3} m from the axis"
         );
+        let past = pinch.g_p.z - pinch.g_p_prime.z;
+        assert!(
+            (0.02..primgrasp_grasp::PINCH_DEPTH + 1e-9).contains(&past),
+            "seed {seed}: fingertips {:.1} mm past g_p",
+            past * 1e3
+        );
         let below = height - pinch.g_p_prime.z;
         assert!(
-            (0.0..0.025).contains(&below),
+            (0.015..0.035).contains(&below),
             "seed {seed}: fingertips {:.1} mm below the rim",
             below * 1e3
         );

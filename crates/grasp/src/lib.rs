@@ -456,12 +456,17 @@ pub const TOP_FACE_NOISE: f64 = 0.003;
 
 /// What a pinch grasp closes on: a cup's or bowl's wall, m (the fingers close nearly shut).
 const PINCH_WALL: f64 = 0.01;
-/// How far below the rim a pinch grasp's fingertips close ([`DepthRule::Widest`]), m: half the
-/// pads' span, on the wall just under the rim. A bowl's wall curves inward below its rim (a
-/// spherical-cap bowl of 8 cm rim radius, 6 cm deep, is 9 mm inside its rim 2 cm down and 31 mm inside
-/// 4.4 cm down), and the fingertips meet on the closing axis, so deeper they close beside the
-/// wall, not on it.
-pub const PINCH_DEPTH: f64 = 0.015;
+/// How far below the rim a pinch grasp's fingertips close ([`DepthRule::Widest`]), m: the
+/// pads' flat length ([`robustness::PAD_LENGTH`]), so that the whole pad bears on the wall. A
+/// pinch holds its bowl from one side, and the weight's moment about the pads is carried by
+/// their pressure along the wall, in proportion to that overlap
+/// ([`robustness::pinch_moment`]): with half the pad on the wall (1.5 cm, until 2026-12-24) the
+/// 0.3 kg Ceramic bowl slipped off its rim in every view of `eval grasps`, ground-truth grasps
+/// too. Bounded by the table (fingertips [`TABLE_CLEARANCE`] above the object's bottom) and the
+/// palm. A bowl's wall curves inward below its rim (a spherical-cap bowl of 8 cm rim radius,
+/// 6 cm deep, is 9 mm inside its rim 2 cm down and 31 mm inside 4.4 cm down): the outer finger
+/// presses the wall in until the inner one meets it.
+pub const PINCH_DEPTH: f64 = robustness::PAD_LENGTH;
 
 /// How far the fingers' upper edge stays below the top of a side-grasped object, m.
 pub const SIDE_TOP_MARGIN: f64 = 0.01;
@@ -545,16 +550,9 @@ pub fn grasps(shape: &Shape, g: &Gripper) -> Vec<Grasp> {
                     c + y * r + z * (h / 2.0),
                     -z,
                     y,
-                    // Just under the rim, never deeper: the wall the pads close on is not
-                    // the primitive's, so the score cannot weigh a deeper pose.
-                    depth(
-                        g,
-                        h / 2.0,
-                        (h / 2.0).min(PINCH_DEPTH),
-                        h - TABLE_CLEARANCE,
-                        PINCH_WALL,
-                    )
-                    .fixed(),
+                    // The whole pad on the wall, never deeper: the wall the pads close on is
+                    // not the primitive's, so the score cannot weigh a deeper pose.
+                    depth(g, h / 2.0, PINCH_DEPTH, h - TABLE_CLEARANCE, PINCH_WALL).fixed(),
                     PINCH_WALL,
                     g,
                 ));

@@ -25,8 +25,8 @@
 //! the rim to the fingertips, where the nearly closed fingers press with their torque over the
 //! knuckle's distance to the overlap's middle. Past that no friction holds the object level: it
 //! swings down about the pads and slips out (a 16 cm, 0.3 kg bowl pinched 1.5 cm under its rim
-//! with 13 N per finger, traced in the simulator), and the grasp gives μ = ∞
-//! ([`pinch_moment`]).
+//! with 13 N per finger, traced in the simulator; pinched with the pads' whole 3 cm, it holds),
+//! and the grasp gives μ = ∞ ([`pinch_moment`]).
 //!
 //! The mass is the primitive's volume at [`DENSITY`].
 
@@ -1379,27 +1379,30 @@ mod tests {
                 .unwrap();
             (pinch_moment(&x, &s, &g).unwrap(), mu_required(&x, &s, &g))
         };
-        for (r, h) in [(0.065, 0.03), (0.08, 0.035)] {
+        for (r, h) in [(0.065, 0.03), (0.08, 0.035), (0.08, 0.06)] {
             let (m, _) = pinch(r, h);
             let weight = DENSITY * std::f64::consts::PI * r * r * h * G;
             // The rim nearest the robot: the lever is the radius.
             assert!((m.needed - weight * r).abs() < 1e-3 * m.needed, "{m:?}");
-            // The fingertips 1.5 cm under the rim, pressing with τ over the knuckle's 8.05 cm
-            // to the overlap's middle (12.4 N).
-            let l = crate::PINCH_DEPTH;
+            // The fingertips the pads' 3 cm under the rim, or 1 cm above the bottom, pressing
+            // with τ over the knuckle's distance to the overlap's middle (7.3 cm: 13.7 N).
+            let l = crate::PINCH_DEPTH.min(h - crate::TABLE_CLEARANCE);
             let want = g.finger_torque / (g.finger_length - l / 2.0) * l;
             assert!((m.capacity - want).abs() < 1e-9, "{m:?} vs {want}");
         }
         // A 13 cm dish, its wall seen 3 cm deep (0.2 kg at the module's density): 0.13 N·m
-        // against 0.19.
+        // against 0.26 over the 2 cm the table leaves.
         let (m, mu) = pinch(0.065, 0.03);
         assert!(
             m.needed < m.capacity && mu.is_finite() && mu < 0.3,
             "{m:?} {mu}"
         );
-        // A 16 cm bowl, its wall seen 3.5 cm deep (0.35 kg): 0.28 N·m; it swings down about
-        // the pads.
+        // A 16 cm bowl, its wall seen 3.5 cm deep (0.35 kg): 0.28 N·m against 0.33 over 2.5 cm.
         let (m, mu) = pinch(0.08, 0.035);
+        assert!(m.needed < m.capacity && mu.is_finite(), "{m:?} {mu}");
+        // The same bowl seen 6 cm deep (0.6 kg): 0.47 N·m against 0.41 with the whole pad on
+        // the wall; it swings down about the pads.
+        let (m, mu) = pinch(0.08, 0.06);
         assert!(m.needed > m.capacity && mu == f64::INFINITY, "{m:?} {mu}");
     }
 

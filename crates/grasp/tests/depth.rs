@@ -230,16 +230,20 @@ fn the_close_takes_the_finger_travel_plus_the_settle_time() {
 }
 
 #[test]
-fn a_pinch_grasp_closes_on_the_wall_just_under_the_rim() {
+fn a_pinch_grasp_closes_the_whole_pad_on_the_wall_under_the_rim() {
     let g = Gripper::MICO;
-    // A bowl 16 cm across and 6 cm deep: wider than the 12 cm opening, so a pinch.
+    // A bowl 16 cm across and 6 cm deep: wider than the 12 cm opening, so a pinch, the
+    // fingertips the distal pads' 30 mm flat face under the rim.
     let s = cylinder(true, 0.08, 0.06);
     let x = labelled(&s, &g, "pinch-rim");
     assert!((x.g_p.z - 0.06).abs() < 1e-9, "g_p on the rim: {}", x.g_p.z);
+    assert!((x.g_p_prime.z - 0.03).abs() < 1e-9, "{}", x.g_p_prime.z);
+    // A dish 3 cm deep: the fingertips stay 1 cm above its bottom.
+    let dish = labelled(&cylinder(true, 0.08, 0.03), &g, "pinch-rim");
     assert!(
-        (x.g_p_prime.z - (0.06 - primgrasp_grasp::PINCH_DEPTH)).abs() < 1e-9,
+        (dish.g_p_prime.z - TABLE_CLEARANCE).abs() < 1e-9,
         "{}",
-        x.g_p_prime.z
+        dish.g_p_prime.z
     );
     // Across the wall: the closing axis is radial.
     let radial = (x.g_p - Point3::new(0.45, 0.1, 0.06)).normalize();

@@ -52,8 +52,12 @@ pub struct ShapeParams {
     pub upright_deg: f64,
     /// Resting-pose prior: a cylinder fit whose axis is more than `tilted_deg` from base z and
     /// more than `lying_deg` from the table plane neither stands nor lies, and is refitted
-    /// upright, degrees (defaults 25 and 10: a lying can's axis fits within a few degrees of
-    /// the table; a bowl's wall fits a wide cylinder tilted 55–70°).
+    /// upright, degrees (defaults 10 and 10: a resting cylinder fits within 10° of its pose.
+    /// Measured on `eval primitives --runs 3` and the 52 real clouds: standing cylinders fit
+    /// within 4.6° and 6.8° of vertical, lying ones within 5° of the table, while a bowl's
+    /// curved wall fits a wide cylinder tilted 24–71° and 23–35°, and 10.8–61° over 76
+    /// synthetic bowls; 25° let the fits at 24.4° and 24.8° through, whose pinch then closed
+    /// 3.6 cm above the rim. Refitting a standing cylinder upright changes it little).
     pub tilted_deg: f64,
     /// See `tilted_deg`.
     pub lying_deg: f64,
@@ -95,7 +99,7 @@ impl Default for ShapeParams {
             tie: 0.25,
             rho: 0.10,
             upright_deg: 45.0,
-            tilted_deg: 25.0,
+            tilted_deg: 10.0,
             lying_deg: 10.0,
             min_cylinder_arc_deg: 90.0,
             protrusion_band: 0.008,
