@@ -97,6 +97,8 @@ const CASES: &[Case] = &[
      "in/nope.toml: cannot read the pick scene: No such file or directory (os error 2)"),
     ("pick", "a scene's camera pose neither 7 numbers nor tf", &["pick", "in/badpose.toml", "--out", "out/plan.json"],
      "in/badpose.toml: line 3, column 15: cloud.camera_pose: expected [x, y, z, qx, qy, qz, qw] (world_from_camera), or \"tf\" or \"tf:FRAME\" (from the recording's /tf)"),
+    ("pick", "a negative noise seed", &["pick", "in/badseed.toml", "--out", "out/plan.json"],
+     "in/badseed.toml: line 3, column 8: cloud.seed: -1 is negative (a seed is a whole number from 0 to 18446744073709551615)"),
     ("pick", "unknown named start", &["pick", "{repo}/scenes/pick/sphere.toml", "--start", "Nowhere", "--out", "out/plan.json"],
      "configuration \"Nowhere\": not in {repo}/scenes/pick/../../robots/mico/robot.toml [named] (has: Home, Retract, Vertical)"),
     ("pick", "5 joint values for a 6-joint arm", &["pick", "{repo}/scenes/pick/sphere.toml", "--start", "1,2,3,4,5", "--out", "out/plan.json"],
@@ -346,6 +348,10 @@ fn fixtures(dir: &Path) {
     w(
         "badpose.toml",
         b"[cloud]\npath = \"scan.pcd\"\ncamera_pose = [1, 2]\n",
+    );
+    w(
+        "badseed.toml",
+        b"[cloud]\nsynth = \"pyr.toml\"\nseed = -1\n",
     );
     w(
         "unk.toml",

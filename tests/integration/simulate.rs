@@ -24,6 +24,23 @@ fn fails_with(args: &[&str], want: &str) {
     assert!(!err.contains("panicked"), "{err}");
 }
 
+/// `primgrasp pick SCENE` with its plan pointed into `dir`: it fails, writes no plan, and its
+/// stderr says nothing can be picked; returns the stderr.
+fn pick_fails(scene: &Path, dir: &Path) -> String {
+    let out = bin()
+        .arg("pick")
+        .arg(scene)
+        .arg("--out")
+        .arg(dir.join("plan.json"))
+        .output()
+        .unwrap();
+    let err = String::from_utf8_lossy(&out.stderr).into_owned();
+    assert!(!out.status.success(), "{err}");
+    assert!(!dir.join("plan.json").exists());
+    assert!(err.contains("nothing can be picked"), "{err}");
+    err
+}
+
 #[test]
 fn the_lift_starts_after_the_close_robot_toml_implies() {
     let (input, _) = scene_input(&scene("three_primitives.toml"), None).unwrap();
@@ -421,17 +438,58 @@ fn eval_soak_saves_an_unplanned_table_that_pick_plans_again_to_the_same_reason()
         )),
         "{text}\n{s}"
     );
-    let out = bin()
-        .arg("pick")
-        .arg(&scene)
-        .arg("--out")
-        .arg(dir.join("plan.json"))
-        .output()
-        .unwrap();
-    assert!(!out.status.success());
-    let err = String::from_utf8_lossy(&out.stderr);
-    assert!(err.contains("nothing can be picked"), "{err}");
+    let err = pick_fails(&scene, &dir);
     // The soak's reason is the last grasp's, which pick lists too.
     let detail = s["detail"].as_str().unwrap();
     assert!(err.contains(detail), "{detail:?} not in {err}");
+}
+
+/// A detected view that cannot be planned is saved as its ground truth and a pick scene file
+/// that plans it again from the same cloud (the lying 19 × 27 cm Cereals box: every grasp spans
+/// 19 cm, wider than the hand opens); its noise seed is above TOML's integers and is written as
+/// a string, which `[cloud] seed` takes.
+#[test]
+fn eval_grasps_saves_an_unplanned_view_that_pick_plans_again_to_the_same_reasons() {
+    let dir = temp_dir("eval-unplanned");
+    let views = run_json(
+        bin()
+            .args(["eval", "grasps", "--only", "Cereals box", "--runs", "1"])
+            .args(["--no-ground-truth", "--json", "--quiet", "--save-misses"])
+            .arg(&dir),
+    );
+    let views = views.as_array().unwrap();
+    let v = views
+        .iter()
+        .find(|v| v["lying"] == true && v["yaw_deg"] == 0.0)
+        .unwrap();
+    assert!(v["outcome"].is_null(), "{v}");
+    assert_eq!(v["feasible"], 0, "{v}");
+    let stem = dir.join("cereals_box-yaw0-lying-detected");
+    assert!(stem.with_extension("scene.toml").is_file());
+    assert!(!stem.with_extension("plan.json").exists());
+    let scene = stem.with_extension("toml");
+    let text = std::fs::read_to_string(&scene).unwrap();
+    assert!(
+        text.starts_with(
+            "# eval grasps: Cereals box (yaw 0°, lying), Detected grasps, not planned: nothing could be planned"
+        ),
+        "{text}"
+    );
+    assert!(
+        text.contains("seed = \""),
+        "the seed fits an integer now: {text}"
+    );
+    // Every planned (held) view is left out.
+    let held = views.iter().filter(|v| v["outcome"] == "held").count();
+    let files = std::fs::read_dir(&dir).unwrap().count();
+    assert_eq!(files, 2 * (views.len() - held), "{views:?}");
+    let err = pick_fails(&scene, &dir);
+    let grasps = v["grasps"].as_u64().unwrap() as usize;
+    assert!(
+        err.contains(&format!(
+            "nothing can be picked ({grasps} grasps of 1 objects tried"
+        )),
+        "{err}"
+    );
+    assert_eq!(err.matches(": too_wide: ").count(), grasps, "{err}");
 }

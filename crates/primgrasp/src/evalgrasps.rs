@@ -216,6 +216,9 @@ pub fn run_grasps(
                     input,
                 };
                 let (mut v, job) = plan_view(ei, e, pose, mode, setup, &cache);
+                if let (None, Some(dir), GraspMode::Detected) = (&job, p.save_misses, mode) {
+                    save_unplanned(dir, &v, &spec, &start, [noise_seed, noise_seed % 1000])?;
+                }
                 if let Some(job) = job {
                     finish_view(&mut v, &job, hulls, &p.sim);
                     if let (Some(dir), Some(o)) = (p.save_misses, v.outcome) {
@@ -383,6 +386,69 @@ fn save_miss(
     let path = dir.join(format!("{stem}.plan.json"));
     primgrasp_cloud::io::write_atomic(&path, serde_json::to_string_pretty(&plan)?.as_bytes())?;
     Ok(())
+}
+
+/// Writes a pick scene file (atomically), `header` (comment lines) first, that plans a rendered
+/// ground truth again as a batch run did: the robot's `start`, the cloud rendered from `synth`
+/// (a scene file beside it) with `noise_seed`, and the planner's seed.
+pub(crate) fn write_pick_scene(
+    path: &Path,
+    header: &str,
+    start: &[f64],
+    synth: &str,
+    noise_seed: u64,
+    planner_seed: u64,
+) -> anyhow::Result<()> {
+    let start: Vec<String> = start.iter().map(|q| format!("{q:?}")).collect();
+    // TOML's integers stop at 2^63 − 1; a larger seed is written as a string, which [cloud]
+    // seed also takes.
+    let noise = if i64::try_from(noise_seed).is_ok() {
+        noise_seed.to_string()
+    } else {
+        format!("\"{noise_seed}\"")
+    };
+    let text = format!(
+        "{header}\n[robot]\nstart = [{}]\n\n[cloud]\nsynth = \"{synth}\"\nseed = {noise}\n\n[planner]\nseed = {planner_seed}\n",
+        start.join(", "),
+    );
+    primgrasp_cloud::io::write_atomic(path, text.as_bytes())?;
+    Ok(())
+}
+
+/// Writes a detected view that could not be planned into `dir`: `STEM.scene.toml` (the ground
+/// truth) and `STEM.toml`, a pick scene file that plans it again (`primgrasp pick` says why
+/// each grasp was rejected).
+fn save_unplanned(
+    dir: &Path,
+    v: &GraspView,
+    spec: &primgrasp_synth::SceneSpec,
+    start: &[f64],
+    [noise_seed, planner_seed]: [u64; 2],
+) -> anyhow::Result<()> {
+    use anyhow::Context;
+    std::fs::create_dir_all(dir)
+        .with_context(|| format!("--save-misses {}: cannot create the folder", dir.display()))?;
+    let stem = miss_stem(v);
+    let truth = dir.join(format!("{stem}.scene.toml"));
+    let scene = dir.join(format!("{stem}.toml"));
+    let header = format!(
+        "# eval grasps: {}, {:?} grasps, not planned: {}\n",
+        view_title(v.name, v.yaw_deg, v.lying),
+        v.mode,
+        v.detail,
+    );
+    write_truth(spec, &truth, &header)?;
+    write_pick_scene(
+        &scene,
+        &format!(
+            "{header}# plan it again as eval grasps did: primgrasp pick {}\n",
+            scene.display()
+        ),
+        start,
+        &format!("{stem}.scene.toml"),
+        noise_seed,
+        planner_seed,
+    )
 }
 
 /// Writes a ground truth as a synthetic scene file (atomically), `header` (comment lines) first.

@@ -616,7 +616,10 @@ enum EvalCmd {
         #[arg(long)]
         only: Option<String>,
         /// Write every planned view that is not held into this folder as a scene file and
-        /// its plan (replay one with `primgrasp simulate DIR/X.toml DIR/X.plan.json`).
+        /// its plan (replay one with `primgrasp simulate DIR/X.toml DIR/X.plan.json`; the
+        /// header gives the `synth` command that renders its cloud), and every detected view
+        /// that could not be planned as its ground truth and a pick scene file
+        /// (`primgrasp pick DIR/X.toml` says why each grasp was rejected).
         #[arg(long, value_name = "DIR")]
         save_misses: Option<PathBuf>,
         /// Print JSON (every view).

@@ -11,7 +11,7 @@
 //!
 //! [cloud]                        # one of: synth, path, depth
 //! synth = "../tabletop_three.toml"   # a synth scene spec, rendered with `seed`
-//! seed = 0
+//! seed = 0                       # the noise seed; above 2^63 − 1 as a string: "18446744073709551615"
 //! # path = "scan.pcd"            # a PCD or PLY file
 //! # depth = "depth.png"          # a 16-bit depth PNG, with intrinsics = [fx, fy, cx, cy], depth_scale
 //! # camera_pose = [x, y, z, qx, qy, qz, qw]   # world_from_camera (synth scenes carry their own)
@@ -84,8 +84,9 @@ pub enum Start {
 pub struct CloudSpec {
     /// A synth scene spec.
     pub synth: Option<PathBuf>,
-    /// Its noise seed.
-    #[serde(default)]
+    /// Its noise seed: a whole number, or one written as a string where it is above TOML's
+    /// integers (2^63 − 1), as `eval grasps --save-misses` writes its views' seeds.
+    #[serde(default, deserialize_with = "seed_u64")]
     pub seed: u64,
     /// A PCD / PLY file, or an MCAP recording (with `topic` and `message`).
     pub path: Option<PathBuf>,
@@ -103,6 +104,37 @@ pub struct CloudSpec {
     /// world_from_camera, x y z qx qy qz qw; or `"tf"` / `"tf:FRAME"` for a recording's own
     /// `/tf_static` and `/tf`.
     pub camera_pose: Option<ScenePose>,
+}
+
+/// A seed from TOML: any u64, as an integer (TOML's stop at 2^63 − 1) or a string of digits.
+fn seed_u64<'de, D: serde::Deserializer<'de>>(d: D) -> std::result::Result<u64, D::Error> {
+    struct Seed;
+    impl serde::de::Visitor<'_> for Seed {
+        type Value = u64;
+        fn expecting(&self, f: &mut std::fmt::Formatter) -> std::fmt::Result {
+            f.write_str(
+                "a whole number from 0 to 18446744073709551615 (above 2^63 − 1 as a string)",
+            )
+        }
+        fn visit_u64<E: serde::de::Error>(self, v: u64) -> std::result::Result<u64, E> {
+            Ok(v)
+        }
+        fn visit_i64<E: serde::de::Error>(self, v: i64) -> std::result::Result<u64, E> {
+            u64::try_from(v).map_err(|_| {
+                E::custom(format!(
+                    "cloud.seed: {v} is negative (a seed is a whole number from 0 to 18446744073709551615)"
+                ))
+            })
+        }
+        fn visit_str<E: serde::de::Error>(self, v: &str) -> std::result::Result<u64, E> {
+            v.parse().map_err(|_| {
+                E::custom(format!(
+                    "cloud.seed: {v:?} is not a whole number from 0 to 18446744073709551615"
+                ))
+            })
+        }
+    }
+    d.deserialize_any(Seed)
 }
 
 /// `[cloud] camera_pose`.

@@ -397,15 +397,17 @@ fn save_miss(
     );
     crate::evalgrasps::write_truth(&draw.setup.spec, &truth, &header)?;
     let input = &draw.setup.input;
-    let start: Vec<String> = input.start.iter().map(|q| format!("{q:?}")).collect();
-    let text = format!(
-        "{header}# plan it again as the soak did: primgrasp pick {}\n\n[robot]\nstart = [{}]\n\n[cloud]\nsynth = \"{stem}.scene.toml\"\nseed = {}\n\n[planner]\nseed = {}\n",
-        scene.display(),
-        start.join(", "),
+    crate::evalgrasps::write_pick_scene(
+        &scene,
+        &format!(
+            "{header}# plan it again as the soak did: primgrasp pick {}\n",
+            scene.display()
+        ),
+        &input.start,
+        &format!("{stem}.scene.toml"),
         draw.noise_seed,
-        input.seed
-    );
-    primgrasp_cloud::io::write_atomic(&scene, text.as_bytes())?;
+        input.seed,
+    )?;
     if let Some(plan) = plan {
         let json = crate::pickcmd::plan_json(&input.robot, plan, false);
         primgrasp_cloud::io::write_atomic(
