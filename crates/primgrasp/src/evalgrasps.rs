@@ -193,6 +193,7 @@ pub fn run_grasps(
                     design_friction: p.design_friction,
                     ..Default::default()
                 };
+                let planner_seed = noise_seed % 1000;
                 let input = PickInput {
                     cloud: scan.cloud.clone(),
                     camera: scan.base_from_camera,
@@ -201,7 +202,7 @@ pub fn run_grasps(
                     start: start.clone(),
                     target: None,
                     params,
-                    seed: noise_seed % 1000,
+                    seed: planner_seed,
                     name: view_title(e.name, pose.yaw_deg, pose.lying),
                     grasp_source: match mode {
                         GraspMode::Detected => GraspSource::Detected,
@@ -217,7 +218,7 @@ pub fn run_grasps(
                 };
                 let (mut v, job) = plan_view(ei, e, pose, mode, setup, &cache);
                 if let (None, Some(dir), GraspMode::Detected) = (&job, p.save_misses, mode) {
-                    save_unplanned(dir, &v, &spec, &start, [noise_seed, noise_seed % 1000])?;
+                    save_unplanned(dir, &v, &spec, &start, [noise_seed, planner_seed])?;
                 }
                 if let Some(job) = job {
                     finish_view(&mut v, &job, hulls, &p.sim);

@@ -55,9 +55,10 @@ pub struct ShapeParams {
     /// upright, degrees (defaults 10 and 10: a resting cylinder fits within 10° of its pose.
     /// Measured on `eval primitives --runs 3` and the 52 real clouds: standing cylinders fit
     /// within 4.6° and 6.8° of vertical, lying ones within 5° of the table, while a bowl's
-    /// curved wall fits a wide cylinder tilted 24–71° and 23–35°, and 10.8–61° over 76
-    /// synthetic bowls; 25° let the fits at 24.4° and 24.8° through, whose pinch then closed
-    /// 3.6 cm above the rim. Refitting a standing cylinder upright changes it little).
+    /// curved wall fits a wide cylinder tilted 24–71° and 23–35°, and 10.8–82° over 76
+    /// synthetic bowls (one, at 82°, inside the lying band, is not refitted); 25° let the fits
+    /// at 24.4° and 24.8° through, whose pinch then closed 3.6 cm above the rim. Refitting a
+    /// standing cylinder upright changes it little).
     pub tilted_deg: f64,
     /// See `tilted_deg`.
     pub lying_deg: f64,
