@@ -578,6 +578,92 @@ fn touching_objects_in_test38_are_split_into_their_labels() {
     assert_eq!(scene.objects.len(), 2);
 }
 
+/// A detected box's axes are its faces', and its extents the box's: every box of the eval set,
+/// standing and lying, at every yaw of the paper's poses, under Kinect noise, placed at the
+/// middle of the table and 25 cm to its side (seen past a corner, where only the top and one or
+/// two sides show).
+///
+/// The paper's principal axes of the points lean toward the faces the camera sees: a 13 × 9 cm
+/// box 30 cm to the side came out 5.5° off its faces and 10.7 × 13.9 cm (`eval soak`, seed 5137),
+/// and over these 128 views they were up to 7.8° off (48 views more than 2°) and 25 mm over.
+/// Squared to the faces, they are within 2.1° and 10 mm (the extents are the points' range,
+/// which the range noise at the silhouette widens by about 6 mm at the median).
+#[test]
+fn a_detected_box_is_squared_to_its_faces_and_spans_the_box() {
+    use primgrasp::eval::{analytic_shape, catalogue, object, poses, Proto};
+    let g = Gripper::MICO;
+    let (mut views, mut worst_deg, mut worst_mm) = (0, 0.0f64, 0.0f64);
+    for e in catalogue() {
+        let Proto::Box(..) = e.proto else { continue };
+        for pose in poses(&e) {
+            for at in [[0.45, 0.0], [0.45, 0.25]] {
+                let what = format!(
+                    "{} (yaw {}°, lying: {}, at y = {})",
+                    e.name, pose.yaw_deg, pose.lying, at[1]
+                );
+                let o = object(&e, pose, at, std::path::Path::new("."));
+                let spec = SceneSpec {
+                    objects: vec![o],
+                    ..Default::default()
+                };
+                let scan = render(&spec, 11).unwrap();
+                let (_, det, _) = primgrasp::pipeline::detect_scan(&scan, &g).unwrap();
+                let t = &scan.truth.objects[0];
+                let camera = Point3::from(scan.base_from_camera.translation.vector);
+                let truth = analytic_shape(t, &camera).unwrap();
+                let Some((shape, _)) = det
+                    .iter()
+                    .flatten()
+                    .find(|(s, _)| s.kind == PrimitiveKind::Box)
+                else {
+                    // A thin bar or tube seen end-on may be a cylinder; the eval counts those.
+                    continue;
+                };
+                let (
+                    Primitive::Box { v0, extents, .. },
+                    Primitive::Box {
+                        v0: true_v0,
+                        extents: true_extents,
+                        ..
+                    },
+                ) = (&shape.primitive, &truth.primitive)
+                else {
+                    unreachable!()
+                };
+                // The angle between the two boxes' axes, modulo the quarter turn.
+                let d = (v0.y.atan2(v0.x) - true_v0.y.atan2(true_v0.x)).to_degrees();
+                let deg = (d.rem_euclid(90.0)).min(90.0 - d.rem_euclid(90.0));
+                let mut a = [extents.x, extents.y];
+                let mut b = [true_extents.x, true_extents.y];
+                a.sort_by(f64::total_cmp);
+                b.sort_by(f64::total_cmp);
+                let mm = (a[0] - b[0]).abs().max((a[1] - b[1]).abs()) * 1e3;
+                assert!(
+                    deg <= 2.5,
+                    "{what}: axes {deg:.1}° off the faces ({:.1} × {:.1} mm, the box {:.1} × {:.1})",
+                    a[0] * 1e3,
+                    a[1] * 1e3,
+                    b[0] * 1e3,
+                    b[1] * 1e3
+                );
+                assert!(
+                    mm <= 11.0,
+                    "{what}: {:.1} × {:.1} mm, the box {:.1} × {:.1}",
+                    a[0] * 1e3,
+                    a[1] * 1e3,
+                    b[0] * 1e3,
+                    b[1] * 1e3
+                );
+                worst_deg = worst_deg.max(deg);
+                worst_mm = worst_mm.max(mm);
+                views += 1;
+            }
+        }
+    }
+    assert!(views >= 80, "only {views} box views compared");
+    eprintln!("{views} box views: axes within {worst_deg:.2}°, extents within {worst_mm:.1} mm");
+}
+
 /// A detected box is modelled where the box is, and the friction its grasps need agrees with
 /// that of the same grasps on the ground-truth box: every box of the eval set, standing and
 /// lying, seen square to the camera (yaw 0) under Kinect noise.

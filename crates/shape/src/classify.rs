@@ -384,7 +384,8 @@ pub fn analyse_with_normals(
                 }
             }
             let centroid = m.mean();
-            let (v0, v1) = horizontal_axes(points, &centroid);
+            let (v0, v1) = face_axes(points, &planes, &up)
+                .unwrap_or_else(|| horizontal_axes(points, &centroid));
             let range = |ax: &Vector3<f64>| {
                 points
                     .iter()
@@ -465,6 +466,61 @@ pub fn visible_arc_deg(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> f64 {
 }
 
 /// Minor and major principal axes of the points' horizontal spread.
+/// How far from horizontal a box face's normal may lean and still give the box's yaw, degrees.
+pub const FACE_AXIS_TILT_DEG: f64 = 30.0;
+
+/// A box's horizontal axes (minor, major) from its side faces: the yaw of the fitted planes whose
+/// normals lie within [`FACE_AXIS_TILT_DEG`] of horizontal, averaged modulo the quarter turn
+/// (weighted by inliers), and the axis across which the points span less is the minor one. None
+/// without such a face (a flat box seen from above), where the points' principal axes stand in.
+///
+/// Beyond the paper, which takes the principal axes of the points. Those lean toward the faces
+/// the camera sees: a 13 × 9 cm box seen past its corner gave axes 5.5° off its faces (its side
+/// plane 0.4°), and extents of 10.7 × 13.9 cm, so its top grasp closed askew and its close was
+/// timed for an object 1.7 cm wider than it (`eval soak`, seed 5137).
+fn face_axes(
+    points: &[Point3<f64>],
+    planes: &[PlanePatch],
+    up: &Vector3<f64>,
+) -> Option<(Vector3<f64>, Vector3<f64>)> {
+    let max_lean = FACE_AXIS_TILT_DEG.to_radians().sin();
+    let (mut c4, mut s4) = (0.0, 0.0);
+    for pl in planes {
+        let n = pl.plane.normal;
+        if n.dot(up).abs() > max_lean {
+            continue;
+        }
+        let phi = n.y.atan2(n.x);
+        let w = pl.inliers.len() as f64;
+        c4 += w * (4.0 * phi).cos();
+        s4 += w * (4.0 * phi).sin();
+    }
+    if c4 == 0.0 && s4 == 0.0 {
+        return None;
+    }
+    let yaw = s4.atan2(c4) / 4.0;
+    let a = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+    let b = Vector3::new(-yaw.sin(), yaw.cos(), 0.0);
+    let span = |ax: &Vector3<f64>| {
+        let (lo, hi) = points
+            .iter()
+            .map(|p| p.coords.dot(ax))
+            .fold((f64::INFINITY, f64::NEG_INFINITY), |r, v| {
+                (r.0.min(v), r.1.max(v))
+            });
+        hi - lo
+    };
+    // The major axis as `horizontal_axes` gives it: its yaw in (−90°, 90°], the minor a quarter
+    // turn counter-clockwise from it.
+    let major = if span(&a) >= span(&b) { a } else { b };
+    let major = if major.x < 0.0 || (major.x == 0.0 && major.y < 0.0) {
+        -major
+    } else {
+        major
+    };
+    Some((Vector3::new(-major.y, major.x, 0.0), major))
+}
+
 fn horizontal_axes(points: &[Point3<f64>], c: &Point3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for p in points {
