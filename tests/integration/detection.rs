@@ -586,8 +586,9 @@ fn touching_objects_in_test38_are_split_into_their_labels() {
 /// The paper's principal axes of the points lean toward the faces the camera sees: a 13 × 9 cm
 /// box 30 cm to the side came out 5.5° off its faces and 10.7 × 13.9 cm (`eval soak`, seed 5137),
 /// and over these 128 views they were up to 7.8° off (48 views more than 2°) and 25 mm over.
-/// Squared to the faces, they are within 2.1° and 10 mm (the extents are the points' range,
-/// which the range noise at the silhouette widens by about 6 mm at the median).
+/// Squared to the faces, they are within 2.1° and 10 mm (6 mm at the median: the points' range,
+/// which range noise at the silhouette widens); ended at the visible side faces' planes as well,
+/// within 6.9 mm (2.6 mm at the median).
 #[test]
 fn a_detected_box_is_squared_to_its_faces_and_spans_the_box() {
     use primgrasp::eval::{analytic_shape, catalogue, object, poses, Proto};
@@ -647,7 +648,7 @@ fn a_detected_box_is_squared_to_its_faces_and_spans_the_box() {
                     b[1] * 1e3
                 );
                 assert!(
-                    mm <= 11.0,
+                    mm <= 8.0,
                     "{what}: {:.1} × {:.1} mm, the box {:.1} × {:.1}",
                     a[0] * 1e3,
                     a[1] * 1e3,

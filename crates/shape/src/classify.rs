@@ -394,7 +394,24 @@ pub fn analyse_with_normals(
                         (a.0.min(v), a.1.max(v))
                     })
             };
-            let (r0, r1, mut rz) = (range(&v0), range(&v1), range(&up));
+            let (mut r0, mut r1, mut rz) = (range(&v0), range(&v1), range(&up));
+            // A side face the camera sees ends the box at its plane, not at the farthest of its
+            // noisy points (range noise at the silhouette scatters them a few millimetres out:
+            // over the eval set's box views the extents came out 6 mm long at the median, 2.6
+            // mm with the faces' planes).
+            for (ax, r) in [(&v0, &mut r0), (&v1, &mut r1)] {
+                for pl in &planes {
+                    if pl.plane.normal.dot(ax).abs() < FACE_SQUARE_DEG.to_radians().cos() {
+                        continue;
+                    }
+                    let s = (pl.centroid - centroid).dot(ax);
+                    if s < (r.0 + r.1) / 2.0 {
+                        r.0 = r.0.max(s);
+                    } else {
+                        r.1 = r.1.min(s);
+                    }
+                }
+            }
             // The top face is the highest level plane. Range noise scatters its points a few
             // millimetres either side of it, so the highest of them stands above the box (a 5 cm
             // box seen from 1 m came out 5.4 cm tall); the plane does not. Within twice the fit
@@ -466,6 +483,9 @@ pub fn visible_arc_deg(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> f64 {
 }
 
 /// Minor and major principal axes of the points' horizontal spread.
+/// How far a side face's normal may lie from a box axis and still end the box along it, degrees.
+pub const FACE_SQUARE_DEG: f64 = 10.0;
+
 /// How far from horizontal a box face's normal may lean and still give the box's yaw, degrees.
 pub const FACE_AXIS_TILT_DEG: f64 = 30.0;
 
