@@ -486,6 +486,11 @@ pub fn visible_arc_deg(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> f64 {
 /// How far a side face's normal may lie from a box axis and still end the box along it, degrees.
 pub const FACE_SQUARE_DEG: f64 = 10.0;
 
+/// How well the side faces' yaws must agree (modulo the quarter turn) to give the box's yaw: the
+/// length of their inlier-weighted mean direction at four times the angle, 1 when they agree, 0
+/// when they cancel (0.5: within about ±15° of one yaw).
+pub const FACE_AGREEMENT: f64 = 0.5;
+
 /// How far from horizontal a box face's normal may lean and still give the box's yaw, degrees.
 pub const FACE_AXIS_TILT_DEG: f64 = 30.0;
 
@@ -504,7 +509,7 @@ fn face_axes(
     up: &Vector3<f64>,
 ) -> Option<(Vector3<f64>, Vector3<f64>)> {
     let max_lean = FACE_AXIS_TILT_DEG.to_radians().sin();
-    let (mut c4, mut s4) = (0.0, 0.0);
+    let (mut c4, mut s4, mut total) = (0.0, 0.0, 0.0);
     for pl in planes {
         let n = pl.plane.normal;
         if n.dot(up).abs() > max_lean {
@@ -514,8 +519,11 @@ fn face_axes(
         let w = pl.inliers.len() as f64;
         c4 += w * (4.0 * phi).cos();
         s4 += w * (4.0 * phi).sin();
+        total += w;
     }
-    if c4 == 0.0 && s4 == 0.0 {
+    // Faces that disagree (a quarter turn's worth of yaws that cancel, as planes fitted to a
+    // rounded object can) say nothing about the box's yaw.
+    if total == 0.0 || c4.hypot(s4) < FACE_AGREEMENT * total {
         return None;
     }
     let yaw = s4.atan2(c4) / 4.0;
@@ -590,6 +598,60 @@ fn protrusion(points: &[Point3<f64>], c: &Cylinder, params: &ShapeParams) -> Opt
 #[cfg(test)]
 mod tests {
     use super::*;
+
+    /// A face at yaw `deg` (its normal's), `n` inliers.
+    fn face(deg: f64, n: usize) -> PlanePatch {
+        let a = deg.to_radians();
+        PlanePatch {
+            plane: primgrasp_cloud::geom::Plane {
+                normal: Vector3::new(a.cos(), a.sin(), 0.0),
+                d: 0.0,
+            },
+            centroid: Point3::origin(),
+            inliers: vec![0; n],
+        }
+    }
+
+    #[test]
+    fn a_boxs_axes_follow_its_side_faces_and_only_when_they_agree() {
+        let up = Vector3::z();
+        // A 12 × 4 cm footprint turned 20°: its long axis is the major one.
+        let a = 20f64.to_radians();
+        let (u, v) = (
+            Vector3::new(a.cos(), a.sin(), 0.0),
+            Vector3::new(-a.sin(), a.cos(), 0.0),
+        );
+        let pts: Vec<Point3<f64>> = (0..=12)
+            .flat_map(|i| (0..=4).map(move |j| (i, j)))
+            .map(|(i, j)| Point3::from(u * (i as f64 * 0.01) + v * (j as f64 * 0.01)))
+            .collect();
+        // Two perpendicular faces, 1° off either way, one flipped toward the camera: the yaw is
+        // their weighted mean modulo the quarter turn.
+        let (minor, major) = face_axes(
+            &pts,
+            &[face(111.0, 300), face(-1.0 + 20.0 - 180.0, 100)],
+            &up,
+        )
+        .expect("faces agree");
+        let yaw = major.y.atan2(major.x).to_degrees();
+        assert!((yaw - 20.5).abs() < 0.01, "major at {yaw}°");
+        assert!(major.x > 0.0 && (minor - Vector3::new(-major.y, major.x, 0.0)).norm() < 1e-12);
+        // A face leaning more than 30° from vertical (a top, a slope) has no say.
+        let top = PlanePatch {
+            plane: primgrasp_cloud::geom::Plane {
+                normal: Vector3::new(0.0, 0.6, 0.8),
+                d: 0.0,
+            },
+            ..face(0.0, 5000)
+        };
+        let (_, m) = face_axes(&pts, &[face(20.0, 50), top.clone()], &up).unwrap();
+        assert!((m.y.atan2(m.x).to_degrees() - 20.0).abs() < 1e-9);
+        // Faces 29° apart, of equal weight (their yaws at 4× keep 0.53 of their length): still one
+        // yaw; 45° apart (they cancel): none, and the principal axes stand in.
+        assert!(face_axes(&pts, &[face(20.0, 100), face(49.0, 100)], &up).is_some());
+        assert!(face_axes(&pts, &[face(20.0, 100), face(65.0, 100)], &up).is_none());
+        assert!(face_axes(&pts, &[top], &up).is_none());
+    }
 
     #[test]
     fn degenerate_clusters_get_a_verdict() {
