@@ -445,11 +445,15 @@ impl<'a> Checker<'a> {
                 let with = classify(&c, object_id);
                 if attempt == 0 && with == "target" {
                     let nominal = tsr.nominal();
-                    let d = self.params.tsr.depth;
+                    // As far back as the region lets the tool go (less than `depth` where
+                    // the fingertips must stay past a box's face edge).
+                    let d = -tsr.bounds[2][0];
                     // Popped from the end: the nearer retreat first.
                     retreats = [d, d / 2.0]
+                        .into_iter()
+                        .filter(|&back| back > 0.0)
                         .map(|back| nominal * Translation3::from(Vector3::new(0.0, 0.0, -back)))
-                        .to_vec();
+                        .collect();
                     nominal_q = q.clone();
                 }
                 note(

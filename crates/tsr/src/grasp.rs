@@ -9,7 +9,7 @@
 //! | upright cylinder, `side` / `side-opposite-handle` | on the axis at grasp height; y = axis | slide along the axis ± min(`slide`, room left by the fingers); pitch (about the axis) ± `around` (± `around_handle` opposite a handle); depth ± `depth` |
 //! | lying cylinder, `top-lateral` | on the axis below g_p; y = axis | slide along the axis ± min(`slide`, room); pitch (rolling over the axis) ± `around`; depth ± `depth` |
 //! | wide cylinder, `pinch-rim` | top of the axis; z = approach | yaw (along the rim, about the axis) ± `rim`; depth ± `depth`; roll, pitch ± `tilt` |
-//! | box, `top` / `side` | face centre, axes of the tool | slide across the closing axis ± min(`slide`, room on the face); along the closing axis ± `lateral`; depth ± `depth`; yaw (about the approach) ± `box_yaw`; roll, pitch ± `tilt` |
+//! | box, `top` / `side` | face centre, axes of the tool | slide across the closing axis ± min(`slide`, room on the face); along the closing axis ± `lateral`; depth + `depth`, and back at most `depth` where the fingertips stay `pad_overlap` past the face's edge; yaw (about the approach) ± `box_yaw`; roll ± `tilt`; pitch (tilting the closing axis) ± `tilt`, less where the higher fingertip would come nearer the edge than `pad_overlap` |
 //!
 //! "Room" is how far the fingers (width `finger_width`) can slide before they leave the face or
 //! the visible length: (extent − finger_width)/2, and never negative.
@@ -44,6 +44,17 @@ pub struct TsrParams {
     pub rim: f64,
     /// Yaw about the approach on a box face (rad).
     pub box_yaw: f64,
+    /// How far past a box's face edge the fingertips stay, at least, when the TSR backs the
+    /// tool off or tilts the closing axis (m; the nominal's own depth where that is less). The
+    /// gripper's `depth_margin` (MICO: 2 cm, the middle of the distal pad): nearer the edge the
+    /// pads meet it beside their rounded tips and slide over it (traced in the simulator on a
+    /// 3.5 cm soap box whose top grasp was backed off 1 cm and tilted 10°: slipped at μ 1.0).
+    #[serde(default = "default_pad_overlap")]
+    pub pad_overlap: f64,
+}
+
+fn default_pad_overlap() -> f64 {
+    primgrasp_grasp::Gripper::MICO.depth_margin
 }
 
 impl Default for TsrParams {
@@ -59,6 +70,7 @@ impl Default for TsrParams {
             around_handle: 20f64.to_radians(),
             rim: 30f64.to_radians(),
             box_yaw: 10f64.to_radians(),
+            pad_overlap: default_pad_overlap(),
         }
     }
 }
@@ -210,14 +222,23 @@ pub fn grasp_tsr(grasp: &Grasp, shape: &Shape, p: &TsrParams) -> Result<Tsr, Tsr
                     (-up, down)
                 }
             };
+            // The fingertips stay `pad_overlap` past the face edge they enter over (the
+            // nominal's depth where that is less): what the nominal has beyond it is the slack
+            // for a pitch of the closing axis (which raises one fingertip by half the width
+            // times its sine) and then for backing off.
+            let depth = (grasp.g_p_prime - grasp.g_p).dot(&(tool.rotation * Vector3::z()));
+            let slack = (depth - p.pad_overlap.min(depth)).max(0.0);
+            let half = (grasp.width / 2.0).max(1e-9);
+            let pitch = p.tilt.min((slack / half).min(1.0).asin());
+            let back = p.depth.min((slack - half * pitch.sin()).max(0.0));
             (
                 at_tool(grasp.g_p_prime),
                 [
                     [-p.lateral, p.lateral],
                     [lo, hi],
-                    [-p.depth, p.depth],
+                    [-back, p.depth],
                     [-p.tilt, p.tilt],
-                    [-p.tilt, p.tilt],
+                    [-pitch, pitch],
                     [-p.box_yaw, p.box_yaw],
                 ],
             )

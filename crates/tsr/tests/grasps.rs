@@ -309,3 +309,83 @@ fn box_grasps_stay_on_their_face() {
     let side = gs.iter().find(|g| g.kind == GraspKind::Side).unwrap();
     assert!((side.g_p_prime.z - (0.16 - G.finger_width / 2.0 - 0.01)).abs() < 1e-9);
 }
+
+/// A 6 × 9 cm box `h` tall on the table at z = 0, its top face seen.
+fn box_on_table(h: f64) -> Shape {
+    let c = Point3::new(0.45, 0.0, h / 2.0);
+    let top = c + Vector3::z() * (h / 2.0);
+    shape(
+        PrimitiveKind::Box,
+        Primitive::Box {
+            centroid: c,
+            center: c,
+            v0: Vector3::x(),
+            v1: Vector3::y(),
+            extents: Vector3::new(0.06, 0.09, h),
+            planes: vec![PlanePatch {
+                plane: Plane {
+                    normal: Vector3::z(),
+                    d: -top.z,
+                },
+                centroid: top,
+                inliers: Vec::new(),
+            }],
+        },
+    )
+}
+
+#[test]
+fn a_box_top_grasp_keeps_both_fingertips_past_the_top_edge() {
+    let p = TsrParams::default();
+    // A 3.5 cm soap box (its top grasp closes at mid-face, 1.75 cm down: less than the 2 cm
+    // overlap, so the region may not back off or tilt the closing axis), a 6 cm box and a
+    // 16 cm one (room for the whole depth tolerance and tilt).
+    for (h, full) in [
+        (0.035, false),
+        (0.04, false),
+        (0.045, false),
+        (0.06, false),
+        (0.16, true),
+    ] {
+        let s = box_on_table(h);
+        let g = grasps(&s, &G)
+            .into_iter()
+            .find(|g| g.kind == GraspKind::Top)
+            .expect("a top grasp");
+        let depth = h - g.g_p_prime.z;
+        let keep = depth.min(p.pad_overlap);
+        let tsr = grasp_tsr(&g, &s, &p).expect("tsr");
+        if full {
+            assert_eq!(tsr.bounds[2][0], -p.depth, "{h}");
+            assert_eq!(tsr.bounds[4][1], p.tilt, "{h}");
+        }
+        if depth <= p.pad_overlap {
+            assert_eq!(tsr.bounds[2][0], 0.0, "{h}: no backing off");
+            assert_eq!(tsr.bounds[4][1], 0.0, "{h}: no tilt of the closing axis");
+        }
+        let x = g.base_from_tool.rotation * Vector3::x();
+        let tips = [
+            g.g_p_prime + x * (g.width / 2.0),
+            g.g_p_prime - x * (g.width / 2.0),
+        ];
+        let mut highest = f64::NEG_INFINITY;
+        for t in check_region(&s, &g, &p, 11) {
+            let moved = t * g.base_from_tool.inverse();
+            for tip in &tips {
+                let z = (moved * tip).z;
+                highest = highest.max(z);
+                assert!(
+                    z <= h - keep + 1e-9,
+                    "{h}: a fingertip {:.1} mm below the top, less than {:.1}",
+                    (h - z) * 1e3,
+                    keep * 1e3
+                );
+            }
+        }
+        // The bound is reached, not just respected: where it cuts the back-off short, the
+        // region's highest fingertip comes within 3 mm of it.
+        if depth > p.pad_overlap && tsr.bounds[2][0] > -p.depth {
+            assert!(highest > h - keep - 0.003, "{h}: highest {highest}");
+        }
+    }
+}
