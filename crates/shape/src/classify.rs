@@ -482,7 +482,6 @@ pub fn visible_arc_deg(points: &[Point3<f64>], c: &Cylinder, eps: f64) -> f64 {
     (std::f64::consts::TAU - gap).to_degrees()
 }
 
-/// Minor and major principal axes of the points' horizontal spread.
 /// How far a side face's normal may lie from a box axis and still end the box along it, degrees.
 pub const FACE_SQUARE_DEG: f64 = 10.0;
 
@@ -549,6 +548,7 @@ fn face_axes(
     Some((Vector3::new(-major.y, major.x, 0.0), major))
 }
 
+/// Minor and major principal axes of the points' horizontal spread.
 fn horizontal_axes(points: &[Point3<f64>], c: &Point3<f64>) -> (Vector3<f64>, Vector3<f64>) {
     let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
     for p in points {
