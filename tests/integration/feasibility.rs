@@ -534,3 +534,78 @@ fn the_fingers_close_on_the_target_without_meeting_the_table() {
     }
     assert_eq!(seen, 1, "the lying can's top-lateral grasp");
 }
+
+/// A 3.5 cm soap box on a table 5.5 cm below the base, 50 cm out (`eval soak`, seed 8326): the
+/// top grasp's nominal pose (fingertips at mid-face) is out of the arm's reach, and a pose found
+/// inside the TSR instead keeps both fingertips as deep below the box's top as the nominal's
+/// (the region may neither back off nor tilt the closing axis there). Before the bound, IK
+/// landed 9.6 mm back, the pads on the box's top edge, and the box slipped out in the simulator.
+#[test]
+fn a_low_box_whose_nominal_is_out_of_reach_keeps_its_pads_on_the_face() {
+    use nalgebra::Vector3;
+    let top_z = -0.055_309;
+    let text = format!(
+        "[camera]\nposition = [-0.3, 0.0, {}]\nlook_at = [0.45, 0.0, {top_z}]\n\
+         width = 640\nheight = 480\nfx = 525.0\nfy = 525.0\ncx = 319.5\ncy = 239.5\n\n\
+         [table]\ncenter = [0.45, 0.0]\nsize = [1.0, 1.4]\nthickness = 0.04\ntop_z = {top_z}\n\
+         floor_z = -0.75\n\n[noise]\nkinect = true\ndropout = 0.01\ngrazing_deg = 80.0\n\n\
+         [[objects]]\nkind = \"box\"\nposition = [0.497083, 0.104423]\nelevation = 0.0\n\
+         mass = 0.12\nsize = [0.09, 0.06, 0.035]\nyaw_deg = 90.0\n",
+        top_z + 0.75
+    );
+    let spec = SceneSpec::from_toml(&text, "soap box", Path::new(".")).unwrap();
+    let box_top = top_z + 0.035;
+    let robot = mico();
+    let mut off_nominal = 0;
+    for seed in 1..=3 {
+        let scan = render(&spec, seed).unwrap();
+        let (scene, det, _) = detect(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &Default::default(),
+            &Default::default(),
+            &Gripper::MICO,
+        )
+        .unwrap();
+        let params = FeasibilityParams::default();
+        let keep = params.tsr.pad_overlap;
+        let world = scene_world(&scan.cloud, &scene, params.table_thickness).unwrap();
+        let checker = Checker::new(&robot, world, Gripper::MICO, params);
+        for (o, d) in scene.objects.iter().zip(&det) {
+            let Ok((shape, grasps)) = d else { continue };
+            for (k, g) in grasps.iter().enumerate() {
+                if g.kind != GraspKind::Top {
+                    continue;
+                }
+                let Verdict::Feasible { tool, .. } = checker.check(o.id, g, shape, k as u64) else {
+                    continue;
+                };
+                // The fingertips where the fingers meet the box, carried to the pose reached.
+                let moved = tool * g.base_from_tool.inverse();
+                let x = g.base_from_tool.rotation * Vector3::x();
+                let depth = g.g_p.z - g.g_p_prime.z;
+                for tip in [
+                    g.g_p_prime + x * (g.width / 2.0),
+                    g.g_p_prime - x * (g.width / 2.0),
+                ] {
+                    let below = g.g_p.z - (moved * tip).z;
+                    assert!(
+                        below >= depth.min(keep) - 1e-6,
+                        "seed {seed}: a fingertip {:.1} mm under the fitted top ({:.1} mm under \
+                         the box's), the nominal's {:.1}",
+                        below * 1e3,
+                        (box_top - (moved * tip).z) * 1e3,
+                        depth * 1e3
+                    );
+                }
+                if (moved.translation.vector).norm() > 1e-6 || moved.rotation.angle() > 1e-6 {
+                    off_nominal += 1;
+                }
+            }
+        }
+    }
+    assert!(
+        off_nominal >= 1,
+        "no scan needed a pose off the nominal: the test no longer reaches the region's bound"
+    );
+}
