@@ -25,8 +25,19 @@ fn detected(
     let p = Path::new(env!("CARGO_MANIFEST_DIR"))
         .join("../../scenes")
         .join(scene_file);
-    let spec = SceneSpec::read(&p).unwrap();
-    let scan = render(&spec, seed).unwrap();
+    detected_spec(&SceneSpec::read(&p).unwrap(), seed)
+}
+
+/// `spec` rendered with noise `seed` and detected at the default settings.
+fn detected_spec(
+    spec: &SceneSpec,
+    seed: u64,
+) -> (
+    primgrasp_synth::Scan,
+    primgrasp_segment::TableScene,
+    Vec<primgrasp::report::Detection>,
+) {
+    let scan = render(spec, seed).unwrap();
     let (scene, det, _) = detect(
         &scan.cloud,
         Some(&scan.base_from_camera),
@@ -558,15 +569,7 @@ fn a_low_box_whose_nominal_is_out_of_reach_keeps_its_pads_on_the_face() {
     let robot = mico();
     let mut off_nominal = 0;
     for seed in 1..=3 {
-        let scan = render(&spec, seed).unwrap();
-        let (scene, det, _) = detect(
-            &scan.cloud,
-            Some(&scan.base_from_camera),
-            &Default::default(),
-            &Default::default(),
-            &Gripper::MICO,
-        )
-        .unwrap();
+        let (scan, scene, det) = detected_spec(&spec, seed);
         let params = FeasibilityParams::default();
         let keep = params.tsr.pad_overlap;
         let world = scene_world(&scan.cloud, &scene, params.table_thickness).unwrap();
