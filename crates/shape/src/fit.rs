@@ -104,6 +104,14 @@ impl Ransac {
 }
 
 fn score(dist: impl Iterator<Item = f64>, eps: f64) -> Score {
+    score_within(dist, eps, f64::INFINITY).map_or_else(|| unreachable!(), |(s, _)| s)
+}
+
+/// [`score`], and the sum of min(d², ε²) it divides, unless that sum exceeds `bound` part way:
+/// then `None`, as soon as it does. A RANSAC hypothesis whose partial sum already exceeds the
+/// best one's cannot beat it (the terms are non-negative, so the sum only grows), and stops
+/// there; one that is scored in full gets exactly [`score`]'s figures.
+fn score_within(dist: impl Iterator<Item = f64>, eps: f64, bound: f64) -> Option<(Score, f64)> {
     let (mut n, mut k, mut s2, mut m) = (0usize, 0usize, 0.0, 0.0);
     for d in dist {
         n += 1;
@@ -113,23 +121,80 @@ fn score(dist: impl Iterator<Item = f64>, eps: f64) -> Score {
             s2 += d2;
         }
         m += d2.min(eps * eps);
+        if m > bound {
+            return None;
+        }
     }
     if n == 0 {
-        return Score {
-            inlier_ratio: 0.0,
-            rms: f64::INFINITY,
-            msac: f64::INFINITY,
-        };
+        return Some((
+            Score {
+                inlier_ratio: 0.0,
+                rms: f64::INFINITY,
+                msac: f64::INFINITY,
+            },
+            m,
+        ));
     }
-    Score {
-        inlier_ratio: k as f64 / n as f64,
-        rms: if k > 0 {
-            (s2 / k as f64).sqrt()
-        } else {
-            f64::INFINITY
+    Some((
+        Score {
+            inlier_ratio: k as f64 / n as f64,
+            rms: if k > 0 {
+                (s2 / k as f64).sqrt()
+            } else {
+                f64::INFINITY
+            },
+            msac: m / n as f64,
         },
-        msac: m / n as f64,
+        m,
+    ))
+}
+
+/// A RANSAC cylinder hypothesis's [`finite_cylinder_score`] without lids, over the scoring
+/// sample, bounded as [`score_within`]: each point's radial distance and position along the
+/// axis are computed once, into `scratch`, for both the side's extent and the distances (the
+/// same expressions as [`lidded_cylinder_distance`]'s, so the same figures).
+fn hypothesis_cylinder_score(
+    sample: &[Point3<f64>],
+    c: &Cylinder,
+    eps: f64,
+    bound: f64,
+    scratch: &mut Vec<(f64, f64)>,
+) -> Option<(Score, f64)> {
+    scratch.clear();
+    let (mut lo, mut hi) = (f64::INFINITY, f64::NEG_INFINITY);
+    for p in sample {
+        let d = c.distance(p);
+        let t = c.along(p);
+        if d.abs() <= eps {
+            lo = lo.min(t);
+            hi = hi.max(t);
+        }
+        scratch.push((d, t));
     }
+    if lo > hi {
+        return score_within(std::iter::empty(), eps, bound);
+    }
+    score_within(
+        scratch.iter().map(|&(d, t)| {
+            let radial = d + c.radius;
+            let side = if t >= lo && t <= hi {
+                (radial - c.radius).abs()
+            } else {
+                f64::INFINITY
+            };
+            let cap = |z: f64| {
+                let off = (t - z).abs();
+                if radial <= c.radius {
+                    off
+                } else {
+                    off.hypot(radial - c.radius)
+                }
+            };
+            side.min(cap(lo)).min(cap(hi))
+        }),
+        eps,
+        bound,
+    )
 }
 
 impl Sphere {
@@ -243,6 +308,8 @@ pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere,
     let mut best: Option<(Sphere, f64)> = None;
     let mut rs = Ransac::new(n, params, &mut rng);
     let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
+    // The best hypothesis's sum of min(d², ε²), which a later one must stay under.
+    let mut bound = f64::INFINITY;
     for it in 0..params.iterations {
         if rs.done(it) {
             break;
@@ -261,9 +328,14 @@ pub fn fit_sphere(points: &[Point3<f64>], params: &FitParams) -> Option<(Sphere,
         if s.radius > params.max_radius {
             continue;
         }
-        let sc = score(sample.iter().map(|p| s.distance(p)), params.distance);
+        let Some((sc, sum)) =
+            score_within(sample.iter().map(|p| s.distance(p)), params.distance, bound)
+        else {
+            continue;
+        };
         if best.is_none_or(|b| sc.msac < b.1) {
             best = Some((s, sc.msac));
+            bound = sum;
             rs.improved(sc.inlier_ratio, 4, params);
         }
     }
@@ -321,6 +393,9 @@ pub fn fit_cylinder(
         None => Vec::new(),
     };
     let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
+    // The best hypothesis's sum of min(d², ε²), which a later one must stay under.
+    let mut bound = f64::INFINITY;
+    let mut scratch = Vec::with_capacity(sample.len());
     for it in 0..params.iterations {
         if rs.done(it) {
             break;
@@ -345,9 +420,14 @@ pub fn fit_cylinder(
             continue;
         }
         // Ranked as a finite cylinder, caps included: a wide, short can shows mostly its top.
-        let (sc, _, _) = finite_cylinder_score(&sample, &c, params.distance, false);
+        let Some((sc, sum)) =
+            hypothesis_cylinder_score(&sample, &c, params.distance, bound, &mut scratch)
+        else {
+            continue;
+        };
         if best.is_none_or(|b| sc.msac < b.1) {
             best = Some((c, sc.msac));
+            bound = sum;
             rs.improved(sc.inlier_ratio, 2, params);
         }
     }
@@ -380,6 +460,9 @@ pub fn fit_upright_cylinder(
     }
     let mut rs = Ransac::new(points.len(), params, &mut rng);
     let sample: Vec<Point3<f64>> = rs.sample.iter().map(|&k| points[k]).collect();
+    // The best hypothesis's sum of min(d², ε²), which a later one must stay under.
+    let mut bound = f64::INFINITY;
+    let mut scratch = Vec::with_capacity(sample.len());
     let mut best: Option<(Cylinder, f64)> = None;
     let m = side.len();
     for it in 0..params.iterations {
@@ -393,9 +476,14 @@ pub fn fit_upright_cylinder(
         if cyl.radius > params.max_radius || cyl.radius < 0.003 {
             continue;
         }
-        let (sc, _, _) = finite_cylinder_score(&sample, &cyl, params.distance, false);
+        let Some((sc, sum)) =
+            hypothesis_cylinder_score(&sample, &cyl, params.distance, bound, &mut scratch)
+        else {
+            continue;
+        };
         if best.is_none_or(|b| sc.msac < b.1) {
             best = Some((cyl, sc.msac));
+            bound = sum;
             rs.improved(sc.inlier_ratio, 3, params);
         }
     }
@@ -567,10 +655,18 @@ pub fn peel_planes(
             ) else {
                 continue;
             };
-            let k = sample
-                .iter()
-                .filter(|p| pl.signed_distance(p).abs() <= params.distance)
-                .count();
+            // Counted 64 points at a time, until even every point left could not beat the best count.
+            let need = best.as_ref().map_or(0, |b| b.1 + 1);
+            let mut k = 0;
+            for (m, chunk) in sample.chunks(64).enumerate() {
+                if k + (sample.len() - 64 * m) < need {
+                    break;
+                }
+                k += chunk
+                    .iter()
+                    .filter(|p| pl.signed_distance(p).abs() <= params.distance)
+                    .count();
+            }
             if best.as_ref().is_none_or(|b| k > b.1) {
                 rs.improved(k as f64 / rs.sample.len() as f64, 3, params);
                 best = Some((pl, k));
@@ -605,8 +701,16 @@ pub fn peel_planes(
         }) {
             break;
         }
-        let set: std::collections::HashSet<u32> = inl.iter().copied().collect();
-        left.retain(|i| !set.contains(i));
+        // `inl` is a subsequence of `left` (both ascending): one merge removes it.
+        let mut next = inl.iter().peekable();
+        left.retain(|i| {
+            if next.peek() == Some(&i) {
+                next.next();
+                false
+            } else {
+                true
+            }
+        });
         let centroid = Point3::from(
             inl.iter()
                 .map(|&i| points[i as usize].coords)
@@ -931,5 +1035,44 @@ mod tests {
         }
         let (_, _, hi) = finite_cylinder_score(&pts, &c, 0.004, false);
         assert!(lid_plane(&pts, &c, hi, 0.004).is_none());
+    }
+
+    proptest::proptest! {
+        /// The RANSAC loops' cylinder scorer gives exactly [`finite_cylinder_score`]'s figures
+        /// (no lids), and stops, with `None`, exactly when that score's sum exceeds the bound:
+        /// the best hypothesis is the one a full scoring of every hypothesis would pick.
+        #[test]
+        fn the_bounded_hypothesis_score_is_the_full_score(
+            seed in 0u64..1000,
+            radius in 0.01f64..0.1,
+            tilt in 0.0f64..1.5,
+            bound_share in 0.0f64..1.5,
+        ) {
+            let mut rng = Pcg64::seed_from_u64(seed);
+            let axis = Vector3::new(tilt.sin(), 0.0, tilt.cos());
+            let c = Cylinder { point: Point3::new(0.4, 0.1, 0.0), axis, radius };
+            // Points on and off a cylinder near `c`, a cap's worth beyond its ends.
+            let pts: Vec<Point3<f64>> = (0..300)
+                .map(|_| {
+                    let a = rng.random_range(0.0..std::f64::consts::TAU);
+                    let r = radius * rng.random_range(0.0..1.3);
+                    let z = rng.random_range(-0.08..0.08);
+                    Point3::new(0.4 + r * a.cos(), 0.1 + r * a.sin(), z)
+                })
+                .collect();
+            let eps = 0.004;
+            let (full, _, _) = finite_cylinder_score(&pts, &c, eps, false);
+            let mut scratch = Vec::new();
+            let (got, sum) =
+                hypothesis_cylinder_score(&pts, &c, eps, f64::INFINITY, &mut scratch).unwrap();
+            proptest::prop_assert_eq!(got, full);
+            proptest::prop_assert_eq!(sum / pts.len() as f64, full.msac);
+            let bound = sum * bound_share;
+            let bounded = hypothesis_cylinder_score(&pts, &c, eps, bound, &mut scratch);
+            proptest::prop_assert_eq!(bounded.is_some(), sum <= bound);
+            if let Some((b, _)) = bounded {
+                proptest::prop_assert_eq!(b, full);
+            }
+        }
     }
 }
