@@ -82,7 +82,7 @@ fn synthetic_clutter_is_scored_and_its_known_merges_are_the_only_misses() {
             .arg(&dir),
     );
     let r = row(&j, "clutter");
-    assert_eq!(r["objects"], 31, "{r}");
+    assert_eq!(r["objects"], 38, "{r}");
     let mut misses = Vec::new();
     for s in j["scenes"].as_array().unwrap() {
         let stem = Path::new(s["file"].as_str().unwrap())
@@ -277,6 +277,54 @@ fn objects_seen_in_two_pieces_are_one_cluster_each() {
     }
 }
 
+/// Objects lying diagonally in the image behind taller ones (a rod behind a bottle, a long box
+/// behind a tall box) are seen in two pieces that each image row or column crosses once; the
+/// join's lines along the two parts find each one cluster, where along rows and columns only
+/// (`--no-join-along`) each stays two. The two cans of one height standing diagonally behind a
+/// third box, partly hidden, stay two objects either way.
+#[test]
+fn objects_lying_diagonally_behind_others_are_one_cluster_each() {
+    let dir = temp_dir("evalseg-diagonal");
+    let cloud = dir.join("diagonal.pcd");
+    run_ok(
+        bin()
+            .arg("synth")
+            .arg(repo().join("scenes/clutter/lying_diagonally_behind.toml"))
+            .arg("--out")
+            .arg(&cloud)
+            .args(["--seed", "1", "--quiet"]),
+    );
+    let objects = |extra: &[&str]| -> Vec<serde_json::Value> {
+        let j = run_json(
+            bin()
+                .args(["eval", "segment", "--json", "--subset", "clutter"])
+                .args(extra)
+                .arg(&cloud),
+        );
+        j["scenes"][0]["objects"].as_array().unwrap().clone()
+    };
+    let by_id =
+        |v: &[serde_json::Value], id: u64| v.iter().find(|o| o["id"] == id).unwrap().clone();
+    // Object k of the scene file has id k + 2: the rod is 3, the long box 5, the cans 7 and 8.
+    let joined = objects(&[]);
+    assert_eq!(joined.len(), 7);
+    for o in &joined {
+        assert_eq!(o["found"], true, "{o}");
+        assert_eq!(o["over_segmented"], false, "{o}");
+        assert_eq!(o["under_segmented"], false, "{o}");
+    }
+    for id in [3, 5] {
+        assert!(by_id(&joined, id)["best_iou"].as_f64().unwrap() > 0.9);
+    }
+    let apart = objects(&["--no-join-along"]);
+    for id in [3, 5] {
+        assert_eq!(by_id(&apart, id)["over_segmented"], true, "{id}: {apart:?}");
+    }
+    for id in [7, 8] {
+        assert_eq!(by_id(&apart, id)["found"], true, "{id}: {apart:?}");
+    }
+}
+
 /// `--against PROGRAM` scores another segmenter through `segment`'s process contract (the PCL
 /// LCCP anchor's): `primgrasp` itself, so run, scores object for object as in-process; a
 /// segmenter that returns nothing finds nothing.
@@ -298,7 +346,7 @@ fn another_segmenter_is_scored_beside_ours_through_segments_contract() {
     );
     let ours = j["scenes"].as_array().unwrap();
     let theirs = j["against"]["scenes"].as_array().unwrap();
-    assert_eq!(ours.len(), 6);
+    assert_eq!(ours.len(), 7);
     assert_eq!(ours.len(), theirs.len());
     for (a, b) in ours.iter().zip(theirs) {
         assert_eq!(a["file"], b["file"]);
@@ -314,7 +362,7 @@ fn another_segmenter_is_scored_beside_ours_through_segments_contract() {
     let r = &j["against"]["summary"][0];
     assert_eq!(
         (r["objects"].as_u64(), r["found"].as_u64()),
-        (Some(31), Some(30)),
+        (Some(38), Some(37)),
         "{r}"
     );
     // A segmenter that finds no object: recall 0, and precision 1 of no clusters.

@@ -425,6 +425,10 @@ struct SegParamArgs {
     /// wall).
     #[arg(long)]
     no_join_parts: bool,
+    /// Join past an occluder only along image rows and columns, not also along the line
+    /// between the two parts (which finds an object lying diagonally in the image).
+    #[arg(long, conflicts_with = "no_join_parts")]
+    no_join_along: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -495,6 +499,9 @@ impl SegParamArgs {
         }
         if self.no_join_parts {
             p.join_parts = None;
+        }
+        if let (true, Some(j)) = (self.no_join_along, p.join_parts.as_mut()) {
+            j.along_parts = false;
         }
         Ok(p)
     }

@@ -7,7 +7,11 @@
 //!    between their facing edges are nearer the sensor than both edges (something stands in
 //!    front; missing pixels count neither way), the facing edges are equally far ahead along
 //!    the sensor's levelled view (one surface runs on behind the occluder), and their tops are
-//!    level.
+//!    level. An object lying diagonally in the image crosses each row and column once, so few
+//!    of them see both its parts: the lines parallel to the line between the two parts' pixel
+//!    centroids are searched too ([`JoinParts::along_parts`]), the gap filled the same way, and
+//!    the parts one object when either the smaller lies on the larger's principal axis in the
+//!    table plane (a rod) or their depths, fitted along each line, meet across the gap (a face).
 //! 2. **A container's two walls**: from above the rim, a bowl or a pot shows the outside of its
 //!    near wall and, through its opening, the inside of its far wall; the rim's ends, seen edge
 //!    on, drop out and leave the two apart. They are joined when their tops are level, one
@@ -39,6 +43,13 @@ pub struct JoinParts {
     pub front_margin: f64,
     /// Past an occluder: at least this many image lines see both parts with a gap between.
     pub min_lines: usize,
+    /// Past an occluder: also look along the image lines parallel to the line between the two
+    /// parts' pixel centroids, for two parts on one axis in the table plane (`axis_tol`). A rod lying diagonally in the image
+    /// crosses each row and column once, so those see both its parts on a line or two at most.
+    pub along_parts: bool,
+    /// Past an occluder, along the parts: the smaller part's centroid lies at most this far
+    /// from the larger part's principal axis in the table plane, m.
+    pub axis_tol: f64,
     /// A container's walls: the RMS distance of both parts' voxels from one circle, m.
     pub circle_tol: f64,
     /// A container's walls: the circle is fitted to the voxels this far under the higher top, m.
@@ -59,6 +70,8 @@ impl Default for JoinParts {
             min_front_share: 0.8,
             front_margin: 0.02,
             min_lines: 5,
+            along_parts: true,
+            axis_tol: 0.02,
             circle_tol: 0.008,
             rim_band: 0.02,
             bend_tol: 0.3,
@@ -127,7 +140,9 @@ pub fn join_parts(
             if !(tops[a] - tops[b]).abs().le(&p.top_tol) {
                 continue;
             }
-            let kind = if cloud.is_organized() && occluded(&spans[a], &spans[b], cloud, &forward, p)
+            let kind = if cloud.is_organized()
+                && (occluded(&spans[a], &spans[b], cloud, &forward, p)
+                    || (p.along_parts && occluded_along(&parts[a], &parts[b], cloud, plane, p)))
             {
                 Some(JoinKind::Occluded)
             } else if container(&parts[a], &parts[b], plane, p) {
@@ -259,6 +274,243 @@ fn occluded(a: &Spans, b: &Spans, cloud: &Cloud, forward: &Vector3<f64>, p: &Joi
             }
             known > 0 && (known - behind) as f64 >= p.min_front_share * known as f64
         })
+}
+
+/// One part's pixels on one image line of [`occluded_along`]: its first and last pixel along
+/// the line (position, index), and the sums of the straight-line fit of inverse depth against
+/// position over its pixels there (a plane's inverse depth is affine in the image coordinates
+/// of a pinhole camera).
+#[derive(Clone, Copy)]
+struct Stretch {
+    first: (f64, usize),
+    last: (f64, usize),
+    n: usize,
+    s: f64,
+    ss: f64,
+    q: f64,
+    sq: f64,
+}
+
+impl Stretch {
+    fn add(slot: &mut Option<Self>, at: f64, i: usize, inv: f64) {
+        let st = slot.get_or_insert(Self {
+            first: (at, i),
+            last: (at, i),
+            n: 0,
+            s: 0.0,
+            ss: 0.0,
+            q: 0.0,
+            sq: 0.0,
+        });
+        if at < st.first.0 {
+            st.first = (at, i);
+        }
+        if at > st.last.0 {
+            st.last = (at, i);
+        }
+        st.n += 1;
+        st.s += at;
+        st.ss += at * at;
+        st.q += inv;
+        st.sq += at * inv;
+    }
+    /// The fitted depth at position `at`, m; `None` with fewer than [`ALONG_FIT_PIXELS`] pixels,
+    /// without spread along the line, or where the fit runs behind the camera.
+    fn depth_at(&self, at: f64) -> Option<f64> {
+        let n = self.n as f64;
+        let den = n * self.ss - self.s * self.s;
+        if self.n < ALONG_FIT_PIXELS || den <= 1e-9 * n * n {
+            return None;
+        }
+        let slope = (n * self.sq - self.s * self.q) / den;
+        let inv = (self.q - slope * self.s) / n + slope * at;
+        (inv > 0.0).then(|| 1.0 / inv)
+    }
+}
+
+/// Fewest pixels of each part on a line of [`occluded_along`] for the fit of its depths.
+const ALONG_FIT_PIXELS: usize = 5;
+
+/// Fewest pixels of each part on a line of [`occluded_along`].
+const ALONG_MIN_PIXELS: usize = 3;
+
+/// Least elongation (the ratio of the principal spreads in the table plane) of the longer part
+/// in [`occluded_along`]: the axis it runs on along must be defined.
+const ALONG_MIN_ELONGATION: f64 = 1.5;
+
+/// [`occluded`] along the image lines parallel to the line from `a`'s pixel centroid to `b`'s,
+/// for an object lying diagonally in the image, which each image row and column crosses once.
+/// Lines are one pixel apart, each part's stretch on a line its pixels nearest it. A line
+/// counts when `a`'s stretch ends before `b`'s begins, with a gap between; the gap's known
+/// pixels must be nearer than both facing edges, as in [`occluded`]. One object runs on behind
+/// the occluder: the part with more voxels is elongated in the table plane, and the other
+/// part's centroid lies within `axis_tol` of its principal axis there. (The facing edges'
+/// depths are no test here: a rod lying obliquely to the view goes deeper behind the occluder,
+/// and its end, seen with its cap, gives no slope to carry across the gap.)
+fn occluded_along(a: &Part<'_>, b: &Part<'_>, cloud: &Cloud, plane: &Plane, p: &JoinParts) -> bool {
+    let (w, h) = (cloud.width, cloud.height);
+    if a.indices.is_empty() || b.indices.is_empty() {
+        return false;
+    }
+    let centroid = |ix: &[u32]| {
+        let m = ix.len() as f64;
+        ix.iter().fold([0.0, 0.0], |c, &i| {
+            [
+                c[0] + (i as usize % w) as f64 / m,
+                c[1] + (i as usize / w) as f64 / m,
+            ]
+        })
+    };
+    let (ca, cb) = (centroid(a.indices), centroid(b.indices));
+    let (dx, dy) = (cb[0] - ca[0], cb[1] - ca[1]);
+    let len = dx.hypot(dy);
+    if len < 2.0 {
+        return false;
+    }
+    let (d, e) = ([dx / len, dy / len], [-dy / len, dx / len]);
+    let coords = |i: usize| {
+        let (x, y) = ((i % w) as f64 - ca[0], (i / w) as f64 - ca[1]);
+        (x * d[0] + y * d[1], x * e[0] + y * e[1])
+    };
+    // Lines by their offset across, rounded: a's and b's stretches on each.
+    let across = |ix: &[u32]| {
+        ix.iter()
+            .map(|&i| coords(i as usize).1.round() as i64)
+            .fold((i64::MAX, i64::MIN), |(l, u), t| (l.min(t), u.max(t)))
+    };
+    let ((la, ua), (lb, ub)) = (across(a.indices), across(b.indices));
+    let (lo, hi) = (la.max(lb), ua.min(ub));
+    if lo > hi {
+        return false;
+    }
+    let lines = (hi - lo + 1) as usize;
+    let stretches = |ix: &[u32]| {
+        let mut out: Vec<Option<Stretch>> = vec![None; lines];
+        for &i in ix {
+            let i = i as usize;
+            let (s, t) = coords(i);
+            let t = t.round() as i64;
+            let z = cloud.points[i][2] as f64;
+            if (lo..=hi).contains(&t) && range(cloud, i).is_some() && z > 0.0 {
+                Stretch::add(&mut out[(t - lo) as usize], s, i, 1.0 / z);
+            }
+        }
+        out
+    };
+    let (sa, sb) = (stretches(a.indices), stretches(b.indices));
+    // The lines with a gap between the parts: (offset across, from, to, nearer than).
+    let mut gaps = Vec::new();
+    let mut meet = Vec::new();
+    for (k, (x, y)) in sa.iter().zip(&sb).enumerate() {
+        let (Some(x), Some(y)) = (x, y) else {
+            continue;
+        };
+        if x.n < ALONG_MIN_PIXELS || y.n < ALONG_MIN_PIXELS || y.first.0 < x.last.0 + 2.0 {
+            continue;
+        }
+        let (Some(r0), Some(r1)) = (range(cloud, x.last.1), range(cloud, y.first.1)) else {
+            continue;
+        };
+        let mid = (x.last.0 + y.first.0) / 2.0;
+        if let (Some(da), Some(db)) = (x.depth_at(mid), y.depth_at(mid)) {
+            meet.push((da - db).abs());
+        }
+        gaps.push((
+            lo + k as i64,
+            x.last.0,
+            y.first.0,
+            r0.min(r1) - p.front_margin,
+        ));
+    }
+    meet.sort_by(f64::total_cmp);
+    if gaps.len() < p.min_lines {
+        return false;
+    }
+    // One object runs on behind the occluder: on one axis, or one surface whose depths meet.
+    let meets = meet.len() >= p.min_lines && meet[meet.len() / 2] <= p.edge_tol;
+    if !(meets || on_one_axis(a, b, plane, p.axis_tol)) {
+        return false;
+    }
+    // The pixels between, one per pixel step along the line: positions from + 1, from + 2, …
+    // short of `to` by more than half a pixel.
+    let pixel = |t: i64, s: f64| {
+        let (x, y) = (
+            ca[0] + s * d[0] + t as f64 * e[0],
+            ca[1] + s * d[1] + t as f64 * e[1],
+        );
+        let (c, r) = (x.round(), y.round());
+        (c >= 0.0 && r >= 0.0 && (c as usize) < w && (r as usize) < h)
+            .then(|| r as usize * w + c as usize)
+    };
+    let steps = |from: f64, to: f64| ((to - 0.5 - (from + 1.0)).ceil().max(0.0)) as usize;
+    let all: usize = gaps.iter().map(|g| steps(g.1, g.2)).sum();
+    let most_behind = (1.0 - p.min_front_share) * all as f64;
+    let (mut known, mut behind) = (0usize, 0usize);
+    for &(t, from, to, near) in &gaps {
+        for k in 0..steps(from, to) {
+            if let Some(r) = pixel(t, from + 1.0 + k as f64).and_then(|i| range(cloud, i)) {
+                known += 1;
+                if r >= near {
+                    behind += 1;
+                    if behind as f64 > most_behind {
+                        return false;
+                    }
+                }
+            }
+        }
+    }
+    known > 0 && (known - behind) as f64 >= p.min_front_share * known as f64
+}
+
+/// Whether the part with more voxels is elongated in the table plane (principal spreads at
+/// least [`ALONG_MIN_ELONGATION`] apart) and the other part's centroid lies within `tol` of its
+/// principal axis there.
+fn on_one_axis(a: &Part<'_>, b: &Part<'_>, plane: &Plane, tol: f64) -> bool {
+    let (long, other) = if a.voxels.len() >= b.voxels.len() {
+        (a, b)
+    } else {
+        (b, a)
+    };
+    if long.voxels.len() < 3 || other.voxels.is_empty() {
+        return false;
+    }
+    let n = plane.normal;
+    let u = primgrasp_cloud::geom::any_perpendicular(&n);
+    let v = n.cross(&u);
+    let flat = |q: &Point3<f64>| [q.coords.dot(&u), q.coords.dot(&v)];
+    let mean = |q: &[Point3<f64>]| {
+        let m = q.len() as f64;
+        q.iter()
+            .map(flat)
+            .fold([0.0, 0.0], |s, f| [s[0] + f[0] / m, s[1] + f[1] / m])
+    };
+    let (m, c) = (mean(long.voxels), mean(other.voxels));
+    let (mut sxx, mut sxy, mut syy) = (0.0, 0.0, 0.0);
+    for q in long.voxels {
+        let f = flat(q);
+        let (x, y) = (f[0] - m[0], f[1] - m[1]);
+        sxx += x * x;
+        sxy += x * y;
+        syy += y * y;
+    }
+    // The 2 × 2 covariance's eigenvalues and major axis.
+    let (tr, det) = (sxx + syy, sxx * syy - sxy * sxy);
+    let disc = (tr * tr / 4.0 - det).max(0.0).sqrt();
+    let (l1, l2) = (tr / 2.0 + disc, (tr / 2.0 - disc).max(0.0));
+    if l1 < ALONG_MIN_ELONGATION * ALONG_MIN_ELONGATION * l2 {
+        return false;
+    }
+    let axis = if sxy.abs() > 1e-15 {
+        let (x, y) = (l1 - syy, sxy);
+        let l = x.hypot(y);
+        [x / l, y / l]
+    } else if sxx >= syy {
+        [1.0, 0.0]
+    } else {
+        [0.0, 1.0]
+    };
+    let (dx, dy) = (c[0] - m[0], c[1] - m[1]);
+    (dx * axis[1] - dy * axis[0]).abs() <= tol
 }
 
 /// Whether two parts are a container's near outer and far inner wall: one circle in the table
@@ -590,5 +842,53 @@ mod tests {
             "{fc:?}"
         );
         assert!((fr - r).abs() < 1e-9, "{fr}");
+    }
+
+    /// Voxels of a lying rod's visible half (radius `r`, along `dir` in the table plane) from
+    /// `from` to `to` m along it, centred at `c`, on a 5 mm grid.
+    fn rod(c: [f64; 2], dir: f64, r: f64, from: f64, to: f64) -> Vec<Point3<f64>> {
+        let (dx, dy) = (dir.cos(), dir.sin());
+        let mut v = Vec::new();
+        let mut t = from;
+        while t <= to {
+            for k in 0..=8 {
+                let a = std::f64::consts::PI * k as f64 / 8.0;
+                let (across, up) = (r * a.cos(), r + r * a.sin());
+                v.push(Point3::new(
+                    c[0] + t * dx - across * dy,
+                    c[1] + t * dy + across * dx,
+                    up,
+                ));
+            }
+            t += 0.005;
+        }
+        v
+    }
+
+    #[test]
+    fn two_pieces_of_one_rod_lie_on_one_axis_and_two_cans_do_not() {
+        let diag = 45f64.to_radians();
+        // The near end (4 cm) and far stretch (10 cm) of a rod lying at 45°, 8 cm hidden.
+        let near = rod([0.5, 0.0], diag, 0.02, -0.11, -0.07);
+        let far = rod([0.5, 0.0], diag, 0.02, 0.01, 0.11);
+        fn part(v: &[Point3<f64>]) -> Part<'_> {
+            Part {
+                indices: &[],
+                voxels: v,
+            }
+        }
+        assert!(on_one_axis(&part(&near), &part(&far), &level(), 0.02));
+        assert!(on_one_axis(&part(&far), &part(&near), &level(), 0.02));
+        // The same near end 3 cm to the side of the far stretch's axis: not one rod.
+        let beside: Vec<Point3<f64>> = near
+            .iter()
+            .map(|p| p + Vector3::new(-0.03 * diag.sin(), 0.03 * diag.cos(), 0.0))
+            .collect();
+        assert!(!on_one_axis(&part(&beside), &part(&far), &level(), 0.02));
+        // Two short stubs of a thicker rod, each wider than long: their axes run across the
+        // line between them.
+        let a = rod([0.5, 0.0], diag, 0.03, -0.1, -0.08);
+        let b = rod([0.5, 0.0], diag, 0.03, 0.08, 0.1);
+        assert!(!on_one_axis(&part(&a), &part(&b), &level(), 0.02));
     }
 }
