@@ -126,6 +126,8 @@ pub fn join_parts(
         f.try_normalize(1e-9).unwrap_or(z)
     };
     let spans: Vec<Spans> = parts.iter().map(|q| Spans::of(q.indices, cloud)).collect();
+    // Each part's pixels for the lines along two parts, gathered when a pair first needs them.
+    let mut pixels: Vec<Option<Pixels>> = (0..n).map(|_| None).collect();
     let mut parent: Vec<usize> = (0..n).collect();
     fn find(parent: &mut [usize], mut i: usize) -> usize {
         while parent[i] != i {
@@ -140,9 +142,20 @@ pub fn join_parts(
             if !(tops[a] - tops[b]).abs().le(&p.top_tol) {
                 continue;
             }
+            let mut along = || {
+                for k in [a, b] {
+                    if pixels[k].is_none() {
+                        pixels[k] = Some(Pixels::of(&parts[k], cloud));
+                    }
+                }
+                let (Some(pa), Some(pb)) = (&pixels[a], &pixels[b]) else {
+                    return false;
+                };
+                occluded_along((&parts[a], pa), (&parts[b], pb), cloud, plane, p)
+            };
             let kind = if cloud.is_organized()
                 && (occluded(&spans[a], &spans[b], cloud, &forward, p)
-                    || (p.along_parts && occluded_along(&parts[a], &parts[b], cloud, plane, p)))
+                    || (p.along_parts && along()))
             {
                 Some(JoinKind::Occluded)
             } else if container(&parts[a], &parts[b], plane, p) {
@@ -276,6 +289,47 @@ fn occluded(a: &Spans, b: &Spans, cloud: &Cloud, forward: &Vector3<f64>, p: &Joi
         })
 }
 
+/// A part's pixels for [`occluded_along`], gathered once: image column and row, inverse depth
+/// and index of each one with a finite point in front of the camera, and their mean position.
+struct Pixels {
+    at: Vec<([f64; 2], f64, u32)>,
+    centroid: [f64; 2],
+    /// The part's voxels' mean, base frame.
+    mean: Point3<f64>,
+}
+
+impl Pixels {
+    fn of(part: &Part<'_>, cloud: &Cloud) -> Self {
+        let (w, indices) = (cloud.width, part.indices);
+        let at: Vec<([f64; 2], f64, u32)> = indices
+            .iter()
+            .filter_map(|&i| {
+                let z = cloud.points.get(i as usize)?[2] as f64;
+                (range(cloud, i as usize).is_some() && z > 0.0).then(|| {
+                    let (c, r) = (i as usize % w, i as usize / w);
+                    ([c as f64, r as f64], 1.0 / z, i)
+                })
+            })
+            .collect();
+        let m = at.len().max(1) as f64;
+        let centroid = at.iter().fold([0.0, 0.0], |c, (q, _, _)| {
+            [c[0] + q[0] / m, c[1] + q[1] / m]
+        });
+        let n = part.voxels.len().max(1) as f64;
+        let mean = Point3::from(part.voxels.iter().map(|v| v.coords).sum::<Vector3<f64>>() / n);
+        Self { at, centroid, mean }
+    }
+}
+
+/// The farthest apart two parts' voxel means may lie for [`occluded_along`], m: one object seen
+/// in two pieces along its length is no longer than this (a cereal box is 30 cm).
+const ALONG_MAX_SPAN: f64 = 0.4;
+
+/// The line between two parts must turn at least this far from the image's rows and columns
+/// for [`occluded_along`] to look along it, degrees: nearer, the rows (or columns) that cross a
+/// thin object see both its parts on enough lines themselves.
+const ALONG_MIN_TURN_DEG: f64 = 10.0;
+
 /// One part's pixels on one image line of [`occluded_along`]: its first and last pixel along
 /// the line (position, index), and the sums of the straight-line fit of inverse depth against
 /// position over its pixels there (a plane's inverse depth is affine in the image coordinates
@@ -339,7 +393,9 @@ const ALONG_MIN_PIXELS: usize = 3;
 const ALONG_MIN_ELONGATION: f64 = 1.5;
 
 /// [`occluded`] along the image lines parallel to the line from `a`'s pixel centroid to `b`'s,
-/// for an object lying diagonally in the image, which each image row and column crosses once.
+/// for an object lying diagonally in the image, which each image row and column crosses once
+/// (that line turned at least [`ALONG_MIN_TURN_DEG`] from both, the parts' voxel means at most
+/// [`ALONG_MAX_SPAN`] apart).
 /// Lines are one pixel apart, each part's stretch on a line its pixels nearest it. A line
 /// counts when `a`'s stretch ends before `b`'s begins, with a gap between; the gap's known
 /// pixels must be nearer than both facing edges, as in [`occluded`]. One object runs on behind
@@ -347,57 +403,54 @@ const ALONG_MIN_ELONGATION: f64 = 1.5;
 /// part's centroid lies within `axis_tol` of its principal axis there. (The facing edges'
 /// depths are no test here: a rod lying obliquely to the view goes deeper behind the occluder,
 /// and its end, seen with its cap, gives no slope to carry across the gap.)
-fn occluded_along(a: &Part<'_>, b: &Part<'_>, cloud: &Cloud, plane: &Plane, p: &JoinParts) -> bool {
+fn occluded_along(
+    (a, pa): (&Part<'_>, &Pixels),
+    (b, pb): (&Part<'_>, &Pixels),
+    cloud: &Cloud,
+    plane: &Plane,
+    p: &JoinParts,
+) -> bool {
     let (w, h) = (cloud.width, cloud.height);
-    if a.indices.is_empty() || b.indices.is_empty() {
+    if pa.at.is_empty() || pb.at.is_empty() || (pa.mean - pb.mean).norm() > ALONG_MAX_SPAN {
         return false;
     }
-    let centroid = |ix: &[u32]| {
-        let m = ix.len() as f64;
-        ix.iter().fold([0.0, 0.0], |c, &i| {
-            [
-                c[0] + (i as usize % w) as f64 / m,
-                c[1] + (i as usize / w) as f64 / m,
-            ]
-        })
-    };
-    let (ca, cb) = (centroid(a.indices), centroid(b.indices));
+    let (ca, cb) = (pa.centroid, pb.centroid);
     let (dx, dy) = (cb[0] - ca[0], cb[1] - ca[1]);
     let len = dx.hypot(dy);
-    if len < 2.0 {
+    let turn = dy.abs().atan2(dx.abs()).to_degrees();
+    if len < 2.0 || turn.min(90.0 - turn) < ALONG_MIN_TURN_DEG {
         return false;
     }
     let (d, e) = ([dx / len, dy / len], [-dy / len, dx / len]);
-    let coords = |i: usize| {
-        let (x, y) = ((i % w) as f64 - ca[0], (i / w) as f64 - ca[1]);
+    let coords = |q: &[f64; 2]| {
+        let (x, y) = (q[0] - ca[0], q[1] - ca[1]);
         (x * d[0] + y * d[1], x * e[0] + y * e[1])
     };
     // Lines by their offset across, rounded: a's and b's stretches on each.
-    let across = |ix: &[u32]| {
-        ix.iter()
-            .map(|&i| coords(i as usize).1.round() as i64)
+    let across = |px: &Pixels| {
+        px.at
+            .iter()
+            .map(|(q, _, _)| coords(q).1.round() as i64)
             .fold((i64::MAX, i64::MIN), |(l, u), t| (l.min(t), u.max(t)))
     };
-    let ((la, ua), (lb, ub)) = (across(a.indices), across(b.indices));
+    let ((la, ua), (lb, ub)) = (across(pa), across(pb));
     let (lo, hi) = (la.max(lb), ua.min(ub));
     if lo > hi {
         return false;
     }
     let lines = (hi - lo + 1) as usize;
-    let stretches = |ix: &[u32]| {
+    let stretches = |px: &Pixels| {
         let mut out: Vec<Option<Stretch>> = vec![None; lines];
-        for &i in ix {
-            let i = i as usize;
-            let (s, t) = coords(i);
+        for (q, inv, i) in &px.at {
+            let (s, t) = coords(q);
             let t = t.round() as i64;
-            let z = cloud.points[i][2] as f64;
-            if (lo..=hi).contains(&t) && range(cloud, i).is_some() && z > 0.0 {
-                Stretch::add(&mut out[(t - lo) as usize], s, i, 1.0 / z);
+            if (lo..=hi).contains(&t) {
+                Stretch::add(&mut out[(t - lo) as usize], s, *i as usize, *inv);
             }
         }
         out
     };
-    let (sa, sb) = (stretches(a.indices), stretches(b.indices));
+    let (sa, sb) = (stretches(pa), stretches(pb));
     // The lines with a gap between the parts: (offset across, from, to, nearer than).
     let mut gaps = Vec::new();
     let mut meet = Vec::new();
