@@ -235,34 +235,48 @@ yaw_deg = 45.0
     }
 }
 
+/// The objects `eval segment` scores on one clutter scene file rendered at noise seed 1, with
+/// `extra` flags each: one list of per-object JSON records for each entry of `runs`.
+fn scene_objects(scene: &str, runs: &[&[&str]]) -> Vec<Vec<serde_json::Value>> {
+    let stem = Path::new(scene).file_stem().unwrap().to_string_lossy();
+    let cloud = temp_dir(&format!("evalseg-{stem}")).join(format!("{stem}.pcd"));
+    run_ok(
+        bin()
+            .arg("synth")
+            .arg(repo().join("scenes/clutter").join(scene))
+            .arg("--out")
+            .arg(&cloud)
+            .args(["--seed", "1", "--quiet"]),
+    );
+    runs.iter()
+        .map(|extra| {
+            let j = run_json(
+                bin()
+                    .args(["eval", "segment", "--json", "--subset", "clutter"])
+                    .args(*extra)
+                    .arg(&cloud),
+            );
+            j["scenes"][0]["objects"].as_array().unwrap().clone()
+        })
+        .collect()
+}
+
+/// The scored object with `id` (label ÷ 10; object k of a scene file has id k + 2).
+fn by_id(v: &[serde_json::Value], id: u64) -> serde_json::Value {
+    v.iter().find(|o| o["id"] == id).unwrap().clone()
+}
+
 /// An object seen in two pieces is one object (the renderer's labels, like mOSD's, count it
 /// once): the long box behind a tall one and the lying can behind a bottle come out whole, one
 /// cluster each, where without the join (`--no-join-parts`) each is two.
 #[test]
 fn objects_seen_in_two_pieces_are_one_cluster_each() {
-    let dir = temp_dir("evalseg-two-pieces");
-    let cloud = dir.join("two.pcd");
-    run_ok(
-        bin()
-            .arg("synth")
-            .arg(repo().join("scenes/clutter/seen_in_two_pieces.toml"))
-            .arg("--out")
-            .arg(&cloud)
-            .args(["--seed", "1", "--quiet"]),
-    );
-    let objects = |extra: &[&str]| -> Vec<serde_json::Value> {
-        let j = run_json(
-            bin()
-                .args(["eval", "segment", "--json", "--subset", "clutter"])
-                .args(extra)
-                .arg(&cloud),
-        );
-        j["scenes"][0]["objects"].as_array().unwrap().clone()
-    };
-    let by_id =
-        |v: &[serde_json::Value], id: u64| v.iter().find(|o| o["id"] == id).unwrap().clone();
-    // Object k of the scene file has id k + 2: the long box is 3, the lying can 5.
-    let joined = objects(&[]);
+    let [joined, apart] = <[_; 2]>::try_from(scene_objects(
+        "seen_in_two_pieces.toml",
+        &[&[], &["--no-join-parts"]],
+    ))
+    .unwrap();
+    // The long box is 3, the lying can 5.
     assert_eq!(joined.len(), 6);
     for o in &joined {
         assert_eq!(o["found"], true, "{o}");
@@ -270,9 +284,6 @@ fn objects_seen_in_two_pieces_are_one_cluster_each() {
     }
     for id in [3, 5] {
         assert!(by_id(&joined, id)["best_iou"].as_f64().unwrap() > 0.9);
-    }
-    let apart = objects(&["--no-join-parts"]);
-    for id in [3, 5] {
         assert_eq!(by_id(&apart, id)["over_segmented"], true, "{id}: {apart:?}");
     }
 }
@@ -284,29 +295,12 @@ fn objects_seen_in_two_pieces_are_one_cluster_each() {
 /// third box, partly hidden, stay two objects either way.
 #[test]
 fn objects_lying_diagonally_behind_others_are_one_cluster_each() {
-    let dir = temp_dir("evalseg-diagonal");
-    let cloud = dir.join("diagonal.pcd");
-    run_ok(
-        bin()
-            .arg("synth")
-            .arg(repo().join("scenes/clutter/lying_diagonally_behind.toml"))
-            .arg("--out")
-            .arg(&cloud)
-            .args(["--seed", "1", "--quiet"]),
-    );
-    let objects = |extra: &[&str]| -> Vec<serde_json::Value> {
-        let j = run_json(
-            bin()
-                .args(["eval", "segment", "--json", "--subset", "clutter"])
-                .args(extra)
-                .arg(&cloud),
-        );
-        j["scenes"][0]["objects"].as_array().unwrap().clone()
-    };
-    let by_id =
-        |v: &[serde_json::Value], id: u64| v.iter().find(|o| o["id"] == id).unwrap().clone();
-    // Object k of the scene file has id k + 2: the rod is 3, the long box 5, the cans 7 and 8.
-    let joined = objects(&[]);
+    let [joined, apart] = <[_; 2]>::try_from(scene_objects(
+        "lying_diagonally_behind.toml",
+        &[&[], &["--no-join-along"]],
+    ))
+    .unwrap();
+    // The rod is 3, the long box 5, the cans 7 and 8.
     assert_eq!(joined.len(), 7);
     for o in &joined {
         assert_eq!(o["found"], true, "{o}");
@@ -315,9 +309,6 @@ fn objects_lying_diagonally_behind_others_are_one_cluster_each() {
     }
     for id in [3, 5] {
         assert!(by_id(&joined, id)["best_iou"].as_f64().unwrap() > 0.9);
-    }
-    let apart = objects(&["--no-join-along"]);
-    for id in [3, 5] {
         assert_eq!(by_id(&apart, id)["over_segmented"], true, "{id}: {apart:?}");
     }
     for id in [7, 8] {

@@ -249,6 +249,21 @@ pub fn floor_i64(v: f64) -> i64 {
     t.saturating_sub(i64::from((t as f64) > v))
 }
 
+/// How many of `items` satisfy `inside`, counted 64 at a time (which keeps the count
+/// vectorised), or any figure below `need` as soon as even every item left could not bring the
+/// count to `need`: a RANSAC hypothesis that cannot beat the best one's inlier count stops
+/// there. A count of `need` or more is exact.
+pub fn count_reaching<T>(items: &[T], need: usize, inside: impl Fn(&T) -> bool) -> usize {
+    let mut k = 0;
+    for (m, chunk) in items.chunks(64).enumerate() {
+        if k + (items.len() - 64 * m) < need {
+            break;
+        }
+        k += chunk.iter().filter(|x| inside(x)).count();
+    }
+    k
+}
+
 #[cfg(test)]
 mod tests {
     use super::*;
@@ -295,6 +310,23 @@ mod tests {
     }
 
     proptest! {
+        /// A count that reaches `need` is the true count, and a shortened one stays below
+        /// `need` (so a hypothesis is dropped only when it cannot beat the best).
+        #[test]
+        fn count_reaching_is_exact_where_it_reaches(
+            items in proptest::collection::vec(any::<bool>(), 0..400),
+            need in 0usize..450,
+        ) {
+            let all = items.iter().filter(|&&b| b).count();
+            let got = count_reaching(&items, need, |&b| b);
+            prop_assert!(got <= all);
+            if all >= need {
+                prop_assert_eq!(got, all);
+            } else {
+                prop_assert!(got < need);
+            }
+        }
+
         #[test]
         fn eigen_reconstructs_random_symmetric(a in -2.0f64..2.0, b in -2.0f64..2.0, c in -2.0f64..2.0,
                                                d in -2.0f64..2.0, e in -2.0f64..2.0, f in -2.0f64..2.0) {

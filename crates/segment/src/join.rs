@@ -267,26 +267,40 @@ fn occluded(a: &Spans, b: &Spans, cloud: &Cloud, forward: &Vector3<f64>, p: &Joi
             if edge_diffs[edge_diffs.len() / 2] > p.edge_tol {
                 return false;
             }
-            // The pixels between: known ones nearer than both edges. Stops as soon as too many
-            // are not (known ≤ all, so more than (1 − share) · all of them decides it).
             let all: usize = gaps.iter().map(|g| g.2 - g.1 - 1).sum();
-            let most_behind = (1.0 - p.min_front_share) * all as f64;
-            let (mut known, mut behind) = (0usize, 0usize);
-            for &(line, lo, hi, near) in &gaps {
-                for k in lo + 1..hi {
-                    if let Some(r) = range(cloud, at(line, k)) {
-                        known += 1;
-                        if r >= near {
-                            behind += 1;
-                            if behind as f64 > most_behind {
-                                return false;
-                            }
-                        }
+            let between = gaps
+                .iter()
+                .map(|&(line, lo, hi, near)| ((lo + 1..hi).map(move |k| at(line, k)), near));
+            filled_in_front(between, all, cloud, p.min_front_share)
+        })
+}
+
+/// Whether at least `share` of the known pixels between two parts are nearer than their facing
+/// edges: `gaps` gives each line's pixels between them and the range a pixel must be under,
+/// `all` how many pixels they are in all. Stops as soon as too many are not (known ≤ all, so
+/// more than (1 − share) · all of them decides it).
+fn filled_in_front<I: Iterator<Item = usize>>(
+    gaps: impl Iterator<Item = (I, f64)>,
+    all: usize,
+    cloud: &Cloud,
+    share: f64,
+) -> bool {
+    let most_behind = (1.0 - share) * all as f64;
+    let (mut known, mut behind) = (0usize, 0usize);
+    for (pixels, near) in gaps {
+        for i in pixels {
+            if let Some(r) = range(cloud, i) {
+                known += 1;
+                if r >= near {
+                    behind += 1;
+                    if behind as f64 > most_behind {
+                        return false;
                     }
                 }
             }
-            known > 0 && (known - behind) as f64 >= p.min_front_share * known as f64
-        })
+        }
+    }
+    known > 0 && (known - behind) as f64 >= share * known as f64
 }
 
 /// A part's pixels for [`occluded_along`], gathered once: image column and row, inverse depth
@@ -497,22 +511,11 @@ fn occluded_along(
     };
     let steps = |from: f64, to: f64| ((to - 0.5 - (from + 1.0)).ceil().max(0.0)) as usize;
     let all: usize = gaps.iter().map(|g| steps(g.1, g.2)).sum();
-    let most_behind = (1.0 - p.min_front_share) * all as f64;
-    let (mut known, mut behind) = (0usize, 0usize);
-    for &(t, from, to, near) in &gaps {
-        for k in 0..steps(from, to) {
-            if let Some(r) = pixel(t, from + 1.0 + k as f64).and_then(|i| range(cloud, i)) {
-                known += 1;
-                if r >= near {
-                    behind += 1;
-                    if behind as f64 > most_behind {
-                        return false;
-                    }
-                }
-            }
-        }
-    }
-    known > 0 && (known - behind) as f64 >= p.min_front_share * known as f64
+    let between = gaps.iter().map(|&(t, from, to, near)| {
+        let line = (0..steps(from, to)).filter_map(move |k| pixel(t, from + 1.0 + k as f64));
+        (line, near)
+    });
+    filled_in_front(between, all, cloud, p.min_front_share)
 }
 
 /// Whether the part with more voxels is elongated in the table plane (principal spreads at

@@ -87,18 +87,11 @@ pub fn ransac_plane(
         if !accept(&pl.normal) && !accept(&-pl.normal) {
             continue;
         }
-        // Counted 64 points at a time, until even every point left could not beat the best count.
+        // Counted until even every point left could not beat the best count.
         let need = best.as_ref().map_or(0, |b| b.0 + 1);
-        let mut score = 0;
-        for (m, chunk) in sample.chunks(64).enumerate() {
-            if score + (sample.len() - 64 * m) < need {
-                break;
-            }
-            score += chunk
-                .iter()
-                .filter(|&&i| pl.signed_distance(&at(points, i)).abs() <= params.distance)
-                .count();
-        }
+        let score = primgrasp_cloud::geom::count_reaching(&sample, need, |&i| {
+            pl.signed_distance(&at(points, i)).abs() <= params.distance
+        });
         if best.as_ref().is_none_or(|(s, _)| score > *s) {
             best = Some((score, pl));
             let w = score as f64 / sample.len() as f64;

@@ -655,18 +655,11 @@ pub fn peel_planes(
             ) else {
                 continue;
             };
-            // Counted 64 points at a time, until even every point left could not beat the best count.
+            // Counted until even every point left could not beat the best count.
             let need = best.as_ref().map_or(0, |b| b.1 + 1);
-            let mut k = 0;
-            for (m, chunk) in sample.chunks(64).enumerate() {
-                if k + (sample.len() - 64 * m) < need {
-                    break;
-                }
-                k += chunk
-                    .iter()
-                    .filter(|p| pl.signed_distance(p).abs() <= params.distance)
-                    .count();
-            }
+            let k = primgrasp_cloud::geom::count_reaching(&sample, need, |p| {
+                pl.signed_distance(p).abs() <= params.distance
+            });
             if best.as_ref().is_none_or(|b| k > b.1) {
                 rs.improved(k as f64 / rs.sample.len() as f64, 3, params);
                 best = Some((pl, k));
