@@ -198,6 +198,10 @@ case "$cmd" in
          $pg synth scenes/clutter/seen_in_two_pieces.toml --out target/tmp/two.pcd --quiet >/dev/null
          $pg detect target/tmp/two.pcd --no-join-parts --viz docs/img/two_pieces_before.png --viz-size 960x540 --quiet >/dev/null
          $pg detect target/tmp/two.pcd --viz docs/img/two_pieces_after.png --viz-size 960x540 --quiet >/dev/null
+         # Objects lying diagonally behind others, along rows and columns only, then along the parts.
+         $pg synth scenes/clutter/lying_diagonally_behind.toml --out target/tmp/diagonal.pcd --quiet >/dev/null
+         $pg detect target/tmp/diagonal.pcd --no-join-along --viz docs/img/diagonal_before.png --viz-size 960x540 --quiet >/dev/null
+         $pg detect target/tmp/diagonal.pcd --viz docs/img/diagonal_after.png --viz-size 960x540 --quiet >/dev/null
          shared="${PRIMGRASP_SHARED:-../shared}/data/clouds"
          if [ -f "$shared/learn33.pcd" ]; then
            # Real scans are not ours to commit: docs/img/real is ignored by git.
