@@ -44,7 +44,8 @@ pub struct JoinParts {
     /// Past an occluder: at least this many image lines see both parts with a gap between.
     pub min_lines: usize,
     /// Past an occluder: also look along the image lines parallel to the line between the two
-    /// parts' pixel centroids, for two parts on one axis in the table plane (`axis_tol`). A rod lying diagonally in the image
+    /// parts' pixel centroids, for two parts on one axis in the table plane (`axis_tol`) or
+    /// whose depths meet across the gap (`edge_tol`). A rod lying diagonally in the image
     /// crosses each row and column once, so those see both its parts on a line or two at most.
     pub along_parts: bool,
     /// Past an occluder, along the parts: the smaller part's centroid lies at most this far
@@ -410,13 +411,16 @@ const ALONG_MIN_ELONGATION: f64 = 1.5;
 /// for an object lying diagonally in the image, which each image row and column crosses once
 /// (that line turned at least [`ALONG_MIN_TURN_DEG`] from both, the parts' voxel means at most
 /// [`ALONG_MAX_SPAN`] apart).
+///
 /// Lines are one pixel apart, each part's stretch on a line its pixels nearest it. A line
 /// counts when `a`'s stretch ends before `b`'s begins, with a gap between; the gap's known
 /// pixels must be nearer than both facing edges, as in [`occluded`]. One object runs on behind
-/// the occluder: the part with more voxels is elongated in the table plane, and the other
-/// part's centroid lies within `axis_tol` of its principal axis there. (The facing edges'
-/// depths are no test here: a rod lying obliquely to the view goes deeper behind the occluder,
-/// and its end, seen with its cap, gives no slope to carry across the gap.)
+/// the occluder when either the other part's centroid lies within `axis_tol` of the principal
+/// axis, in the table plane, of the part with more voxels, elongated there ([`on_one_axis`]: a
+/// rod), or the two stretches' depths, each fitted along its line, meet at the gap's middle
+/// within `edge_tol` (median over the lines: a face). The facing edges' depths are no test
+/// here: a rod lying obliquely to the view runs deeper behind the occluder, and a rod's or a
+/// box's end, seen with its end face, bends its fit, so the rod needs the axis.
 fn occluded_along(
     (a, pa): (&Part<'_>, &Pixels),
     (b, pb): (&Part<'_>, &Pixels),
