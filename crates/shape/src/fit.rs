@@ -104,7 +104,10 @@ impl Ransac {
 }
 
 fn score(dist: impl Iterator<Item = f64>, eps: f64) -> Score {
-    score_within(dist, eps, f64::INFINITY).map_or_else(|| unreachable!(), |(s, _)| s)
+    let Some((s, _)) = score_within(dist, eps, f64::INFINITY) else {
+        unreachable!("no sum exceeds an infinite bound")
+    };
+    s
 }
 
 /// [`score`], and the sum of min(d², ε²) it divides, unless that sum exceeds `bound` part way:
@@ -151,8 +154,8 @@ fn score_within(dist: impl Iterator<Item = f64>, eps: f64, bound: f64) -> Option
 
 /// A RANSAC cylinder hypothesis's [`finite_cylinder_score`] without lids, over the scoring
 /// sample, bounded as [`score_within`]: each point's radial distance and position along the
-/// axis are computed once, into `scratch`, for both the side's extent and the distances (the
-/// same expressions as [`lidded_cylinder_distance`]'s, so the same figures).
+/// axis are computed once, into `scratch`, for both the side's extent and the distances
+/// ([`capped_distance`], as the full score's, so the same figures).
 fn hypothesis_cylinder_score(
     sample: &[Point3<f64>],
     c: &Cylinder,
@@ -175,23 +178,10 @@ fn hypothesis_cylinder_score(
         return score_within(std::iter::empty(), eps, bound);
     }
     score_within(
-        scratch.iter().map(|&(d, t)| {
-            let radial = d + c.radius;
-            let side = if t >= lo && t <= hi {
-                (radial - c.radius).abs()
-            } else {
-                f64::INFINITY
-            };
-            let cap = |z: f64| {
-                let off = (t - z).abs();
-                if radial <= c.radius {
-                    off
-                } else {
-                    off.hypot(radial - c.radius)
-                }
-            };
-            side.min(cap(lo)).min(cap(hi))
-        }),
+        sample
+            .iter()
+            .zip(scratch.iter())
+            .map(|(p, &(d, t))| capped_distance(c, lo, hi, [None, None], p, d, t)),
         eps,
         bound,
     )
@@ -733,8 +723,22 @@ fn lidded_cylinder_distance(
     lids: [Option<Plane>; 2],
     p: &Point3<f64>,
 ) -> f64 {
-    let t = c.along(p);
-    let radial = c.distance(p) + c.radius;
+    capped_distance(c, lo, hi, lids, p, c.distance(p), c.along(p))
+}
+
+/// [`lidded_cylinder_distance`] of `p` from its radial distance `d` ([`Cylinder::distance`])
+/// and position `t` along the axis ([`Cylinder::along`]), given: a RANSAC hypothesis computes
+/// them once for both its passes.
+fn capped_distance(
+    c: &Cylinder,
+    lo: f64,
+    hi: f64,
+    lids: [Option<Plane>; 2],
+    p: &Point3<f64>,
+    d: f64,
+    t: f64,
+) -> f64 {
+    let radial = d + c.radius;
     let side = if t >= lo && t <= hi {
         (radial - c.radius).abs()
     } else {
