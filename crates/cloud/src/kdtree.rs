@@ -67,6 +67,16 @@ impl KdTree {
         }
     }
 
+    /// The nearest point to `q`, as (index, squared distance); `None` when the tree is empty.
+    pub fn nearest_one(&self, q: &Point3<f64>) -> Option<(usize, f64)> {
+        let t = self.tree.as_ref()?;
+        let r = t
+            .query(&[q.x, q.y, q.z])
+            .nearest_one::<SquaredEuclidean<f64>>()
+            .execute();
+        Some((r.item as usize, r.distance))
+    }
+
     /// The `k` nearest points to `q`, nearest first, as (index, squared distance), into `out`.
     pub fn nearest_n(&self, q: &Point3<f64>, k: usize, out: &mut Vec<(usize, f64)>) {
         out.clear();
@@ -109,5 +119,16 @@ mod tests {
         for (k, (_, dist)) in nn.iter().enumerate() {
             assert!((dist - d[k]).abs() < 1e-12);
         }
+        // The nearest one: the nearest point, at its squared distance.
+        for q in [q, Point3::new(-0.7, 0.9, 0.3), pts[17]] {
+            let (i, dist) = t.nearest_one(&q).unwrap();
+            let best = pts
+                .iter()
+                .map(|p| (p - q).norm_squared())
+                .fold(f64::INFINITY, f64::min);
+            assert_eq!(dist, best);
+            assert_eq!((pts[i] - q).norm_squared(), best);
+        }
+        assert_eq!(KdTree::new(&[]).nearest_one(&q), None);
     }
 }

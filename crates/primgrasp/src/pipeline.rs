@@ -203,13 +203,9 @@ fn split_touching(
         part_of[k as usize] = 1;
     }
     let tree = primgrasp_cloud::kdtree::KdTree::new(&o.voxels);
-    let mut nn = Vec::new();
-    let mut nearest = |p: &Point3<f64>| {
-        tree.nearest_n(p, 1, &mut nn);
-        nn.first().map_or(0, |&(k, _)| part_of[k])
-    };
-    let smoothed: Vec<u8> = o.points.iter().map(&mut nearest).collect();
-    let raw: Vec<u8> = o.raw_points.iter().map(&mut nearest).collect();
+    let nearest = |p: &Point3<f64>| tree.nearest_one(p).map_or(0, |(k, _)| part_of[k]);
+    let smoothed: Vec<u8> = o.points.iter().map(nearest).collect();
+    let raw: Vec<u8> = o.raw_points.iter().map(nearest).collect();
     let out: Vec<ObjectCloud> = (0..2u8)
         .map(|k| {
             let voxel_idx: Vec<usize> = (0..o.voxels.len()).filter(|&v| part_of[v] == k).collect();

@@ -749,7 +749,10 @@ fn capped_distance(
         if radial <= c.radius {
             off
         } else {
-            off.hypot(radial - c.radius)
+            // Not `hypot`: libm's is several times slower, and its guard against overflow is
+            // of no use at tabletop distances.
+            let e = radial - c.radius;
+            (off * off + e * e).sqrt()
         }
     };
     side.min(cap(lo, lids[0])).min(cap(hi, lids[1]))
