@@ -831,3 +831,173 @@ fn a_box_standing_on_the_table_reaches_it_and_a_box_on_a_box_does_not() {
         }
     }
 }
+
+/// A cylinder lying on the table touches it (`pipeline::lie_on_table`): the catalogue's lying
+/// cans (a soup can, a travel mug, the Coffeemate: radii 3.3, 4 and 4.5 cm) at four yaws, where
+/// the soak draws them, under Kinect noise, and soak seed 25's soup can (fitted 2.6 cm, its axis
+/// 3.8 cm up, before) come out within 1.5 mm of their radius with their axis one radius over the
+/// table; with the prior turned off, seed 25's is more than 5 mm off. A can lying on a box is
+/// not refitted to the table.
+#[test]
+fn a_lying_cylinder_touches_the_table_and_one_on_a_box_does_not() {
+    let table = SceneSpec::default().table;
+    let fitted = |spec: &SceneSpec, seed: u64, lie: bool| {
+        let scan = render(spec, seed).unwrap();
+        let (scene, det, _) = detect(
+            &scan.cloud,
+            Some(&scan.base_from_camera),
+            &SegmentParams::default(),
+            &ShapeParams {
+                lie_on_table: lie,
+                ..ShapeParams::default()
+            },
+            &Gripper::MICO,
+        )
+        .unwrap();
+        let labels = scan.cloud.label.clone().unwrap();
+        // The detection of each true object: the one most of whose points are its.
+        let of = |t: &primgrasp_synth::ObjectTruth| {
+            scene
+                .objects
+                .iter()
+                .position(|o| {
+                    2 * o
+                        .indices
+                        .iter()
+                        .filter(|&&i| labels[i as usize] == t.label)
+                        .count()
+                        > o.indices.len()
+                })
+                .and_then(|k| det[k].as_ref().ok())
+                .map(|(s, _)| s.primitive.clone())
+        };
+        scan.truth.objects.iter().map(of).collect::<Vec<_>>()
+    };
+    let (mut worst_on, mut worst_off) = (0.0f64, 0.0f64);
+    for (r, len) in [(0.033, 0.10), (0.04, 0.16), (0.045, 0.15)] {
+        for yaw in [0.0, 45.0, 90.0, -45.0] {
+            let spec = SceneSpec {
+                objects: vec![ObjectSpec::Cylinder {
+                    position: [0.5, 0.22],
+                    elevation: 0.0,
+                    mass: None,
+                    rgb: None,
+                    radius: r,
+                    height: len,
+                    lying: true,
+                    yaw_deg: yaw,
+                }],
+                ..SceneSpec::default()
+            };
+            for seed in 0..2 {
+                for lie in [true, false] {
+                    let Some(Primitive::Cylinder { cylinder, .. }) = &fitted(&spec, seed, lie)[0]
+                    else {
+                        panic!("r {r} yaw {yaw} seed {seed}: no cylinder");
+                    };
+                    let err = (cylinder.radius - r)
+                        .abs()
+                        .max((cylinder.point.z - table.top_z - r).abs());
+                    if lie {
+                        worst_on = worst_on.max(err);
+                        assert!(
+                            err < 0.0015,
+                            "r {r} yaw {yaw} seed {seed}: radius {:.4}, axis {:.4} over the table",
+                            cylinder.radius,
+                            cylinder.point.z - table.top_z
+                        );
+                        // Level with the table as estimated (within a few hundredths of a
+                        // degree of the true one).
+                        assert!(cylinder.axis.z.abs() < 1e-3, "{:?}", cylinder.axis);
+                    } else {
+                        worst_off = worst_off.max(err);
+                    }
+                }
+            }
+        }
+    }
+    // Soak seed 25, as `eval soak --save-misses` wrote it: the table 5.1 cm under the base, the
+    // can at yaw 45° to the side, 1 % dropout and grazing rays lost.
+    let soak = SceneSpec::from_toml(
+        r#"
+[camera]
+position = [-0.3, 0.0, 0.699095943302293]
+look_at = [0.45, 0.0, -0.05090405669770707]
+[table]
+center = [0.45, 0.0]
+size = [1.0, 1.4]
+thickness = 0.04
+top_z = -0.05090405669770707
+floor_z = -0.75
+[noise]
+kinect = true
+dropout = 0.01
+grazing_deg = 80.0
+[[objects]]
+kind = "cylinder"
+position = [0.5296791961682842, 0.2550330499769902]
+mass = 0.35
+radius = 0.033
+height = 0.1
+lying = true
+yaw_deg = 45.0
+"#,
+        "soak seed 25",
+        std::path::Path::new("."),
+    )
+    .unwrap();
+    let top = soak.table.top_z;
+    for (lie, within) in [(true, 0.0015), (false, f64::INFINITY)] {
+        let Some(Primitive::Cylinder { cylinder, .. }) =
+            &fitted(&soak, 2707790271083667986, lie)[0]
+        else {
+            panic!("soak seed 25: no cylinder");
+        };
+        let err = (cylinder.radius - 0.033)
+            .abs()
+            .max((cylinder.point.z - top - 0.033).abs());
+        assert!(err < within, "soak seed 25: radius {:.4}", cylinder.radius);
+        if lie {
+            worst_on = worst_on.max(err);
+        } else {
+            worst_off = worst_off.max(err);
+        }
+    }
+    println!("worst radius or axis height error: {worst_on:.4} m with the prior, {worst_off:.4} m without");
+    assert!(worst_off > 0.005, "without the prior: {worst_off}");
+    // A soup can lying on top of a 6 cm box: it rests on the box, not on the table.
+    let spec = SceneSpec {
+        objects: vec![
+            ObjectSpec::Box {
+                position: [0.5, 0.1],
+                elevation: 0.0,
+                mass: None,
+                rgb: None,
+                size: [0.14, 0.2, 0.06],
+                yaw_deg: 0.0,
+            },
+            ObjectSpec::Cylinder {
+                position: [0.5, 0.1],
+                elevation: 0.06,
+                mass: None,
+                rgb: None,
+                radius: 0.033,
+                height: 0.1,
+                lying: true,
+                yaw_deg: 90.0,
+            },
+        ],
+        ..SceneSpec::default()
+    };
+    let on = fitted(&spec, 1, true);
+    let off = fitted(&spec, 1, false);
+    assert_eq!(on[1], off[1], "the can on the box was refitted");
+    let Some(Primitive::Cylinder { cylinder, .. }) = &on[1] else {
+        panic!("the can on the box: {:?}", on[1]);
+    };
+    assert!(
+        cylinder.point.z - table.top_z > 0.07,
+        "{:?}",
+        cylinder.point
+    );
+}

@@ -553,6 +553,10 @@ struct ShapeArgs {
     /// that a cylinder and another primitive explain are split).
     #[arg(long)]
     no_split_touching: bool,
+    /// Keep a lying cylinder's free fit (by default, a cylinder lying on the table is refitted
+    /// touching it, its axis one radius above it).
+    #[arg(long)]
+    no_lie_on_table: bool,
 }
 
 #[derive(Clone, Copy, ValueEnum)]
@@ -572,6 +576,7 @@ impl ShapeArgs {
             },
             split_touching: (!self.no_split_touching)
                 .then(primgrasp_shape::split::TouchSplit::default),
+            lie_on_table: !self.no_lie_on_table,
             ..Default::default()
         }
     }

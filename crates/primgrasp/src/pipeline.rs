@@ -91,13 +91,24 @@ pub fn detect_with(
     let (clouds, mut shapes): (Vec<ObjectCloud>, Vec<_>) = analysed.into_iter().unzip();
     for (k, s) in shapes.iter_mut().enumerate() {
         if let Ok(s) = s {
-            let others = clouds.iter().enumerate().filter(|&(j, _)| j != k);
-            rest_on_table(
-                s,
-                &scene.plane,
-                seg.height_min,
-                others.flat_map(|(_, o)| o.voxels.iter()),
-            );
+            let others = || {
+                clouds
+                    .iter()
+                    .enumerate()
+                    .filter(move |&(j, _)| j != k)
+                    .flat_map(|(_, o)| o.voxels.iter())
+            };
+            rest_on_table(s, &scene.plane, seg.height_min, others());
+            if shape.lie_on_table {
+                lie_on_table(
+                    s,
+                    &clouds[k].voxels,
+                    &scene.plane,
+                    seg.height_min,
+                    shape,
+                    others(),
+                );
+            }
         }
     }
     let with_grasps = |s: Result<Shape, Unclassifiable>| -> Detection {
@@ -161,6 +172,72 @@ pub fn rest_on_table<'a>(
             *center -= up * (gap / 2.0);
         }
     }
+}
+
+/// A cylinder lying on the table touches it: its axis runs parallel to the table, one radius
+/// above it. A lying cylinder's free fit sees only the upper half a camera shows, and can come
+/// out narrow and high (soak seed 25: a 3.3 cm soup can fitted 2.6 cm, its axis 3.8 cm over the
+/// table and tilted 4°; its top-lateral grasp then slipped). A cylinder that lies (its axis
+/// within `lying_deg` of the table), whose lowest `points` reach the prism's cut of the table
+/// (within `2 × height_min`, as [`rest_on_table`]'s boxes) and that has none of `others` under
+/// it within its footprint (a can lying on a box) is refitted touching the table
+/// ([`primgrasp_shape::fit::fit_lying_cylinder`], its points within 2ε); its centroid and middle
+/// move onto the new axis, and its visible length stays.
+pub fn lie_on_table<'a>(
+    s: &mut Shape,
+    points: &[nalgebra::Point3<f64>],
+    table: &primgrasp_cloud::geom::Plane,
+    height_min: f64,
+    shape: &ShapeParams,
+    others: impl IntoIterator<Item = &'a nalgebra::Point3<f64>>,
+) {
+    let primgrasp_shape::classify::Primitive::Cylinder {
+        cylinder,
+        centroid,
+        middle,
+        height,
+        upright: false,
+        ..
+    } = &mut s.primitive
+    else {
+        return;
+    };
+    // The table's normal toward the object.
+    let flip = if table.signed_distance(&cylinder.point) >= 0.0 {
+        1.0
+    } else {
+        -1.0
+    };
+    let n = table.normal * flip;
+    let above = |p: &nalgebra::Point3<f64>| flip * table.signed_distance(p);
+    if cylinder.axis.dot(&n).abs() > shape.lying_deg.to_radians().sin() {
+        return;
+    }
+    let Some(lowest) = points.iter().map(above).min_by(f64::total_cmp) else {
+        return;
+    };
+    if lowest > 2.0 * height_min {
+        return;
+    }
+    let half = *height / 2.0;
+    let beneath = others.into_iter().any(|p| {
+        let v = p - *middle;
+        let along = v.dot(&cylinder.axis);
+        let across = (v - cylinder.axis * along - n * v.dot(&n)).norm();
+        above(p) < lowest && along.abs() <= half && across <= cylinder.radius
+    });
+    if beneath {
+        return;
+    }
+    let Some(c) =
+        primgrasp_shape::fit::fit_lying_cylinder(points, cylinder, table, 2.0 * shape.fit.distance)
+    else {
+        return;
+    };
+    let onto = |p: &nalgebra::Point3<f64>| c.point + c.axis * c.axis.dot(&(p - c.point));
+    *centroid = onto(centroid);
+    *middle = onto(middle);
+    *cylinder = c;
 }
 
 /// The two touching objects an object is, when one model explains it badly and a cylinder and

@@ -82,6 +82,10 @@ pub struct ShapeParams {
     /// touching objects ([`crate::split`], beyond the paper; applied by the pipeline's
     /// detection); `None` keeps every segmented object whole.
     pub split_touching: Option<crate::split::TouchSplit>,
+    /// Resting-pose prior for a lying cylinder: one lying on the table touches it, its axis
+    /// one radius above it (`fit::fit_lying_cylinder`, applied by the pipeline's detection,
+    /// which knows the table; default on).
+    pub lie_on_table: bool,
 }
 
 impl Default for ShapeParams {
@@ -108,6 +112,7 @@ impl Default for ShapeParams {
             min_points: 30,
             delta_sample: 400,
             split_touching: Some(crate::split::TouchSplit::default()),
+            lie_on_table: true,
         }
     }
 }

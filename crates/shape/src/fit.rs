@@ -510,6 +510,82 @@ pub fn fit_upright_cylinder(
     Some((c, sc))
 }
 
+/// The cylinder lying on `plane` that best fits `points` near `free` (a free fit of a cylinder
+/// lying on it): its axis is `free`'s levelled parallel to the plane, and it touches the plane,
+/// so that its axis stands one radius above it. Two parameters are left, the axis's offset
+/// across and the radius, fitted by Gauss–Newton on the geometric distance of the points within
+/// `band` of the current cylinder (the band taken again each step), from `free`'s offset and a
+/// radius halfway between `free`'s and its axis's height. The resting-pose prior of a lying
+/// cylinder: a can on its side shows its upper half, and a free fit to that arc can come out
+/// narrow and high (the axis 3.8 cm over the table, the radius 2.6 cm, on a 3.3 cm can). `None`
+/// when the axis is along the plane's normal, fewer than 6 points or half `free`'s lie in the
+/// band, or the radius leaves (0, 2 × `free`'s].
+pub fn fit_lying_cylinder(
+    points: &[Point3<f64>],
+    free: &Cylinder,
+    plane: &Plane,
+    band: f64,
+) -> Option<Cylinder> {
+    // The plane's normal toward the cylinder.
+    let (n, d) = if plane.signed_distance(&free.point) >= 0.0 {
+        (plane.normal, plane.d)
+    } else {
+        (-plane.normal, -plane.d)
+    };
+    let axis = (free.axis - n * free.axis.dot(&n)).try_normalize(1e-6)?;
+    let across = axis.cross(&n);
+    let height = |p: &Point3<f64>| n.dot(&p.coords) + d;
+    let foot = free.point - n * height(&free.point);
+    // Each point across the axis: (offset across, height over the plane).
+    let section: Vec<(f64, f64)> = points
+        .iter()
+        .map(|p| ((p - foot).dot(&across), height(p)))
+        .collect();
+    let near = |sc: f64, r: f64| {
+        section
+            .iter()
+            .filter(move |&&(s, h)| (((s - sc).powi(2) + (h - r).powi(2)).sqrt() - r).abs() <= band)
+    };
+    let free_count = points
+        .iter()
+        .filter(|p| free.distance(p).abs() <= band)
+        .count();
+    let (mut sc, mut r) = (0.0, 0.5 * (free.radius + height(&free.point)));
+    for _ in 0..30 {
+        // Residual f = √((s − sc)² + (h − r)²) − r; ∂f/∂sc = −(s − sc)/ρ, ∂f/∂r = −(h − r)/ρ − 1.
+        let (mut a11, mut a12, mut a22, mut b1, mut b2) = (0.0, 0.0, 0.0, 0.0, 0.0);
+        for &(s, h) in near(sc, r) {
+            let rho = ((s - sc).powi(2) + (h - r).powi(2)).sqrt().max(1e-12);
+            let (js, jr) = (-(s - sc) / rho, -(h - r) / rho - 1.0);
+            let f = rho - r;
+            a11 += js * js;
+            a12 += js * jr;
+            a22 += jr * jr;
+            b1 -= js * f;
+            b2 -= jr * f;
+        }
+        let det = a11 * a22 - a12 * a12;
+        if det.abs() < 1e-18 {
+            return None;
+        }
+        let (ds, dr) = ((a22 * b1 - a12 * b2) / det, (a11 * b2 - a12 * b1) / det);
+        sc += ds;
+        r += dr;
+        if !(r > 0.0 && r <= 2.0 * free.radius) {
+            return None;
+        }
+        if ds.abs().max(dr.abs()) < 1e-7 {
+            break;
+        }
+    }
+    let count = near(sc, r).count();
+    (count >= 6 && 2 * count >= free_count).then(|| Cylinder {
+        point: foot + across * sc + n * r,
+        axis,
+        radius: r,
+    })
+}
+
 /// Levenberg–Marquardt on the geometric distance of the points within 3ε of `c`, over
 /// (point, axis, radius); the axis is renormalised and the point moved to the foot of the
 /// points' centroid after each step (the two gauge freedoms).
@@ -875,6 +951,95 @@ pub fn planes_score(points: &[Point3<f64>], planes: &[PlanePatch], eps: f64) -> 
 mod tests {
     use super::*;
     use rand_distr::{Distribution, Normal};
+
+    /// The points a camera above and in front sees of a can of radius `r` lying along
+    /// `axis_dir` (horizontal) on the plane z = `table_z`: its upper arc, from the table on the
+    /// camera's side over the top and 30° down the far side, and one end's disc; 1 mm noise.
+    fn lying_can(rng: &mut Pcg64, r: f64, len: f64, yaw: f64, table_z: f64) -> Vec<Point3<f64>> {
+        let axis = Vector3::new(yaw.cos(), yaw.sin(), 0.0);
+        let across = Vector3::z().cross(&axis);
+        let centre = Point3::new(0.5, 0.2, table_z + r);
+        let mut pts = Vec::new();
+        for i in 0..=40 {
+            // From straight down-and-out on the near side (−90°) over the top (90°) to 30°
+            // past it.
+            let a = (-80.0 + 200.0 * i as f64 / 40.0f64).to_radians();
+            for j in 0..=20 {
+                let t = len * (j as f64 / 20.0 - 0.5);
+                let rr = r + noisy(rng, 0.001);
+                pts.push(
+                    centre + axis * t - across * (rr * a.cos()) + Vector3::z() * (rr * a.sin()),
+                );
+            }
+        }
+        for i in 0..10 {
+            for j in 0..10 {
+                let (u, v) = (r * (i as f64 / 4.5 - 1.0), r * (j as f64 / 4.5 - 1.0));
+                if u * u + v * v < r * r {
+                    pts.push(centre + axis * (len / 2.0) + across * u + Vector3::z() * v);
+                }
+            }
+        }
+        pts
+    }
+
+    #[test]
+    fn a_lying_cylinder_is_refitted_touching_its_plane() {
+        let mut rng = Pcg64::seed_from_u64(3);
+        let (r, table_z) = (0.033, -0.05);
+        let plane = Plane {
+            normal: Vector3::z(),
+            d: -table_z,
+        };
+        for yaw in [0.0f64, 45.0, 90.0, -30.0] {
+            let pts = lying_can(&mut rng, r, 0.10, yaw.to_radians(), table_z);
+            // A free fit as soak seed 25's: 7 mm narrow, its axis 5 mm high and tilted 4°.
+            let tilt = 4f64.to_radians();
+            let free = Cylinder {
+                point: Point3::new(0.5, 0.2, table_z + r + 0.005),
+                axis: Vector3::new(
+                    yaw.to_radians().cos() * tilt.cos(),
+                    yaw.to_radians().sin() * tilt.cos(),
+                    tilt.sin(),
+                ),
+                radius: r - 0.007,
+            };
+            let c = fit_lying_cylinder(&pts, &free, &plane, 0.008).expect("a fit");
+            assert!(
+                (c.radius - r).abs() < 0.001,
+                "yaw {yaw}: radius {:.4}",
+                c.radius
+            );
+            assert!(c.axis.z.abs() < 1e-12, "yaw {yaw}: axis {:?}", c.axis);
+            // It touches the plane: its axis one radius above it.
+            assert!((plane.signed_distance(&c.point) - c.radius).abs() < 1e-12);
+            let true_axis_point = Point3::new(0.5, 0.2, table_z + r);
+            assert!(
+                c.distance(&true_axis_point) + c.radius < 0.001,
+                "yaw {yaw}: axis off"
+            );
+            // The plane's normal given the other way gives the same cylinder.
+            let flipped = Plane {
+                normal: -plane.normal,
+                d: -plane.d,
+            };
+            let c2 = fit_lying_cylinder(&pts, &free, &flipped, 0.008).unwrap();
+            assert!((c2.radius - c.radius).abs() < 1e-12);
+        }
+        // An axis along the plane's normal lies on no plane.
+        let standing = Cylinder {
+            point: Point3::new(0.5, 0.2, 0.0),
+            axis: Vector3::z(),
+            radius: r,
+        };
+        assert!(fit_lying_cylinder(
+            &lying_can(&mut rng, r, 0.1, 0.0, table_z),
+            &standing,
+            &plane,
+            0.008
+        )
+        .is_none());
+    }
 
     fn noisy(rng: &mut Pcg64, sd: f64) -> f64 {
         Normal::new(0.0, sd).unwrap().sample(rng)
