@@ -5,6 +5,8 @@
 #                Python package built into a virtual environment (target/pyenv) and its pytest
 #   ./x bench    the benchmark tables of the README (prints medians; takes a few minutes)
 #   ./x pictures the README's pictures (docs/img; the real-scan ones only with ../shared)
+#   ./x bench-clutter  detect on one real scene with 3, 10 and all 14 of its objects (mOSD
+#                test55 from ../shared, the others' points removed), one thread and every core
 #   ./x soak     1000 random pick scenes, every plan through the independent validator (~4 min;
 #                ./x soak --simulate also replays each in physics and counts the picks held, ~10 min)
 #   ./x fuzz     every cargo-fuzz target to 10 million executions or 1 hour, whichever comes
@@ -211,6 +213,21 @@ case "$cmd" in
          else
            echo "x: $shared not found: the real mOSD pictures are not made" >&2
          fi ;;
+  bench-clutter) setup
+         # #15's ratio on one real scene: mOSD's test55 (14 labelled objects) with only its 3 and
+         # its 10 largest objects kept (the others' points made missing), timed beside the whole
+         # scan, on one thread and on every core.
+         shared="${PRIMGRASP_SHARED:-../shared}/data/clouds"
+         [ -f "$shared/test55.pcd" ] || { echo "x bench-clutter: $shared/test55.pcd not found" >&2; exit 1; }
+         cargo build --release -q -p primgrasp -p primgrasp-cloud --example keep_objects
+         mkdir -p target/tmp
+         for k in 3 10; do
+           target/release/examples/keep_objects "$shared/test55.pcd" $k target/tmp/test55_keep$k.pcd
+         done
+         for t in 1 0; do
+           target/release/primgrasp bench detect --threads $t "$@" target/tmp/test55_keep3.pcd \
+             target/tmp/test55_keep10.pcd "$shared/test55.pcd"
+         done ;;
   soak)  setup; cargo run --release -q -p primgrasp -- eval soak --scenes 1000 "$@" ;;
   fuzz)  setup; fuzz "$@" ;;
   setup) setup "${test_packages[@]}" ;;

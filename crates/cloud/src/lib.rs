@@ -115,10 +115,89 @@ impl Cloud {
             .filter(|&i| is_finite(&self.points[i as usize]))
             .collect()
     }
+
+    /// Keeps the `keep` labelled objects with the most finite points and makes the other
+    /// objects' points missing (NaN, as a sensor's invalid pixels), for timing one real scene
+    /// with fewer objects. `object_of` maps a label to its object (mOSD's: label ÷ 10 for labels
+    /// ≥ 20), `None` for the table and background. Ties go to the lower object. Returns the
+    /// objects kept, most points first, and the points removed; an error sentence when the
+    /// cloud has no labels or fewer than `keep` objects.
+    pub fn keep_largest_objects(
+        &mut self,
+        keep: usize,
+        object_of: impl Fn(u32) -> Option<u32>,
+    ) -> Result<(Vec<u32>, usize), String> {
+        let Some(labels) = &self.label else {
+            return Err("no label field to find its objects by".into());
+        };
+        let mut count: std::collections::BTreeMap<u32, usize> = Default::default();
+        for (p, &l) in self.points.iter().zip(labels) {
+            if let (Some(k), true) = (object_of(l), is_finite(p)) {
+                *count.entry(k).or_default() += 1;
+            }
+        }
+        if count.len() < keep {
+            return Err(format!(
+                "{} labelled objects, fewer than the {keep} to keep",
+                count.len()
+            ));
+        }
+        let mut by_size: Vec<(u32, usize)> = count.into_iter().collect();
+        by_size.sort_by(|a, b| b.1.cmp(&a.1).then(a.0.cmp(&b.0)));
+        let kept: Vec<u32> = by_size[..keep].iter().map(|&(k, _)| k).collect();
+        let mut removed = 0;
+        for (p, &l) in self.points.iter_mut().zip(labels) {
+            if object_of(l).is_some_and(|k| !kept.contains(&k)) && is_finite(p) {
+                *p = [f32::NAN; 3];
+                removed += 1;
+            }
+        }
+        Ok((kept, removed))
+    }
 }
 
 /// Whether all three coordinates of `p` are finite.
 #[inline]
 pub fn is_finite(p: &[f32; 3]) -> bool {
     p[0].is_finite() && p[1].is_finite() && p[2].is_finite()
+}
+
+#[cfg(test)]
+mod keep_tests {
+    use super::*;
+
+    #[test]
+    fn the_largest_objects_are_kept_and_the_others_made_missing() {
+        // mOSD labels: 1 the table (points 0 and 6), 20-29 object 2 (3 points), 30 object 3
+        // (1 point), 40-41 object 4 (2 points, one already missing).
+        let label = vec![1, 20, 21, 25, 30, 40, 1, 41];
+        let mut points = vec![[0.1f32, 0.2, 1.0]; 8];
+        points[7] = [f32::NAN; 3];
+        let mosd = |l: u32| (l >= 20).then_some(l / 10);
+        let cloud = Cloud {
+            width: 4,
+            height: 2,
+            points,
+            label: Some(label),
+            ..Cloud::default()
+        };
+        let mut c = cloud.clone();
+        assert_eq!(c.keep_largest_objects(1, mosd), Ok((vec![2], 2)));
+        let missing: Vec<bool> = c.points.iter().map(|p| !is_finite(p)).collect();
+        assert_eq!(
+            missing,
+            [false, false, false, false, true, true, false, true]
+        );
+        // Object 3 and object 4 have one finite point each: the tie goes to 3.
+        let mut c = cloud.clone();
+        assert_eq!(c.keep_largest_objects(2, mosd), Ok((vec![2, 3], 1)));
+        assert!(!is_finite(&c.points[5]) && is_finite(&c.points[4]));
+        let mut c = cloud.clone();
+        assert_eq!(
+            c.keep_largest_objects(4, mosd),
+            Err("3 labelled objects, fewer than the 4 to keep".into())
+        );
+        let mut unlabelled = Cloud::from_points(vec![[0.0, 0.0, 1.0]]);
+        assert!(unlabelled.keep_largest_objects(1, mosd).is_err());
+    }
 }
