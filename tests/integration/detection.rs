@@ -26,6 +26,18 @@ fn detect_defaults(
     .unwrap()
 }
 
+/// The detected object most of whose points carry the true object's `label`, if any.
+fn object_of(scene: &primgrasp_segment::TableScene, labels: &[u32], label: u32) -> Option<usize> {
+    scene.objects.iter().position(|o| {
+        2 * o
+            .indices
+            .iter()
+            .filter(|&&i| labels[i as usize] == label)
+            .count()
+            > o.indices.len()
+    })
+}
+
 fn truth_rotation(v: &[f64; 7]) -> UnitQuaternion<f64> {
     UnitQuaternion::from_quaternion(Quaternion::new(v[6], v[3], v[4], v[5]))
 }
@@ -76,18 +88,7 @@ fn fits_recover_true_parameters_under_kinect_noise() {
         )
         .unwrap();
         for t in &scan.truth.objects {
-            let k = scene
-                .objects
-                .iter()
-                .position(|o| {
-                    o.indices
-                        .iter()
-                        .filter(|&&i| labels[i as usize] == t.label)
-                        .count()
-                        * 2
-                        > o.indices.len()
-                })
-                .unwrap();
+            let k = object_of(&scene, &labels, t.label).unwrap();
             let (shape, _) = det[k].as_ref().unwrap();
             let r = t.radius.unwrap();
             match &shape.primitive {
@@ -855,19 +856,8 @@ fn a_lying_cylinder_touches_the_table_and_one_on_a_box_does_not() {
         )
         .unwrap();
         let labels = scan.cloud.label.clone().unwrap();
-        // The detection of each true object: the one most of whose points are its.
         let of = |t: &primgrasp_synth::ObjectTruth| {
-            scene
-                .objects
-                .iter()
-                .position(|o| {
-                    2 * o
-                        .indices
-                        .iter()
-                        .filter(|&&i| labels[i as usize] == t.label)
-                        .count()
-                        > o.indices.len()
-                })
+            object_of(&scene, &labels, t.label)
                 .and_then(|k| det[k].as_ref().ok())
                 .map(|(s, _)| s.primitive.clone())
         };
