@@ -291,6 +291,10 @@ class Plan:
         self.executed_grasp: np.ndarray = _arr(d["executed_grasp"]["pose"])
         """The tool pose FK reaches at ``grasp_index``, 4x4 (inside the grasp's TSR)."""
         self.velocity_limits: np.ndarray = _arr(d["velocity_limits"])
+        self.executed_mu_required: Optional[float] = d.get("stats", {}).get("executed_mu_required")
+        """The friction coefficient the grasp needs as the trajectory executes it (at
+        ``executed_grasp``; ``grasp.mu_required`` is the nominal pose's). ``None`` where the
+        score says it cannot hold, or in plan files written before it."""
         self.attempts: List[Tuple[int, int, str, str]] = list(attempts)
         """Every grasp tried before this one: (object_id, grasp_index, label, outcome)."""
 

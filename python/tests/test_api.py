@@ -150,6 +150,10 @@ def test_the_same_seed_gives_the_same_plan_as_the_cli(synthetic, tmp_path):
     assert np.array_equal(a.positions[0], robot.named("Home"))
     assert np.allclose(a.velocities[0], 0) and np.allclose(a.velocities[-1], 0)
     assert np.allclose(robot.fk(a.positions[a.grasp_index]), a.executed_grasp, atol=1e-5)
+    # What the executed grasp needs is scored; at the nominal pose it is the grasp's own score.
+    assert a.executed_mu_required is not None and a.executed_mu_required >= 0.0
+    if a.grasp.mu_required is not None and np.allclose(a.executed_grasp, a.grasp.pose, atol=1e-6):
+        assert abs(a.executed_mu_required - a.grasp.mu_required) < 1e-3
     assert 0 < a.pregrasp_index < a.grasp_index < a.lift_index == len(a) - 1
     # Validated, and a tampered copy is not.
     report = pg.validate(a, cloud, pose)

@@ -36,6 +36,21 @@ fn check_plan(input: &primgrasp::pickcmd::PickInput, plan: &primgrasp_plan::Plan
         d
     );
     assert!(plan.pregrasp_index < plan.grasp_index && plan.grasp_index < plan.lift_index);
+    // The friction the executed grasp needs is scored (it may be infinite: cannot hold), and
+    // where the trajectory reaches the nominal pose it is the grasp's own score.
+    assert!(
+        !plan.executed_mu_required.is_nan(),
+        "{what}: no friction score"
+    );
+    let nominal = &plan.grasp.base_from_tool;
+    if (at_grasp.to_homogeneous() - nominal.to_homogeneous())
+        .abs()
+        .max()
+        < 1e-6
+    {
+        let (e, n) = (plan.executed_mu_required, plan.grasp.mu_required);
+        assert!(e == n || (e - n).abs() < 1e-3, "{what}: {e} vs {n}");
+    }
 }
 
 #[test]
@@ -619,4 +634,32 @@ fn detecting_and_planning_in_four_threads_gives_the_serial_results() {
             "{n}: four threads at once changed the detection or the plan"
         );
     }
+}
+
+#[test]
+fn pick_prints_the_friction_the_executed_grasp_needs() {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/sphere.toml");
+    let dir = temp_dir("pick-friction-note");
+    let f = dir.join("plan.json");
+    let o = bin()
+        .arg("pick")
+        .arg(&scene)
+        .arg("--out")
+        .arg(&f)
+        .output()
+        .unwrap();
+    assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
+    let out = String::from_utf8_lossy(&o.stdout);
+    let line = out
+        .lines()
+        .find(|l| l.starts_with("friction: "))
+        .unwrap_or_else(|| panic!("no friction line in {out}"));
+    let j: serde_json::Value = serde_json::from_slice(&std::fs::read(&f).unwrap()).unwrap();
+    let mu = j["stats"]["executed_mu_required"]
+        .as_f64()
+        .expect("a finite score");
+    assert!(line.contains(&format!("needs μ {mu:.2}")), "{line} vs {mu}");
+    let design = primgrasp_plan::PickParams::default().design_friction;
+    let within = line.contains(&format!("within the design μ {design}"));
+    assert_eq!(within, mu <= design, "{line}");
 }

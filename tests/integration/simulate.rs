@@ -160,6 +160,67 @@ fn a_written_plan_replays_and_the_pictures_are_written() {
     assert!(page.contains("\"color\""), "no coloured object parts");
 }
 
+/// `simulate --trace`: one row per frame; a held pick keeps the target still in the tool frame
+/// from the lift start and ends it 5 cm up, and at μ 0.02 the target stays on the table while
+/// the tool rises: the trace shows the slip the outcome names.
+#[test]
+fn the_trace_shows_a_held_target_still_in_the_tool_and_a_slipping_one_drift() {
+    let dir = temp_dir("simulate-trace");
+    let plan = dir.join("plan.json");
+    let s = scene("three_primitives.toml");
+    crate::common::run_ok(bin().args(["pick", "--quiet", "--out"]).arg(&plan).arg(&s));
+    let rows = |csv: &Path| -> Vec<Vec<f64>> {
+        let text = std::fs::read_to_string(csv).unwrap();
+        let mut lines = text.lines();
+        assert_eq!(lines.next(), Some(primgrasp::simcmd::TRACE_HEADER));
+        lines
+            .map(|l| l.split(',').map(|v| v.parse().unwrap()).collect())
+            .collect()
+    };
+    for (friction, held) in [("0.6", true), ("0.02", false)] {
+        let csv = dir.join(format!("trace{friction}.csv"));
+        let j = run_json(
+            bin()
+                .args(["simulate", "--json", "--quiet", "--friction", friction])
+                .arg(&s)
+                .arg(&plan)
+                .arg("--trace")
+                .arg(&csv),
+        );
+        assert_eq!(j["outcome"] == "held", held, "{}", j["detail"]);
+        let r = rows(&csv);
+        let n = primgrasp::simcmd::TRACE_HEADER.split(',').count();
+        assert!(r.iter().all(|row| row.len() == n));
+        // Every 50 ms to the end of the replay.
+        for w in r.windows(2) {
+            assert!(
+                (w[1][0] - w[0][0] - 0.05).abs() < 1e-6,
+                "{} {}",
+                w[0][0],
+                w[1][0]
+            );
+        }
+        let duration = j["duration_s"].as_f64().unwrap();
+        assert!((r[r.len() - 1][0] - duration).abs() <= 0.05 + 1e-9);
+        let lift = j["lift_start_s"].as_f64().unwrap();
+        let at_lift = r.iter().find(|row| row[0] >= lift).unwrap();
+        let last = &r[r.len() - 1];
+        let drift = ((last[17] - at_lift[17]).powi(2)
+            + (last[18] - at_lift[18]).powi(2)
+            + (last[19] - at_lift[19]).powi(2))
+        .sqrt();
+        let risen = last[12] - r[0][12];
+        // The report's slip is this drift.
+        let slip = j["slip_m"].as_f64().unwrap();
+        assert!((drift - slip).abs() < 0.005, "drift {drift} vs slip {slip}");
+        if held {
+            assert!(drift < 0.02 && risen > 0.05, "drift {drift}, risen {risen}");
+        } else {
+            assert!(drift > 0.05 && risen < 0.02, "drift {drift}, risen {risen}");
+        }
+    }
+}
+
 #[test]
 fn bad_input_gets_one_sentence_and_no_file() {
     let dir = temp_dir("simulate-bad");
@@ -168,6 +229,13 @@ fn bad_input_gets_one_sentence_and_no_file() {
     let s = s.to_str().unwrap();
     fails_with(&["simulate", s, "--friction", "0"], "friction = 0");
     fails_with(&["simulate", s, "--mass-scale", "-1"], "mass_scale = -1");
+    // A trace into a folder that does not exist: named, and nothing written.
+    let missing = dir.join("no-such-folder").join("trace.csv");
+    fails_with(
+        &["simulate", s, "--trace", missing.to_str().unwrap()],
+        "no-such-folder does not exist",
+    );
+    assert!(!missing.exists());
     // A pick scene whose cloud is a recorded file has no ground truth.
     let cloud_scene = dir.join("cloud.toml");
     std::fs::write(
@@ -397,6 +465,29 @@ fn eval_soak_simulates_each_plan_and_saves_misses_that_replay_and_replan_to_the_
         assert_eq!(rep["outcome"], s["sim"]["outcome"], "{args:?}: {rep}");
         assert_eq!(rep["detail"], s["sim"]["detail"], "{args:?}: {rep}");
         assert_eq!(rep["lift_height_m"], s["sim"]["lift_height_m"], "{rep}");
+    }
+    // The soak's μ is the plan's, where the plan executes its grasp; at the nominal pose it is
+    // the grasp's own score.
+    let file: serde_json::Value =
+        serde_json::from_str(&std::fs::read_to_string(&plan).unwrap()).unwrap();
+    let executed = file["stats"]["executed_mu_required"].as_f64();
+    assert_eq!(executed, s["sim"]["mu_required"].as_f64(), "{s}");
+    let pose = |v: &serde_json::Value| -> Vec<f64> {
+        v["pose"]
+            .as_array()
+            .unwrap()
+            .iter()
+            .flat_map(|r| r.as_array().unwrap().iter().map(|x| x.as_f64().unwrap()))
+            .collect()
+    };
+    let (a, b) = (pose(&file["executed_grasp"]), pose(&file["grasp"]));
+    if a.iter().zip(&b).all(|(x, y)| (x - y).abs() < 1e-6) {
+        let nominal = file["grasp"]["mu_required"].as_f64();
+        let close = match (executed, nominal) {
+            (Some(e), Some(n)) => (e - n).abs() < 1e-3,
+            (e, n) => e == n,
+        };
+        assert!(close, "{executed:?} vs {nominal:?}");
     }
 }
 

@@ -212,6 +212,11 @@ pub struct Plan {
     pub grasp: Grasp,
     /// The grasp's TSR (the tool is inside it at `grasp_index`).
     pub tsr: primgrasp_tsr::Tsr,
+    /// The friction coefficient the grasp needs where the trajectory executes it (the tool at
+    /// `grasp_index`, somewhere in the TSR): [`primgrasp_grasp::robustness::mu_required`] of
+    /// the grasp moved there (`grasp.mu_required` is the nominal pose's); NaN where the score
+    /// has no answer.
+    pub executed_mu_required: f64,
     /// Whether the QP result was kept (false: collided at every trust region, reference kept).
     pub smoothed: bool,
     /// Trust region used, rad.
@@ -814,6 +819,11 @@ fn plan_one(
     points.extend(lift_t.into_iter().skip(1));
     let lift_index = points.len() - 1;
     times.smoothing_ms += t.elapsed().as_secs_f64() * 1e3;
+    let executed_mu_required = primgrasp_grasp::robustness::mu_required(
+        &crate::feasible::grasp_at(grasp, &arm.fk(&points[grasp_index])),
+        shape,
+        &checker.gripper,
+    );
     Ok(Plan {
         dt,
         points,
@@ -824,6 +834,7 @@ fn plan_one(
         object_id: id,
         grasp_index_in_object: k,
         grasp: grasp.clone(),
+        executed_mu_required,
         tsr: primgrasp_tsr::grasp_tsr(grasp, shape, &checker.params.tsr)
             .map_err(|e| (PlanStage::Cartesian, e.to_string()))?,
         smoothed,

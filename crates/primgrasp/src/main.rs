@@ -246,6 +246,11 @@ struct SimulateArgs {
     /// Print JSON.
     #[arg(long)]
     json: bool,
+    /// Write the replay frame by frame as CSV (every 50 ms: the finger joints, the tool's and
+    /// the target's poses in the base frame, the target in the tool frame and its tilt), to see
+    /// how a grasp slips.
+    #[arg(long, value_name = "FILE.csv")]
+    trace: Option<PathBuf>,
     #[command(flatten)]
     viz: VizArgs,
 }
@@ -1017,6 +1022,7 @@ fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
             pick_ms,
             out.detect_ms
         );
+        println!("{}", primgrasp::pickcmd::friction_note(plan));
     }
     if let Some(p) = &a.out {
         primgrasp_cloud::io::write_atomic(p, serde_json::to_string(&json)?.as_bytes())?;
@@ -1066,6 +1072,14 @@ fn run_simulate(a: SimulateArgs, quiet: bool) -> Result<()> {
     let t = Instant::now();
     let report = simcmd::simulate(&setup, &scene, &hulls, &plan, &params, &plan_name)?;
     let sim_ms = t.elapsed().as_secs_f64() * 1e3;
+    if let Some(path) = &a.trace {
+        let csv = simcmd::trace_csv(&setup.input.robot, &report);
+        primgrasp_cloud::io::write_atomic(path, csv.as_bytes())
+            .map_err(|e| anyhow::anyhow!("--trace: {e}"))?;
+        if !quiet && !a.json {
+            eprintln!("wrote {} ({} frames)", path.display(), report.frames.len());
+        }
+    }
     if a.viz.wanted() {
         let title = format!(
             "simulate {}: {} ({} grasp), lifted {:.0} mm",

@@ -577,6 +577,7 @@ pub fn plan_json(robot: &Robot, plan: &Plan, with_times: bool) -> PlanJson {
         "object_id": plan.object_id,
         "grasp_index_in_object": plan.grasp_index_in_object,
         "clearance_m": plan.clearance_m,
+        "executed_mu_required": plan.executed_mu_required,
     });
     if with_times {
         stats["timings_ms"] = serde_json::to_value(plan.times).unwrap_or_default();
@@ -701,6 +702,35 @@ pub fn pick_drawing(input: &PickInput, out: &PickOutcome) -> primgrasp_viz::Draw
         }
     }
     d
+}
+
+/// One line on the friction the planned grasp needs where the trajectory executes it, against
+/// the design friction that ranks grasps ([`PickParams::design_friction`]'s default).
+pub fn friction_note(plan: &Plan) -> String {
+    let design = PickParams::default().design_friction;
+    let mu = plan.executed_mu_required;
+    if mu.is_nan() {
+        return "friction: the grasp as executed has no friction score".into();
+    }
+    if mu.is_infinite() {
+        return "friction: the grasp as executed cannot hold at any friction by its score: \
+                expect it to slip"
+            .into();
+    }
+    let nominal = plan.grasp.mu_required;
+    let at = if (mu - nominal).abs() > 0.005 && nominal.is_finite() {
+        format!(" ({nominal:.2} at its nominal pose)")
+    } else {
+        String::new()
+    };
+    if mu <= design {
+        format!("friction: the grasp as executed needs μ {mu:.2}{at}, within the design μ {design}")
+    } else {
+        format!(
+            "friction: the grasp as executed needs μ {mu:.2}{at}, above the design μ {design}: \
+             it may slip"
+        )
+    }
 }
 
 /// Detect, check feasibility, plan.

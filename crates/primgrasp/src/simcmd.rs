@@ -240,6 +240,50 @@ pub struct SimJson<'a> {
     pub params: &'a SimParams,
 }
 
+/// The header of [`trace_csv`]: positions in m, quaternions x y z w, angles in rad, the tilt
+/// in degrees.
+pub const TRACE_HEADER: &str = "t_s,finger_1_rad,finger_2_rad,\
+tool_x,tool_y,tool_z,tool_qx,tool_qy,tool_qz,tool_qw,\
+target_x,target_y,target_z,target_qx,target_qy,target_qz,target_qw,\
+target_in_tool_x,target_in_tool_y,target_in_tool_z,target_tilt_deg";
+
+/// The replay's frames as CSV ([`TRACE_HEADER`], one row per frame): the finger joints, the
+/// tool (FK of the arm's joints) and the target body in the base frame, the target in the tool
+/// frame (constant while the grasp holds it still; its drift is the slip), and the target's tilt
+/// from its pose in the first frame.
+pub fn trace_csv(robot: &Robot, report: &SimReport) -> String {
+    use std::fmt::Write;
+    let mut out = String::from(TRACE_HEADER);
+    out.push('\n');
+    let Some(first) = report.frames.first() else {
+        return out;
+    };
+    let start = pose7(&first.objects[report.target]);
+    for f in &report.frames {
+        let tool = robot.arm.fk(&f.q);
+        let target = pose7(&f.objects[report.target]);
+        let rel = tool.inverse() * target;
+        let p = |v: &[f64]| {
+            v.iter()
+                .map(|x| format!("{x:.6}"))
+                .collect::<Vec<_>>()
+                .join(",")
+        };
+        let _ = writeln!(
+            out,
+            "{:.3},{:.6},{:.6},{},{},{},{:.3}",
+            f.t_s,
+            f.fingers[0],
+            f.fingers[1],
+            p(&primgrasp_sim::xyz_xyzw(&tool)),
+            p(&f.objects[report.target]),
+            p(rel.translation.vector.as_slice()),
+            primgrasp_sim::tilt_deg(&start, &target)
+        );
+    }
+    out
+}
+
 /// The target's simulated mass, kg.
 pub fn target_mass(scene: &SimScene, target: usize, params: &SimParams) -> f64 {
     let o = &scene.objects[target];

@@ -90,6 +90,9 @@ pub struct SoakSim {
     pub lift_height_m: f64,
     /// The farthest any other object moved, m.
     pub max_other_displacement_m: f64,
+    /// The friction coefficient the grasp needs as the plan executes it (the plan's
+    /// `executed_mu_required`; null where the score has no answer).
+    pub mu_required: f64,
 }
 
 /// One drawn soak scene.
@@ -446,7 +449,43 @@ fn replay(
         target: draw.names.get(r.target).cloned().unwrap_or_default(),
         lift_height_m: r.lift_height_m,
         max_other_displacement_m: r.max_other_displacement_m,
+        mu_required: plan.executed_mu_required,
     })
+}
+
+/// Held of planned, in bands of the friction the executed grasp needs (`mu_required`): one
+/// line, the bands with no plan left out.
+fn held_by_need(simulated: &[&SoakScene]) -> String {
+    const BANDS: [(f64, f64, &str); 4] = [
+        (f64::NEG_INFINITY, 0.3, "μ ≤ 0.3"),
+        (0.3, 0.45, "0.3-0.45"),
+        (0.45, 0.6, "0.45-0.6"),
+        (0.6, f64::INFINITY, "> 0.6"),
+    ];
+    let mut parts = Vec::new();
+    for (lo, hi, name) in BANDS {
+        let inside: Vec<&SoakSim> = simulated
+            .iter()
+            .filter_map(|s| s.sim.as_ref())
+            .filter(|r| r.mu_required > lo && r.mu_required <= hi)
+            .collect();
+        if !inside.is_empty() {
+            let held = inside.iter().filter(|r| r.outcome == Outcome::Held).count();
+            parts.push(format!("{name}: {held} / {}", inside.len()));
+        }
+    }
+    let unscored = simulated
+        .iter()
+        .filter_map(|s| s.sim.as_ref())
+        .filter(|r| r.mu_required.is_nan())
+        .count();
+    if unscored > 0 {
+        parts.push(format!("unscored: {unscored}"));
+    }
+    format!(
+        "held by the friction the executed grasp needs (its score): {}",
+        parts.join("; ")
+    )
 }
 
 /// The soak's table: scenes, planned, invalid, and each cause of no plan.
@@ -532,18 +571,22 @@ pub fn table(scenes: &[SoakScene]) -> String {
                 causes.join(", ")
             }
         );
+        // How the friction score's verdict bears out: held of planned, by what the executed
+        // grasp needs against the replay's μ.
+        let _ = writeln!(out, "{}", held_by_need(&simulated));
         for s in &simulated {
             if let Some(r) = s.sim.as_ref().filter(|r| r.outcome != Outcome::Held) {
                 let _ = writeln!(
                     out,
-                    "not held: scene {} (seed {}; {}): {} of {}: {}: {}",
+                    "not held: scene {} (seed {}; {}): {} of {}: {}: {} (the grasp needs μ {:.2})",
                     s.index,
                     s.seed,
                     s.objects.join(", "),
                     r.label,
                     r.target,
                     r.outcome.name(),
-                    r.detail
+                    r.detail,
+                    r.mu_required
                 );
             }
         }
@@ -564,4 +607,57 @@ pub fn table(scenes: &[SoakScene]) -> String {
         }
     }
     out
+}
+
+#[cfg(test)]
+mod tests {
+    use super::*;
+
+    fn scene(mu: f64, outcome: Outcome) -> SoakScene {
+        SoakScene {
+            index: 0,
+            seed: 1,
+            objects: vec!["Soup can".into()],
+            table_z: 0.0,
+            start: vec![0.0; 6],
+            turned: false,
+            outcome: SoakOutcome::Valid { clearance_m: 0.01 },
+            sim: Some(SoakSim {
+                outcome,
+                detail: String::new(),
+                label: "top".into(),
+                target: "Soup can".into(),
+                lift_height_m: 0.1,
+                max_other_displacement_m: 0.0,
+                mu_required: mu,
+            }),
+        }
+    }
+
+    #[test]
+    fn the_held_table_bands_plans_by_the_friction_they_need() {
+        use Outcome::{Held, Slipped};
+        let all = [
+            scene(0.05, Held),
+            scene(0.3, Slipped), // a band's upper bound is inside it
+            scene(0.31, Held),
+            scene(0.5, Held),
+            scene(0.6, Slipped),
+            scene(f64::INFINITY, Slipped),
+            scene(1.2, Held),
+            scene(f64::NAN, Held),
+        ];
+        let refs: Vec<&SoakScene> = all.iter().collect();
+        assert_eq!(
+            held_by_need(&refs),
+            "held by the friction the executed grasp needs (its score): μ ≤ 0.3: 1 / 2; \
+             0.3-0.45: 1 / 1; 0.45-0.6: 1 / 2; > 0.6: 1 / 2; unscored: 1"
+        );
+        // Bands with no plan are left out.
+        let refs: Vec<&SoakScene> = all[..2].iter().collect();
+        assert_eq!(
+            held_by_need(&refs),
+            "held by the friction the executed grasp needs (its score): μ ≤ 0.3: 1 / 2"
+        );
+    }
 }
