@@ -135,6 +135,8 @@ const CASES: &[Case] = &[
      "mass_scale = -1: need a factor in (0, 100]"),
     ("simulate", "plan for another robot", &["simulate", "{repo}/scenes/pick/sphere.toml", "in/other_robot.json", "--html", "out/s.html"],
      "in/other_robot.json: joint_names [\"j1\", \"j2\", \"j3\", \"j4\", \"j5\", \"j6\"] are not the robot's [\"m1n6s200_joint_1\", \"m1n6s200_joint_2\", \"m1n6s200_joint_3\", \"m1n6s200_joint_4\", \"m1n6s200_joint_5\", \"m1n6s200_joint_6\"]"),
+    ("simulate", "trace into a missing folder", &["simulate", "{repo}/scenes/pick/sphere.toml", "--trace", "out/nodir/t.csv"],
+     "out/nodir/t.csv: the folder out/nodir does not exist"),
     ("simulate", "not a TOML file", &["simulate", "in/scan.xyz"],
      "in/scan.xyz: not a TOML scene file: line 1, column 6: expected `.`, `=`"),
     ("intent", "a word in a number column", &["intent", "--grasps", "in/detect.json", "--poses", "in/badposes.csv"],

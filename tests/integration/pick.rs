@@ -167,11 +167,13 @@ fn same_scene_and_seed_give_a_byte_identical_plan_in_separate_processes() {
     assert_eq!(j["gripper"][1]["command"], "close");
 }
 
-#[test]
-fn nothing_to_pick_exits_non_zero_with_every_reason() {
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/out_of_reach.toml");
-    let dir = temp_dir("pick-fail");
-    let f = dir.join("plan.json");
+/// `primgrasp pick scenes/pick/NAME --out DIR/plan.json` in a fresh folder: its output and the
+/// plan's path.
+fn pick_to_file(name: &str, tag: &str) -> (std::process::Output, PathBuf) {
+    let scene = Path::new(env!("CARGO_MANIFEST_DIR"))
+        .join("../../scenes/pick")
+        .join(name);
+    let f = temp_dir(tag).join("plan.json");
     let o = bin()
         .arg("pick")
         .arg(&scene)
@@ -179,6 +181,12 @@ fn nothing_to_pick_exits_non_zero_with_every_reason() {
         .arg(&f)
         .output()
         .unwrap();
+    (o, f)
+}
+
+#[test]
+fn nothing_to_pick_exits_non_zero_with_every_reason() {
+    let (o, f) = pick_to_file("out_of_reach.toml", "pick-fail");
     assert!(!o.status.success());
     let err = String::from_utf8_lossy(&o.stderr);
     assert!(
@@ -638,16 +646,7 @@ fn detecting_and_planning_in_four_threads_gives_the_serial_results() {
 
 #[test]
 fn pick_prints_the_friction_the_executed_grasp_needs() {
-    let scene = Path::new(env!("CARGO_MANIFEST_DIR")).join("../../scenes/pick/sphere.toml");
-    let dir = temp_dir("pick-friction-note");
-    let f = dir.join("plan.json");
-    let o = bin()
-        .arg("pick")
-        .arg(&scene)
-        .arg("--out")
-        .arg(&f)
-        .output()
-        .unwrap();
+    let (o, f) = pick_to_file("sphere.toml", "pick-friction-note");
     assert!(o.status.success(), "{}", String::from_utf8_lossy(&o.stderr));
     let out = String::from_utf8_lossy(&o.stdout);
     let line = out

@@ -229,13 +229,6 @@ fn bad_input_gets_one_sentence_and_no_file() {
     let s = s.to_str().unwrap();
     fails_with(&["simulate", s, "--friction", "0"], "friction = 0");
     fails_with(&["simulate", s, "--mass-scale", "-1"], "mass_scale = -1");
-    // A trace into a folder that does not exist: named, and nothing written.
-    let missing = dir.join("no-such-folder").join("trace.csv");
-    fails_with(
-        &["simulate", s, "--trace", missing.to_str().unwrap()],
-        "no-such-folder does not exist",
-    );
-    assert!(!missing.exists());
     // A pick scene whose cloud is a recorded file has no ground truth.
     let cloud_scene = dir.join("cloud.toml");
     std::fs::write(

@@ -46,12 +46,21 @@ fn main() {
     let scenes = ["primitives", "default"];
     println!("| voxel leaf (mm) | MLS radius (mm) | RMS to true surface (mm) | filtered points | segmentation (ms, median) |");
     println!("|---:|---:|---:|---:|---:|");
-    for leaf in [0.0, 0.003, 0.005] {
+    for leaf in [0.0, 0.003, 0.005, 0.006, 0.007] {
         for mls in [0.0, 0.01, 0.015, 0.02, 0.03] {
+            // The concave split's neighbour radius follows the leaf (1.5 voxels, its default's
+            // ratio at 5 mm), or at a coarser leaf a voxel's diagonal neighbours fall outside it.
+            let d = SegmentParams::default();
             let params = SegmentParams {
                 voxel_leaf: leaf,
                 mls: (mls > 0.0).then(|| MlsParams::new(mls)),
-                ..SegmentParams::default()
+                split_concave: d
+                    .split_concave
+                    .map(|c| primgrasp_segment::concave::ConcaveSplit {
+                        radius: c.radius.max(1.5 * leaf),
+                        ..c
+                    }),
+                ..d
             };
             let (mut se, mut n, mut times) = (0.0, 0usize, Vec::new());
             for name in scenes {

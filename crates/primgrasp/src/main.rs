@@ -1036,6 +1036,9 @@ fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
 fn run_simulate(a: SimulateArgs, quiet: bool) -> Result<()> {
     use primgrasp::simcmd;
     a.viz.check()?;
+    if let Some(p) = &a.trace {
+        primgrasp::pictures::check_folder(p)?;
+    }
     let mut setup = simcmd::sim_setup(&a.scene, a.seed)?;
     setup.input.gripper.depth_rule = a.grasp_depth.rule();
     setup.input.params.design_friction = a.rank.design_friction();

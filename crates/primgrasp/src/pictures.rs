@@ -43,15 +43,7 @@ impl VizArgs {
             );
         }
         for p in [&self.viz, &self.html].into_iter().flatten() {
-            if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
-                if !dir.is_dir() {
-                    anyhow::bail!(
-                        "{}: the folder {} does not exist",
-                        p.display(),
-                        dir.display()
-                    );
-                }
-            }
+            check_folder(p)?;
         }
         Ok((w, h))
     }
@@ -246,4 +238,19 @@ pub fn add_plan(d: &mut Drawing, robot: &Robot, start: &[f64], plan: &Plan) {
         tool: tools,
         part_colors: Vec::new(),
     });
+}
+
+/// An output file's folder exists (checked before the work, so that a mistyped path fails at
+/// once, with no file written).
+pub fn check_folder(p: &std::path::Path) -> Result<()> {
+    if let Some(dir) = p.parent().filter(|d| !d.as_os_str().is_empty()) {
+        if !dir.is_dir() {
+            anyhow::bail!(
+                "{}: the folder {} does not exist",
+                p.display(),
+                dir.display()
+            );
+        }
+    }
+    Ok(())
 }
