@@ -718,7 +718,9 @@ pub fn friction_note(plan: &Plan) -> String {
             .into();
     }
     let nominal = plan.grasp.mu_required;
-    let at = if (mu - nominal).abs() > 0.005 && nominal.is_finite() {
+    let at = if nominal.is_infinite() {
+        " (no friction holds it at its nominal pose)".to_string()
+    } else if (mu - nominal).abs() > 0.005 {
         format!(" ({nominal:.2} at its nominal pose)")
     } else {
         String::new()

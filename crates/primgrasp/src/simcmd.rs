@@ -259,16 +259,16 @@ pub fn trace_csv(robot: &Robot, report: &SimReport) -> String {
         return out;
     };
     let start = pose7(&first.objects[report.target]);
+    let p = |v: &[f64]| {
+        v.iter()
+            .map(|x| format!("{x:.6}"))
+            .collect::<Vec<_>>()
+            .join(",")
+    };
     for f in &report.frames {
         let tool = robot.arm.fk(&f.q);
         let target = pose7(&f.objects[report.target]);
         let rel = tool.inverse() * target;
-        let p = |v: &[f64]| {
-            v.iter()
-                .map(|x| format!("{x:.6}"))
-                .collect::<Vec<_>>()
-                .join(",")
-        };
         let _ = writeln!(
             out,
             "{:.3},{:.6},{:.6},{},{},{},{:.3}",
