@@ -260,3 +260,39 @@ fn bench_segment_times_a_depth_png_given_its_intrinsics() {
     assert_eq!(last.matches("error:").count(), 1, "{err}");
     assert!(last.contains("--intrinsics"), "{err}");
 }
+
+/// OMPL (with Boost and its other libraries) is loaded by the commands that plan, when they
+/// plan, not at every start: the dynamic linker's own log (glibc's `LD_DEBUG=libs`) shows
+/// `detect` never looking for it, and `pick` loading it.
+#[test]
+fn only_the_commands_that_plan_load_ompl() {
+    let dir = temp_dir("cli-lazy-ompl");
+    let (pcd, truth) = synth(&dir, &["--builtin", "primitives", "--seed", "2"]);
+    let loads_ompl = |cmd: &mut std::process::Command| -> bool {
+        let out = cmd.env("LD_DEBUG", "libs").output().unwrap();
+        assert!(
+            out.status.success(),
+            "{}",
+            String::from_utf8_lossy(&out.stderr)
+        );
+        let log = String::from_utf8_lossy(&out.stderr);
+        assert!(
+            log.contains("find library=libc.so"),
+            "no dynamic linker log: LD_DEBUG=libs is glibc's"
+        );
+        log.contains("libompl.so")
+    };
+    let pose = pose_arg(&truth);
+    assert!(!loads_ompl(bin().arg("detect").arg(&pcd).args([
+        "--camera-pose",
+        &pose,
+        "--quiet"
+    ])));
+    assert!(!loads_ompl(bin().arg("--version")));
+    assert!(loads_ompl(
+        bin()
+            .args(["pick", "scenes/pick/sphere.toml", "--quiet", "--out"])
+            .arg(dir.join("plan.json"))
+            .current_dir(concat!(env!("CARGO_MANIFEST_DIR"), "/../.."))
+    ));
+}

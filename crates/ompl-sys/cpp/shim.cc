@@ -1,259 +1,195 @@
-// The C++ half of primgrasp-ompl-sys. Every Rust callback it calls catches panics on the Rust
-// side, so no unwinding crosses this boundary; every OMPL exception is caught here and turned
-// into a typed status.
+// The front of primgrasp-ompl-sys's C++ half (see shim.h). Loading the back end: its image (the
+// bytes of libprimgrasp_ompl.so, which build.rs compiles against OMPL and the crate embeds) is
+// written to an anonymous memory file and opened from there, so the binary needs no file beside
+// it; where memory files cannot be executed (a kernel with memfd_noexec), from a temporary file,
+// removed as soon as it is open. The dynamic linker then loads OMPL, Boost and their libraries,
+// from the system, as it did when they were linked in.
 #include "shim.h"
+#include "backend.h"
 #include "primgrasp-ompl-sys/src/lib.rs.h"
 
-#include <ompl/base/goals/GoalSampleableRegion.h>
-#include <ompl/base/goals/GoalStates.h>
-#include <ompl/base/spaces/RealVectorStateSpace.h>
-#include <ompl/geometric/PathSimplifier.h>
-#include <ompl/geometric/SimpleSetup.h>
-#include <ompl/geometric/planners/rrt/RRTConnect.h>
-#include <ompl/util/Console.h>
-#include <ompl/util/RandomNumbers.h>
+#include <dlfcn.h>
+#include <sys/mman.h>
+#include <unistd.h>
 
 #include <atomic>
+#include <cerrno>
+#include <cstdlib>
+#include <cstring>
+#include <stdexcept>
 #include <string>
-
-namespace ob = ompl::base;
-namespace og = ompl::geometric;
+#include <utility>
 
 namespace primgrasp_ompl {
 
+static_assert(static_cast<std::uint8_t>(Status::Exact) == PG_EXACT, "Status order");
+static_assert(static_cast<std::uint8_t>(Status::Approximate) == PG_APPROXIMATE, "Status order");
+static_assert(static_cast<std::uint8_t>(Status::Timeout) == PG_TIMEOUT, "Status order");
+static_assert(static_cast<std::uint8_t>(Status::InvalidStart) == PG_INVALID_START, "Status order");
+static_assert(static_cast<std::uint8_t>(Status::InvalidGoal) == PG_INVALID_GOAL, "Status order");
+static_assert(static_cast<std::uint8_t>(Status::UnrecognizedGoal) == PG_UNRECOGNIZED_GOAL, "Status order");
+static_assert(static_cast<std::uint8_t>(Status::Crash) == PG_CRASH, "Status order");
+
 namespace {
 
-void copy_out(const ob::State *s, std::size_t n, double *buf) {
-  const auto *v = s->as<ob::RealVectorStateSpace::StateType>();
-  for (std::size_t i = 0; i < n; ++i) buf[i] = v->values[i];
+std::atomic<const pg_api *> loaded{nullptr};
+
+const pg_api &api() {
+  const pg_api *a = loaded.load(std::memory_order_acquire);
+  // The Rust side loads the back end before any call that reaches here.
+  if (!a) throw std::logic_error("the OMPL back end is not loaded");
+  return *a;
 }
 
-// A goal region whose samples, distance and membership come from Rust (a TSR + IK sampler).
-class RustGoalRegion : public ob::GoalSampleableRegion {
- public:
-  RustGoalRegion(const ob::SpaceInformationPtr &si, const Callbacks &cb, std::size_t n,
-                 double threshold, unsigned int max_samples)
-      : ob::GoalSampleableRegion(si), cb_(cb), n_(n), max_samples_(max_samples) {
-    setThreshold(threshold);
+bool write_all(int fd, const std::uint8_t *data, std::size_t len) {
+  while (len > 0) {
+    ssize_t n = ::write(fd, data, len);
+    if (n < 0 && errno == EINTR) continue;
+    if (n <= 0) return false;
+    data += n;
+    len -= static_cast<std::size_t>(n);
   }
-  void sampleGoal(ob::State *st) const override {
-    std::vector<double> buf(n_, 0.0);
-    auto *v = st->as<ob::RealVectorStateSpace::StateType>();
-    if (cb_.sample_goal(rust::Slice<double>(buf.data(), n_))) {
-      last_ = buf;
-    } else if (!last_.empty()) {
-      buf = last_;  // reuse the last goal; the Rust validity check still applies
-    } else {
-      drawn_ = max_samples_;  // nothing to give: stop asking (the zeros fail validity)
-    }
-    for (std::size_t i = 0; i < n_; ++i) v->values[i] = buf[i];
-    ++drawn_;
-  }
-  unsigned int maxSampleCount() const override { return max_samples_; }
-  bool couldSample() const override { return drawn_ < max_samples_; }
-  double distanceGoal(const ob::State *st) const override {
-    std::vector<double> buf(n_);
-    copy_out(st, n_, buf.data());
-    return cb_.goal_distance(rust::Slice<const double>(buf.data(), n_));
-  }
-
- private:
-  const Callbacks &cb_;
-  std::size_t n_;
-  unsigned int max_samples_;
-  mutable unsigned int drawn_ = 0;
-  mutable std::vector<double> last_;
-};
-
-// OMPL's random generators draw their seeds from one process-wide sequence, so a planner's
-// result depends on every generator made before it. These three own a generator each (the
-// planner's, the uniform state sampler's, the simplifier's) and take a local seed instead: a
-// planner with the same seed and the same calls gives the same path in any thread and process.
-class SeededSampler : public ob::RealVectorStateSampler {
- public:
-  SeededSampler(const ob::StateSpace *space, std::uint32_t seed) : ob::RealVectorStateSampler(space) {
-    rng_.setLocalSeed(seed);
-  }
-};
-
-class SeededRrtConnect : public og::RRTConnect {
- public:
-  using og::RRTConnect::RRTConnect;
-  void reseed(std::uint32_t seed) { rng_.setLocalSeed(seed); }
-};
-
-class SeededSimplifier : public og::PathSimplifier {
- public:
-  SeededSimplifier(const ob::SpaceInformationPtr &si, const ob::GoalPtr &goal, std::uint32_t seed)
-      : og::PathSimplifier(si, goal) {
-    rng_.setLocalSeed(seed);
-  }
-};
-
-// SplitMix64's finaliser: well-spread 32-bit seeds from (seed, stream).
-std::uint32_t mix(std::uint64_t seed, std::uint64_t stream) {
-  std::uint64_t z = seed + 0x9E3779B97F4A7C15ull * (stream + 1);
-  z = (z ^ (z >> 30)) * 0xBF58476D1CE4E5B9ull;
-  z = (z ^ (z >> 27)) * 0x94D049BB133111EBull;
-  return static_cast<std::uint32_t>((z ^ (z >> 31)) >> 32);
+  return true;
 }
 
-class RustLog : public ompl::msg::OutputHandler {
- public:
-  void log(const std::string &text, ompl::msg::LogLevel level, const char *, int) override {
-    ompl_log(static_cast<std::int32_t>(level), rust::Str(text.data(), text.size()));
+// Opens `image` from an anonymous memory file; null, with the reason in `why`, on failure.
+void *open_from_memory(rust::Slice<const std::uint8_t> image, std::string &why) {
+  int fd = ::memfd_create("libprimgrasp_ompl.so", MFD_CLOEXEC);
+  if (fd < 0) {
+    why = std::string("memfd_create: ") + std::strerror(errno);
+    return nullptr;
   }
-};
+  void *h = nullptr;
+  if (!write_all(fd, image.data(), image.size())) {
+    why = std::string("writing the memory file: ") + std::strerror(errno);
+  } else {
+    std::string path = "/proc/self/fd/" + std::to_string(fd);
+    h = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!h) why = ::dlerror();
+  }
+  // Once open, the file stays open (close-on-exec): the dynamic linker knows the back end by
+  // that path, and were the descriptor's number reused, another object opened the same way
+  // from /proc/self/fd/N would be taken for it.
+  if (!h) ::close(fd);
+  return h;
+}
+
+// Opens `image` from a temporary file in $TMPDIR (else /tmp), removed once open.
+void *open_from_file(rust::Slice<const std::uint8_t> image, std::string &why) {
+  const char *dir = std::getenv("TMPDIR");
+  std::string path = std::string(dir && *dir ? dir : "/tmp") + "/libprimgrasp_ompl.XXXXXX";
+  int fd = ::mkstemp(&path[0]);
+  if (fd < 0) {
+    why = path + ": " + std::strerror(errno);
+    return nullptr;
+  }
+  void *h = nullptr;
+  if (!write_all(fd, image.data(), image.size())) {
+    why = path + ": " + std::strerror(errno);
+  } else {
+    h = ::dlopen(path.c_str(), RTLD_NOW | RTLD_LOCAL);
+    if (!h) why = ::dlerror();
+  }
+  ::close(fd);
+  ::unlink(path.c_str());
+  return h;
+}
+
+// The trampolines the back end calls: `ctx` is the planner's Callbacks.
+bool is_valid_of(const void *ctx, const double *q, std::size_t n) {
+  return static_cast<const Callbacks *>(ctx)->is_valid(rust::Slice<const double>(q, n));
+}
+bool sample_goal_of(const void *ctx, double *out, std::size_t n) {
+  return static_cast<const Callbacks *>(ctx)->sample_goal(rust::Slice<double>(out, n));
+}
+double goal_distance_of(const void *ctx, const double *q, std::size_t n) {
+  return static_cast<const Callbacks *>(ctx)->goal_distance(rust::Slice<const double>(q, n));
+}
+void log_of(std::int32_t level, const char *text, std::size_t len) {
+  ompl_log(level, rust::Str(text, len));
+}
 
 }  // namespace
 
-struct Planner::Impl {
-  Impl(rust::Slice<const double> lower, rust::Slice<const double> upper, double resolution,
-          rust::Box<Callbacks> cb)
-      : n(lower.size()), callbacks(std::move(cb)) {
-    auto space = std::make_shared<ob::RealVectorStateSpace>(n);
-    ob::RealVectorBounds b(n);
-    for (std::size_t i = 0; i < n; ++i) {
-      b.setLow(i, lower[i]);
-      b.setHigh(i, upper[i]);
-    }
-    space->setBounds(b);
-    // Every sampler the planner allocates (one per solve) is seeded from the planner's seed.
-    space->setStateSamplerAllocator([this](const ob::StateSpace *s) -> ob::StateSamplerPtr {
-      return std::make_shared<SeededSampler>(s, mix(seed, 2 * (++samplers)));
-    });
-    ss = std::make_shared<og::SimpleSetup>(space);
-    const Callbacks *c = &*callbacks;
-    std::size_t dim = n;
-    ss->setStateValidityChecker([c, dim, this](const ob::State *s) {
-      double buf[32];
-      copy_out(s, dim, buf);
-      checks.fetch_add(1, std::memory_order_relaxed);
-      return c->is_valid(rust::Slice<const double>(buf, dim));
-    });
-    // Resolution as a fraction of the space's extent (OMPL's convention).
-    ss->getSpaceInformation()->setStateValidityCheckingResolution(resolution / space->getMaximumExtent());
-    rrt = std::make_shared<SeededRrtConnect>(ss->getSpaceInformation());
-    ss->setPlanner(rrt);
+namespace {
+
+// Opens the back end from `image` (from memory unless `file_only`) and checks its entry point;
+// throws the reason.
+std::pair<void *, const pg_api *> open_backend(rust::Slice<const std::uint8_t> image, bool file_only) {
+  std::string why_memory, why_file;
+  void *h = file_only ? nullptr : open_from_memory(image, why_memory);
+  if (!h) h = open_from_file(image, why_file);
+  if (!h) {
+    // The two attempts usually fail alike (a library OMPL needs is missing): say it once.
+    auto reason = [](const std::string &m) {
+      std::size_t k = m.find(": ");
+      return k == std::string::npos ? m : m.substr(k);
+    };
+    std::string m = file_only ? why_file : why_memory;
+    if (!file_only && !why_file.empty() && reason(why_file) != reason(why_memory))
+      m += "; from a temporary file: " + why_file;
+    throw std::runtime_error(m);
   }
+  auto entry = reinterpret_cast<const pg_api *(*)()>(::dlsym(h, "primgrasp_ompl_api"));
+  const pg_api *a = entry ? entry() : nullptr;
+  if (!a || a->abi != PRIMGRASP_OMPL_ABI) {
+    ::dlclose(h);
+    throw std::runtime_error(a ? "the OMPL back end has ABI " + std::to_string(a->abi) + ", not " +
+                                     std::to_string(PRIMGRASP_OMPL_ABI)
+                               : std::string("the OMPL back end has no primgrasp_ompl_api"));
+  }
+  return {h, a};
+}
 
-  std::size_t n;
-  rust::Box<Callbacks> callbacks;
-  std::shared_ptr<og::SimpleSetup> ss;
-  std::shared_ptr<SeededRrtConnect> rrt;
-  std::shared_ptr<ob::GoalStates> goals;
-  std::atomic<std::uint64_t> checks{0};
-  bool solved = false;
-  std::uint64_t seed = 1;
-  std::uint64_t samplers = 0;
-  std::uint64_t solves = 0;
-};
+}  // namespace
 
-Planner::Planner(std::unique_ptr<Impl> i) : impl(std::move(i)) {}
-Planner::~Planner() = default;
+void load_backend(rust::Slice<const std::uint8_t> image) {
+  if (loaded.load(std::memory_order_acquire)) return;
+  loaded.store(open_backend(image, false).second, std::memory_order_release);
+}
+
+// From a temporary file only (a unique path), so that probing never leaves a memory file open.
+void probe_backend(rust::Slice<const std::uint8_t> image) {
+  ::dlclose(open_backend(image, true).first);
+}
+
+Planner::Planner(void *h, rust::Box<Callbacks> cb) : handle(h), callbacks(std::move(cb)) {}
+Planner::~Planner() {
+  if (handle) api().free_planner(handle);
+}
 
 std::unique_ptr<Planner> new_planner(rust::Slice<const double> lower, rust::Slice<const double> upper,
                                      double resolution, rust::Box<Callbacks> callbacks) {
-  return std::make_unique<Planner>(
-      std::make_unique<Planner::Impl>(lower, upper, resolution, std::move(callbacks)));
+  // A Box's heap allocation does not move when the Box does.
+  pg_callbacks cb{&*callbacks, is_valid_of, sample_goal_of, goal_distance_of};
+  char err[512] = {0};
+  void *h = api().new_planner(lower.data(), upper.data(), lower.size(), resolution, cb, err, sizeof err);
+  if (!h) throw std::runtime_error(err);
+  return std::make_unique<Planner>(h, std::move(callbacks));
 }
 
-void set_start(Planner &p, rust::Slice<const double> q) {
-  ob::ScopedState<> s(p.impl->ss->getStateSpace());
-  for (std::size_t i = 0; i < p.impl->n; ++i) s[i] = q[i];
-  p.impl->ss->setStartState(s);
-}
-
-void add_goal_state(Planner &p, rust::Slice<const double> q) {
-  if (!p.impl->goals) {
-    p.impl->goals = std::make_shared<ob::GoalStates>(p.impl->ss->getSpaceInformation());
-    p.impl->ss->setGoal(p.impl->goals);
-  }
-  ob::ScopedState<> s(p.impl->ss->getStateSpace());
-  for (std::size_t i = 0; i < p.impl->n; ++i) s[i] = q[i];
-  p.impl->goals->addState(s);
-}
-
+void set_start(Planner &p, rust::Slice<const double> q) { api().set_start(p.handle, q.data()); }
+void add_goal_state(Planner &p, rust::Slice<const double> q) { api().add_goal_state(p.handle, q.data()); }
 void set_goal_region(Planner &p, double threshold, std::uint32_t max_samples) {
-  p.impl->goals.reset();
-  p.impl->ss->setGoal(std::make_shared<RustGoalRegion>(p.impl->ss->getSpaceInformation(), *p.impl->callbacks, p.impl->n,
-                                                 threshold, max_samples));
+  api().set_goal_region(p.handle, threshold, max_samples);
 }
-
-void set_range(Planner &p, double range) { p.impl->rrt->setRange(range); }
-
-void set_planner_seed(Planner &p, std::uint64_t seed) {
-  p.impl->seed = seed;
-  p.impl->samplers = 0;
-  p.impl->solves = 0;
-}
-
-Status solve(Planner &p, double seconds) {
-  try {
-    p.impl->ss->getPlanner()->clear();
-    p.impl->rrt->reseed(mix(p.impl->seed, 2 * (++p.impl->solves) + 1));
-    ob::PlannerStatus st = p.impl->ss->solve(seconds);
-    p.impl->solved = bool(st);
-    switch (ob::PlannerStatus::StatusType(st)) {
-      case ob::PlannerStatus::EXACT_SOLUTION: return Status::Exact;
-      case ob::PlannerStatus::APPROXIMATE_SOLUTION: return Status::Approximate;
-      case ob::PlannerStatus::TIMEOUT: return Status::Timeout;
-      case ob::PlannerStatus::INVALID_START: return Status::InvalidStart;
-      case ob::PlannerStatus::INVALID_GOAL: return Status::InvalidGoal;
-      case ob::PlannerStatus::UNRECOGNIZED_GOAL_TYPE: return Status::UnrecognizedGoal;
-      default: return Status::Crash;
-    }
-  } catch (const std::exception &e) {
-    ompl_log(3, rust::Str(e.what()));
-    p.impl->solved = false;
-    return Status::Crash;
-  }
-}
-
-bool simplify(Planner &p, double seconds) {
-  if (!p.impl->solved) return false;
-  try {
-    // SimpleSetup's own simplifier draws from the process-wide sequence: use a seeded one, as
-    // SimpleSetup::simplifySolution does (a duration of 0 is simplifyMax).
-    og::PathGeometric &path = p.impl->ss->getSolutionPath();
-    SeededSimplifier psk(p.impl->ss->getSpaceInformation(), p.impl->ss->getProblemDefinition()->getGoal(),
-                         mix(p.impl->seed, 0x5EED + 2 * p.impl->solves));
-    if (seconds <= 0.0) {
-      psk.simplifyMax(path);
-    } else {
-      psk.simplify(path, seconds);
-    }
-    return true;
-  } catch (const std::exception &e) {
-    ompl_log(3, rust::Str(e.what()));
-    return false;
-  }
-}
+void set_range(Planner &p, double range) { api().set_range(p.handle, range); }
+void set_planner_seed(Planner &p, std::uint64_t seed) { api().set_planner_seed(p.handle, seed); }
+Status solve(Planner &p, double seconds) { return static_cast<Status>(api().solve(p.handle, seconds)); }
+bool simplify(Planner &p, double seconds) { return api().simplify(p.handle, seconds); }
 
 rust::Vec<double> solution(const Planner &p) {
   rust::Vec<double> out;
-  if (!p.impl->solved) return out;
-  const og::PathGeometric &path = p.impl->ss->getSolutionPath();
-  for (std::size_t k = 0; k < path.getStateCount(); ++k) {
-    const auto *v = path.getState(k)->as<ob::RealVectorStateSpace::StateType>();
-    for (std::size_t i = 0; i < p.impl->n; ++i) out.push_back(v->values[i]);
-  }
+  std::size_t n = api().solution_len(p.handle);
+  out.reserve(n);
+  for (std::size_t i = 0; i < n; ++i) out.push_back(0.0);
+  if (n > 0) api().solution(p.handle, out.data());
   return out;
 }
 
-std::uint64_t validity_checks(const Planner &p) { return p.impl->checks.load(); }
-
-bool set_seed(std::uint32_t seed) {
-  ompl::RNG::setSeed(seed);
-  return ompl::RNG::getSeed() == seed;
-}
-
-std::uint32_t get_seed() { return ompl::RNG::getSeed(); }
-
-void route_log(std::int32_t level) {
-  static RustLog handler;
-  ompl::msg::useOutputHandler(&handler);
-  ompl::msg::setLogLevel(static_cast<ompl::msg::LogLevel>(level));
-}
+std::uint64_t validity_checks(const Planner &p) { return api().validity_checks(p.handle); }
+bool set_seed(std::uint32_t seed) { return api().set_seed(seed); }
+std::uint32_t get_seed() { return api().get_seed(); }
+void route_log(std::int32_t level) { api().route_log(level, log_of); }
 
 }  // namespace primgrasp_ompl

@@ -18,13 +18,21 @@
 //!   path; one cut off by its time limit depends on the machine's speed.
 //! - `ompl::RNG::setSeed` (the process-wide sequence, [`set_seed`]) now only affects OMPL's
 //!   internal generators that do not change results (the nearest-neighbour structure's pivots).
+//! - OMPL is loaded when first needed: everything that calls it is a shared library (the back
+//!   end, `cpp/backend.cc`) that build.rs links against OMPL and this crate embeds; the first
+//!   [`RrtConnect::new`], [`set_seed`], [`seed`] or [`set_log_level`] opens it ([`load`]), and
+//!   the dynamic linker then loads OMPL and Boost from the system. A binary that never plans
+//!   never loads them: their symbol resolution cost about 6 ms at every process start. Where
+//!   they cannot be loaded, [`load`] and [`RrtConnect::new`] say why ([`SetupError::Unavailable`]).
 #![allow(unsafe_code)]
 #![deny(missing_docs)]
 
 use std::panic::{catch_unwind, AssertUnwindSafe};
 use std::sync::atomic::{AtomicBool, AtomicI32, Ordering};
 
+// `probe_backend` is for the tests only.
 #[cxx::bridge(namespace = "primgrasp_ompl")]
+#[cfg_attr(not(test), allow(dead_code))]
 mod ffi {
     /// OMPL's planner status.
     #[derive(Debug, Clone, Copy, PartialEq, Eq)]
@@ -57,12 +65,14 @@ mod ffi {
     unsafe extern "C++" {
         include!("shim.h");
         type Planner;
+        fn load_backend(image: &[u8]) -> Result<()>;
+        fn probe_backend(image: &[u8]) -> Result<()>;
         fn new_planner(
             lower: &[f64],
             upper: &[f64],
             resolution: f64,
             callbacks: Box<Callbacks>,
-        ) -> UniquePtr<Planner>;
+        ) -> Result<UniquePtr<Planner>>;
         fn set_start(p: Pin<&mut Planner>, q: &[f64]);
         fn add_goal_state(p: Pin<&mut Planner>, q: &[f64]);
         fn set_goal_region(p: Pin<&mut Planner>, threshold: f64, max_samples: u32);
@@ -153,21 +163,48 @@ fn ompl_log(level: i32, text: &str) {
     }
 }
 
+/// The back end: `cpp/backend.cc` built as a shared library against OMPL (build.rs).
+static BACKEND: &[u8] = include_bytes!(concat!(env!("OUT_DIR"), "/libprimgrasp_ompl.so"));
+
+/// Loads OMPL, once per process (the first call does; later calls return its outcome). Every
+/// function of this crate that reaches OMPL calls it first; call it directly to fail early, as
+/// the CLI does before planning. The error says why (for example `libompl.so.16: cannot open
+/// shared object file: No such file or directory`) and what to install.
+pub fn load() -> Result<(), SetupError> {
+    static LOADED: std::sync::OnceLock<Result<(), String>> = std::sync::OnceLock::new();
+    LOADED
+        .get_or_init(|| ffi::load_backend(BACKEND).map_err(|e| e.what().to_string()))
+        .clone()
+        .map_err(|why| {
+            SetupError::Unavailable(format!(
+                "planning needs OMPL 1.5, which could not be loaded: {why} (install Debian's \
+                 libompl-dev; ./x does)"
+            ))
+        })
+}
+
 /// Routes OMPL's console output through ours (stderr, `ompl <level>: …`) at `level` and above.
+/// Without OMPL (see [`load`]) only the level is kept.
 pub fn set_log_level(level: i32) {
     VERBOSITY.store(level, Ordering::Relaxed);
-    ffi::route_log(level);
+    if load().is_ok() {
+        ffi::route_log(level);
+    }
 }
 
 /// Seeds OMPL's process-wide random generator. Returns false when a generator already existed,
-/// so the seed cannot take effect any more (OMPL's own rule).
+/// so the seed cannot take effect any more (OMPL's own rule), or OMPL cannot be loaded ([`load`]).
 pub fn set_seed(seed: u32) -> bool {
-    ffi::set_seed(seed)
+    load().is_ok() && ffi::set_seed(seed)
 }
 
-/// The seed OMPL uses.
+/// The seed OMPL uses (0 when OMPL cannot be loaded, [`load`]).
 pub fn seed() -> u32 {
-    ffi::get_seed()
+    if load().is_ok() {
+        ffi::get_seed()
+    } else {
+        0
+    }
 }
 
 /// Errors in setting a planner up.
@@ -178,12 +215,16 @@ pub enum SetupError {
     Bounds(String),
     /// A state of the wrong length or with non-finite values.
     State(String),
+    /// OMPL could not be loaded ([`load`]) or could not make the planner.
+    Unavailable(String),
 }
 
 impl std::fmt::Display for SetupError {
     fn fmt(&self, f: &mut std::fmt::Formatter<'_>) -> std::fmt::Result {
         match self {
-            SetupError::Bounds(m) | SetupError::State(m) => f.write_str(m),
+            SetupError::Bounds(m) | SetupError::State(m) | SetupError::Unavailable(m) => {
+                f.write_str(m)
+            }
         }
     }
 }
@@ -251,8 +292,10 @@ impl RrtConnect {
         });
         // A Box's heap allocation does not move when the Box does.
         let callbacks: *const Callbacks = &*cb;
+        load()?;
         LOG_ROUTED.call_once(|| ffi::route_log(VERBOSITY.load(Ordering::Relaxed)));
-        let inner = ffi::new_planner(lower, upper, resolution, cb);
+        let inner = ffi::new_planner(lower, upper, resolution, cb)
+            .map_err(|e| SetupError::Unavailable(e.what().to_string()))?;
         Ok(RrtConnect {
             inner,
             n,
@@ -493,6 +536,26 @@ mod tests {
         assert_eq!(s.status, Status::Exact);
         let end = s.path.last().unwrap();
         assert!((end[0] - 0.9).abs() < 1e-12 && end[1] <= 0.5);
+    }
+
+    #[test]
+    fn the_back_end_is_checked_before_it_is_used() {
+        assert!(ffi::probe_backend(BACKEND).is_ok());
+        assert!(load().is_ok());
+        // Not a shared library: the loader's own reason, not a crash.
+        let e = ffi::probe_backend(&b"not a shared library ".repeat(50)).unwrap_err();
+        assert!(e.what().contains("invalid ELF header"), "{}", e.what());
+        // A shared library, but without the back end's entry point (its name changed in the
+        // image's symbol table).
+        let name = b"primgrasp_ompl_api";
+        let mut renamed = BACKEND.to_vec();
+        let at = renamed
+            .windows(name.len())
+            .position(|w| w == name)
+            .expect("the entry point's name is in the image");
+        renamed[at + name.len() - 1] = b'X';
+        let e = ffi::probe_backend(&renamed).unwrap_err();
+        assert_eq!(e.what(), "the OMPL back end has no primgrasp_ompl_api");
     }
 
     #[test]

@@ -93,6 +93,7 @@ pub fn run(seeds: usize, quiet: bool, threads: &str) -> Result<()> {
         .filter(|p| p.extension().is_some_and(|x| x == "toml"))
         .collect();
     files.sort();
+    primgrasp_ompl_sys::load()?;
     primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
     primgrasp_ompl_sys::set_seed(1);
     println!(

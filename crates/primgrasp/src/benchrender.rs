@@ -21,6 +21,7 @@ pub fn run(runs: usize, quiet: bool) -> Result<()> {
     }
     let pick = std::path::Path::new("scenes/pick/three_primitives.toml");
     if pick.is_file() {
+        primgrasp_ompl_sys::load()?;
         primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
         primgrasp_ompl_sys::set_seed(1);
         let (input, _) = crate::pickcmd::scene_input(pick, None)?;

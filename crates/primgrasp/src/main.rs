@@ -976,8 +976,10 @@ fn pick_input(s: &PickSource) -> Result<primgrasp::pickcmd::PickInput> {
 }
 
 /// OMPL's log level (warnings) and process seed for a pick with `seed`. OMPL refuses seed 0;
-/// seeds are taken modulo 2³² − 1, plus one.
-fn seed_ompl(seed: u64) {
+/// seeds are taken modulo 2³² − 1, plus one. Loads OMPL first: where it cannot be, the error
+/// says why before any planning starts.
+fn seed_ompl(seed: u64) -> Result<()> {
+    primgrasp_ompl_sys::load()?;
     primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::WARN);
     let ompl_seed = (seed % u64::from(u32::MAX)) as u32 + 1;
     if !primgrasp_ompl_sys::set_seed(ompl_seed) {
@@ -985,12 +987,13 @@ fn seed_ompl(seed: u64) {
             "warning: OMPL's random generator already existed; --seed {seed} cannot take effect"
         );
     }
+    Ok(())
 }
 
 fn run_pick(a: PickArgs, quiet: bool) -> Result<()> {
     a.viz.check()?;
     let input = pick_input(&a.source)?;
-    seed_ompl(input.seed);
+    seed_ompl(input.seed)?;
     let t = Instant::now();
     let out = primgrasp::pickcmd::run_pick(&input, quiet)?;
     let pick_ms = t.elapsed().as_secs_f64() * 1e3;
@@ -1058,7 +1061,7 @@ fn run_simulate(a: SimulateArgs, quiet: bool) -> Result<()> {
             p.display().to_string(),
         ),
         None => {
-            seed_ompl(setup.input.seed);
+            seed_ompl(setup.input.seed)?;
             let out = primgrasp::pickcmd::run_pick(&setup.input, quiet)?;
             let Some(plan) = &out.plan else {
                 primgrasp::pickcmd::print_attempts(&out);
@@ -1277,6 +1280,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
                 "--clearance {clearance}: need a distance in metres in [0, 0.1]"
             );
             let robot = primgrasp::robotcmd::load_robot(None)?;
+            primgrasp_ompl_sys::load()?;
             primgrasp_ompl_sys::set_log_level(primgrasp_ompl_sys::log::ERROR);
             let bar = std::sync::Mutex::new(primgrasp::progress::Progress::new(
                 "eval soak",
@@ -1378,7 +1382,7 @@ fn run_eval(what: EvalCmd, quiet: bool) -> Result<()> {
                 ..Default::default()
             };
             contact.apply(&mut sim)?;
-            seed_ompl(seed);
+            seed_ompl(seed)?;
             let p = evalgrasps::GraspEvalParams {
                 runs,
                 seed,
@@ -1603,7 +1607,7 @@ fn run_render(a: RenderArgs, quiet: bool) -> Result<()> {
     let d = if table.contains_key("cloud") {
         // A pick scene.
         let (input, _) = primgrasp::pickcmd::scene_input(&a.scene, None)?;
-        seed_ompl(input.seed);
+        seed_ompl(input.seed)?;
         let out = primgrasp::pickcmd::run_pick(&input, true)?;
         primgrasp::pickcmd::pick_drawing(&input, &out)
     } else {
