@@ -341,8 +341,9 @@ def pick(
     ``start``: a named configuration ("Home", the default) or joint values as the robot reports
     them (continuous joints are not wrapped). ``target``: the table point (x, y) whose nearest
     object to pick. The same ``seed`` gives the same plan, in any thread or process. Raises
-    PlanningError (``.attempts``: every grasp's outcome) when nothing can be picked. Releases
-    the GIL.
+    PlanningError (``.attempts``: every grasp's outcome) when nothing can be picked, and
+    PlanningError (``.attempts`` empty) before any work when OMPL's library cannot be loaded (it is
+    loaded at the first pick, not on import). Releases the GIL.
     """
     if start is not None and not isinstance(start, str):
         start = [float(v) for v in np.asarray(start, dtype=np.float64).ravel()]

@@ -46,6 +46,13 @@ fn py_err<E: Into<anyhow::Error>>(e: E) -> PyErr {
     Python::attach(|py| {
         if primgrasp::is_io_error(&e) {
             raise(py, &FILE_ERROR, msg)
+        } else if primgrasp::is_planner_error(&e) {
+            // No grasp was tried.
+            let err = raise(py, &PLANNING_ERROR, msg);
+            let _ = err
+                .value(py)
+                .setattr("attempts", Vec::<AttemptTuple>::new());
+            err
         } else {
             raise(py, &INPUT_ERROR, msg)
         }

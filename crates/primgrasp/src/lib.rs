@@ -47,3 +47,14 @@ pub fn is_io_error(e: &anyhow::Error) -> bool {
     e.chain()
         .any(|c| c.downcast_ref::<std::io::Error>().is_some())
 }
+
+/// Whether an error is the planner's own: OMPL could not be loaded or could not make a planner
+/// (the Python package raises `PlanningError`, a `RuntimeError`, for these).
+pub fn is_planner_error(e: &anyhow::Error) -> bool {
+    e.chain().any(|c| {
+        matches!(
+            c.downcast_ref::<primgrasp_ompl_sys::SetupError>(),
+            Some(primgrasp_ompl_sys::SetupError::Unavailable(_))
+        )
+    })
+}

@@ -735,8 +735,10 @@ pub fn friction_note(plan: &Plan) -> String {
     }
 }
 
-/// Detect, check feasibility, plan.
+/// Detect, check feasibility, plan. Fails at once, saying why, where OMPL cannot be loaded.
 pub fn run_pick(input: &PickInput, quiet: bool) -> Result<PickOutcome> {
+    // Where OMPL cannot be loaded, one error before any work (not a failed transit per grasp).
+    primgrasp_ompl_sys::load()?;
     let t = Instant::now();
     let seg = primgrasp_segment::SegmentParams::default();
     let shape_params = primgrasp_shape::classify::ShapeParams::default();
