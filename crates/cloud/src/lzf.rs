@@ -1,22 +1,67 @@
 //! LZF (liblzf's format, as PCL's `binary_compressed` uses it), written here because the format is
 //! 60 lines and the only crates for it wrap C.
 
-/// Decompresses `input`, which must expand to exactly `expected` bytes.
-/// Errors give the offset in `input` and what is wrong.
-///
-/// The output is allocated once, at its final size plus a 32-byte tail, and written by offset.
-/// Literal runs and back references at least 16 bytes back copy whole 32- and 16-byte blocks
-/// (fixed-size copies the compiler turns into a few vector moves; what they write past the run's
-/// end is overwritten by the next one or cut off with the tail), other back references are one
-/// `copy_within`, and an overlapping one (period shorter than its length, as in the NaN runs of
-/// an organized cloud) copies its period and then doubles it. Written here because it decodes a
-/// Kinect frame in about a third of the time of pushing byte by byte.
+/// Decompresses `input`, which must expand to exactly `expected` bytes, into one buffer (the
+/// tests' reference for [`decompress_into`]). Errors give the offset in `input` and what is wrong.
+#[cfg(test)]
 pub(crate) fn decompress(input: &[u8], expected: usize) -> Result<Vec<u8>, (usize, String)> {
+    let mut out = Vec::with_capacity(expected);
+    decompress_into(input, expected, WINDOW, |_, bytes| {
+        out.extend_from_slice(bytes)
+    })?;
+    Ok(out)
+}
+
+/// The window [`decompress_into`] decodes in: 256 kB, a second-level cache's worth.
+pub(crate) const WINDOW: usize = 256 << 10;
+
+/// How far back an LZF back reference reaches.
+const HISTORY: usize = 1 << 13;
+
+/// Decompresses `input`, which must expand to exactly `expected` bytes, handing the output to
+/// `sink(start, bytes)` in order, a stretch at a time (`start`: the stretch's offset in the
+/// whole output; each stretch begins where the last ended). Errors give the offset in `input`
+/// and what is wrong; the sink may have had part of the output by then.
+///
+/// The output is decoded in a buffer of `window` bytes (at least 16 kB) plus a 32-byte tail,
+/// never the whole output at once: when the next token might not fit, what the buffer holds is
+/// handed over and its last 8 kB (as far back as a back reference reaches) moved to its start.
+/// So a 6 MB Kinect frame is decoded in cache, and its columns read from there, instead of
+/// through a 6 MB buffer that costs 1,500 page faults to fill (see README, "Start to exit").
+///
+/// Within the buffer, written by offset: literal runs and back references at least 16 bytes
+/// back copy whole 32- and 16-byte blocks (fixed-size copies the compiler turns into a few
+/// vector moves; what they write past the run's end is overwritten by the next one or cut off
+/// with the tail), other back references are one `copy_within`, and an overlapping one (period
+/// shorter than its length, as in the NaN runs of an organized cloud) copies its period and then
+/// doubles it. Written here because it decodes a Kinect frame in about a third of the time of
+/// pushing byte by byte.
+pub(crate) fn decompress_into(
+    input: &[u8],
+    expected: usize,
+    window: usize,
+    mut sink: impl FnMut(usize, &[u8]),
+) -> Result<(), (usize, String)> {
     const TAIL: usize = 32;
-    let mut out = vec![0u8; expected + TAIL];
+    // The longest token: a back reference of 7 + 255 + 2 bytes, rounded up to whole 16-byte
+    // blocks.
+    const TOKEN: usize = 272;
+    let window = window.max(2 * HISTORY).min(expected.max(1));
+    let mut out = vec![0u8; window + TOKEN + TAIL];
+    // out[0] is byte `base` of the whole output; out[..flushed] has been handed to the sink.
+    let mut base = 0usize;
+    let mut flushed = 0usize;
     let mut op = 0usize;
     let mut ip = 0usize;
     while ip < input.len() {
+        if op >= window {
+            sink(base + flushed, &out[flushed..op]);
+            let keep = HISTORY.min(op);
+            out.copy_within(op - keep..op, 0);
+            base += op - keep;
+            op = keep;
+            flushed = keep;
+        }
         let ctrl = input[ip] as usize;
         let at = ip;
         ip += 1;
@@ -25,10 +70,10 @@ pub(crate) fn decompress(input: &[u8], expected: usize) -> Result<Vec<u8>, (usiz
             if ip + n > input.len() {
                 return Err((at, format!("literal run of {n} bytes runs past the end")));
             }
-            if op + n > expected {
+            if base + op + n > expected {
                 return Err((at, "data expands past its declared size".into()));
             }
-            // op < expected, so the 32 bytes from op fit in the tail.
+            // op < window, so the 32 bytes from op fit before the tail's end.
             if ip + 32 <= input.len() {
                 out[op..op + 32].copy_from_slice(&input[ip..ip + 32]);
             } else {
@@ -51,15 +96,19 @@ pub(crate) fn decompress(input: &[u8], expected: usize) -> Result<Vec<u8>, (usiz
             };
             ip += 1;
             let back = ((ctrl & 0x1f) << 8) + lo as usize + 1;
-            if back > op {
+            if back > base + op {
                 return Err((
                     at,
-                    format!("back-reference {back} bytes before the start of the output (at {op})"),
+                    format!(
+                        "back-reference {back} bytes before the start of the output (at {})",
+                        base + op
+                    ),
                 ));
             }
-            if op + len > expected {
+            if base + op + len > expected {
                 return Err((at, "data expands past its declared size".into()));
             }
+            // back ≤ HISTORY ≤ op whenever base > 0: the reference lies in the buffer.
             let start = op - back;
             if back >= 16 {
                 // Each 16-byte block's source ends at or before its destination starts, and
@@ -85,14 +134,17 @@ pub(crate) fn decompress(input: &[u8], expected: usize) -> Result<Vec<u8>, (usiz
             op += len;
         }
     }
-    if op != expected {
+    if base + op != expected {
         return Err((
             input.len(),
-            format!("data expands to {op} bytes, header says {expected}"),
+            format!(
+                "data expands to {} bytes, header says {expected}",
+                base + op
+            ),
         ));
     }
-    out.truncate(expected);
-    Ok(out)
+    sink(base + flushed, &out[flushed..op]);
+    Ok(())
 }
 
 /// Compresses `input` in liblzf's format (greedy matching over a 3-byte hash).
@@ -166,6 +218,30 @@ mod tests {
             data.extend(tail);
             let c = compress(&data);
             prop_assert_eq!(decompress(&c, data.len()).unwrap(), data);
+        }
+
+        #[test]
+        fn a_small_window_hands_over_the_same_bytes_in_order(
+            period in proptest::collection::vec(0u8..3, 1..30),
+            noise in proptest::collection::vec(any::<u8>(), 0..3000),
+            reps in 1usize..3000,
+        ) {
+            // Longer than several 16 kB windows, with back references across their seams.
+            let mut data: Vec<u8> = period.iter().copied().cycle().take(period.len() * reps).collect();
+            data.extend(&noise);
+            data.extend(period.iter().copied().cycle().take(20_000));
+            data.extend(&noise);
+            let c = compress(&data);
+            let mut got = Vec::new();
+            let mut stretches = 0;
+            decompress_into(&c, data.len(), 16 << 10, |start, bytes| {
+                assert_eq!(start, got.len(), "stretches follow each other");
+                got.extend_from_slice(bytes);
+                stretches += 1;
+            })
+            .unwrap();
+            prop_assert_eq!(&got, &data);
+            prop_assert!(stretches >= data.len() / (16 << 10));
         }
 
         #[test]

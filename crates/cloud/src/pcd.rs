@@ -119,16 +119,7 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<Cloud, ParseError> {
                     ),
                 ));
             }
-            let at = |fi: usize| (0, h.fields[fi].offset, h.record_size);
-            read_columns(
-                &h,
-                &body[..need],
-                [ix, iy, iz],
-                irgb,
-                ilabel,
-                at,
-                &mut cloud,
-            );
+            read_columns(&h, &body[..need], [ix, iy, iz], irgb, ilabel, &mut cloud);
         }
         DataFormat::BinaryCompressed => {
             let body = &bytes[h.data_start..];
@@ -168,72 +159,172 @@ pub fn read_pcd_bytes(bytes: &[u8]) -> Result<Cloud, ParseError> {
                     format!("bad LZF block: {csize} compressed bytes cannot expand to {need}"),
                 ));
             }
-            let raw = crate::lzf::decompress(&body[8..8 + csize], need).map_err(|(off, msg)| {
+            read_compressed_columns(
+                &h,
+                &body[8..8 + csize],
+                need,
+                [ix, iy, iz],
+                irgb,
+                ilabel,
+                crate::lzf::WINDOW,
+                &mut cloud,
+            )
+            .map_err(|(off, msg)| {
                 ParseError::byte(h.data_start + 8 + off, format!("bad LZF block: {msg}"))
             })?;
-            // Field-major: field f's values for all points start at n × (sum of earlier sizes).
-            let at = |fi: usize| {
-                let f = &h.fields[fi];
-                (f.offset * n, 0, f.size * f.count)
-            };
-            read_columns(&h, &raw, [ix, iy, iz], irgb, ilabel, at, &mut cloud);
         }
     }
     Ok(cloud)
 }
 
-/// Decodes the positions, colours and labels of all `h.points` points from binary data, one field
-/// at a time. `at(field)` says where the field lies: point i's value starts `offset` bytes into
-/// the `stride`-byte record `data[base + i · stride..]` (`binary`: base 0, the field's offset and
-/// the record size; `binary_compressed`: the field's column, offset 0 and the field's width).
-/// The caller has checked that `data` holds every record.
+/// What a decoded field becomes: a coordinate of the points, their packed colours or labels.
+#[derive(Debug, Clone, Copy)]
+enum Role {
+    Coord(usize),
+    Rgb,
+    Label,
+}
+
+/// The fields decoded, in FIELDS order, with their roles.
+fn roles(xyz: [usize; 3], irgb: Option<usize>, ilabel: Option<usize>) -> Vec<(usize, Role)> {
+    let mut r: Vec<(usize, Role)> = (0..3).map(|k| (xyz[k], Role::Coord(k))).collect();
+    r.extend(irgb.map(|f| (f, Role::Rgb)));
+    r.extend(ilabel.map(|f| (f, Role::Label)));
+    r.sort_by_key(|&(f, _)| f);
+    r
+}
+
+/// Decodes field `f`'s values of points `first..` into `cloud` as `role`: `data` holds whole
+/// `stride`-byte records, each with the value `offset` bytes in. Colours and labels are appended,
+/// so they must come in point order.
+fn put_values(
+    f: &Field,
+    role: Role,
+    data: &[u8],
+    offset: usize,
+    stride: usize,
+    first: usize,
+    cloud: &mut Cloud,
+) {
+    let size = f.size;
+    let r = data
+        .chunks_exact(stride)
+        .map(move |r| &r[offset..offset + size]);
+    match role {
+        Role::Coord(k) => {
+            let points = cloud.points[first..].iter_mut().zip(r);
+            if (f.kind, f.size) == (Kind::F, 4) {
+                for (p, r) in points {
+                    p[k] = f32::from_le_bytes([r[0], r[1], r[2], r[3]]);
+                }
+            } else {
+                for (p, r) in points {
+                    p[k] = value(f, r) as f32;
+                }
+            }
+        }
+        Role::Rgb => {
+            if let Some(v) = cloud.rgba.as_mut() {
+                debug_assert_eq!(v.len(), first);
+                v.extend(r.map(|r| u32::from_le_bytes([r[0], r[1], r[2], r[3]])));
+            }
+        }
+        Role::Label => {
+            if let Some(v) = cloud.label.as_mut() {
+                debug_assert_eq!(v.len(), first);
+                match (f.kind, f.size) {
+                    (Kind::U | Kind::I, 1) => v.extend(r.map(|r| r[0] as u32)),
+                    (Kind::U | Kind::I, 2) => {
+                        v.extend(r.map(|r| u16::from_le_bytes([r[0], r[1]]) as u32))
+                    }
+                    (Kind::U | Kind::I, 4) => {
+                        v.extend(r.map(|r| u32::from_le_bytes([r[0], r[1], r[2], r[3]])))
+                    }
+                    _ => v.extend(r.map(|r| value(f, r) as u32)),
+                }
+            }
+        }
+    }
+}
+
+/// Decodes the positions, colours and labels of all `h.points` points from `binary` data, one
+/// field at a time. The caller has checked that `data` holds every record.
 fn read_columns(
     h: &Header,
     data: &[u8],
     xyz: [usize; 3],
     irgb: Option<usize>,
     ilabel: Option<usize>,
-    at: impl Fn(usize) -> (usize, usize, usize),
     cloud: &mut Cloud,
 ) {
     let n = h.points;
-    // Each point's bytes of field `fi`, in point order.
-    let values = |fi: usize| {
-        let (base, offset, stride) = at(fi);
-        let size = h.fields[fi].size;
-        data[base..base + n * stride]
-            .chunks_exact(stride)
-            .map(move |r| &r[offset..offset + size])
-    };
     cloud.points.resize(n, [0.0; 3]);
-    for (k, &fi) in xyz.iter().enumerate() {
+    for (fi, role) in roles(xyz, irgb, ilabel) {
         let f = &h.fields[fi];
-        let points = cloud.points.iter_mut().zip(values(fi));
-        if (f.kind, f.size) == (Kind::F, 4) {
-            for (p, r) in points {
-                p[k] = f32::from_le_bytes([r[0], r[1], r[2], r[3]]);
+        put_values(
+            f,
+            role,
+            &data[..n * h.record_size],
+            f.offset,
+            h.record_size,
+            0,
+            cloud,
+        );
+    }
+}
+
+/// [`read_columns`] for `binary_compressed` data: the LZF block `packed`, which expands to
+/// `need` bytes, field-major (field f's values for all points start at n × the sum of the
+/// earlier fields' widths, one value per field width). Decoded `window` bytes at a time
+/// ([`crate::lzf::decompress_into`]), each stretch's values put into the cloud as it comes; a
+/// value cut by a stretch's end waits in `carry` for the rest. Errors as the decoder's.
+#[allow(clippy::too_many_arguments)]
+fn read_compressed_columns(
+    h: &Header,
+    packed: &[u8],
+    need: usize,
+    xyz: [usize; 3],
+    irgb: Option<usize>,
+    ilabel: Option<usize>,
+    window: usize,
+    cloud: &mut Cloud,
+) -> Result<(), (usize, String)> {
+    let n = h.points;
+    cloud.points.resize(n, [0.0; 3]);
+    // Each decoded field: its role, where its column starts and each value's width.
+    let columns: Vec<(&Field, Role, usize, usize)> = roles(xyz, irgb, ilabel)
+        .into_iter()
+        .map(|(fi, role)| {
+            let f = &h.fields[fi];
+            (f, role, f.offset * n, f.size * f.count)
+        })
+        .collect();
+    let mut carry: Vec<u8> = Vec::new();
+    crate::lzf::decompress_into(packed, need, window, |start, bytes| {
+        let end = start + bytes.len();
+        for &(f, role, c0, width) in &columns {
+            let (s, e) = (start.max(c0), end.min(c0 + n * width));
+            if s >= e {
+                continue;
             }
-        } else {
-            for (p, r) in points {
-                p[k] = value(f, r) as f32;
+            let mut seg = &bytes[s - start..e - start];
+            let mut pos = s - c0;
+            if pos % width != 0 {
+                // The rest of a value the last stretch began.
+                let take = (width - pos % width).min(seg.len());
+                carry.extend_from_slice(&seg[..take]);
+                seg = &seg[take..];
+                pos += take;
+                if carry.len() == width {
+                    put_values(f, role, &carry, 0, width, pos / width - 1, cloud);
+                    carry.clear();
+                }
             }
+            let whole = seg.len() / width * width;
+            put_values(f, role, &seg[..whole], 0, width, pos / width, cloud);
+            carry.extend_from_slice(&seg[whole..]);
         }
-    }
-    if let (Some(fi), Some(v)) = (irgb, cloud.rgba.as_mut()) {
-        v.extend(values(fi).map(|r| u32::from_le_bytes([r[0], r[1], r[2], r[3]])));
-    }
-    if let (Some(fi), Some(v)) = (ilabel, cloud.label.as_mut()) {
-        let f = &h.fields[fi];
-        let r = values(fi);
-        match (f.kind, f.size) {
-            (Kind::U | Kind::I, 1) => v.extend(r.map(|r| r[0] as u32)),
-            (Kind::U | Kind::I, 2) => v.extend(r.map(|r| u16::from_le_bytes([r[0], r[1]]) as u32)),
-            (Kind::U | Kind::I, 4) => {
-                v.extend(r.map(|r| u32::from_le_bytes([r[0], r[1], r[2], r[3]])))
-            }
-            _ => v.extend(r.map(|r| value(f, r) as u32)),
-        }
-    }
+    })
 }
 
 /// A binary value of field `f` (its `f.size` bytes), as f64.
@@ -785,6 +876,112 @@ mod tests {
             assert_eq!(c.label, Some(vec![10, 20, 65535]));
             assert_eq!(c.rgba, Some(rgbs.to_vec()));
         }
+    }
+
+    #[test]
+    fn a_compressed_cloud_larger_than_the_decoding_window_reads_as_its_binary_twin() {
+        // The layout above, 60 000 points (1.4 MB expanded, several LZF windows): values cut
+        // by a window's end wait for their rest. Runs of repeated points give back references,
+        // the others literal runs.
+        let n = 60_000usize;
+        let hdr = |data: &str| {
+            format!("VERSION 0.7\nFIELDS x _ y z label rgb\nSIZE 8 1 2 4 2 4\nTYPE F U I U U U\nCOUNT 1 3 1 1 1 1\nWIDTH {n}\nHEIGHT 1\nPOINTS {n}\nDATA {data}\n")
+        };
+        let mut state = 12345u64;
+        let mut next = || {
+            state = state
+                .wrapping_mul(6364136223846793005)
+                .wrapping_add(1442695040888963407);
+            (state >> 33) as u32
+        };
+        let mut rows: Vec<(f64, i16, u32, u16, u32)> = Vec::with_capacity(n);
+        while rows.len() < n {
+            let r = (
+                f64::from(next() % 100_000) / 1000.0 - 50.0,
+                (next() % 60_000) as i16,
+                next(),
+                next() as u16,
+                next(),
+            );
+            let repeat = if next() % 4 == 0 {
+                1 + next() as usize % 40
+            } else {
+                1
+            };
+            for _ in 0..repeat.min(n - rows.len()) {
+                rows.push(r);
+            }
+        }
+        let field = |f: usize, r: &(f64, i16, u32, u16, u32)| -> Vec<u8> {
+            match f {
+                0 => r.0.to_le_bytes().to_vec(),
+                1 => vec![7; 3],
+                2 => r.1.to_le_bytes().to_vec(),
+                3 => r.2.to_le_bytes().to_vec(),
+                4 => r.3.to_le_bytes().to_vec(),
+                _ => r.4.to_le_bytes().to_vec(),
+            }
+        };
+        let mut binary = hdr("binary").into_bytes();
+        for r in &rows {
+            for f in 0..6 {
+                binary.extend(field(f, r));
+            }
+        }
+        let raw: Vec<u8> = (0..6)
+            .flat_map(|f| rows.iter().flat_map(move |r| field(f, r)))
+            .collect();
+        assert!(raw.len() > 4 * crate::lzf::WINDOW);
+        let packed = crate::lzf::compress(&raw);
+        let mut compressed = hdr("binary_compressed").into_bytes();
+        compressed.extend((packed.len() as u32).to_le_bytes());
+        compressed.extend((raw.len() as u32).to_le_bytes());
+        compressed.extend(packed);
+        let want_points: Vec<[f32; 3]> = rows
+            .iter()
+            .map(|r| [r.0 as f32, f32::from(r.1), r.2 as f32])
+            .collect();
+        let want_labels: Vec<u32> = rows.iter().map(|r| u32::from(r.3)).collect();
+        let want_rgba: Vec<u32> = rows.iter().map(|r| r.4).collect();
+        let check = |c: &Cloud| {
+            assert!(c.points == want_points, "points differ");
+            assert!(c.label.as_ref() == Some(&want_labels), "labels differ");
+            assert!(c.rgba.as_ref() == Some(&want_rgba), "colours differ");
+        };
+        check(&read_pcd_bytes(&binary).unwrap());
+        check(&read_pcd_bytes(&compressed).unwrap());
+        // Smaller windows, of odd sizes, so that their ends cut values of every field (the
+        // default window's happen to fall between values here).
+        let h = parse_header(&compressed).unwrap();
+        let body = &compressed[h.data_start + 8..];
+        let mut cut = 0;
+        for window in [16 << 10, (16 << 10) + 1, (16 << 10) + 3, (20 << 10) + 5] {
+            let mut c = Cloud {
+                width: n,
+                height: 1,
+                points: Vec::new(),
+                rgba: Some(Vec::new()),
+                label: Some(Vec::new()),
+                viewpoint: h.viewpoint,
+            };
+            read_compressed_columns(
+                &h,
+                body,
+                raw.len(),
+                [0, 2, 3],
+                Some(5),
+                Some(4),
+                window,
+                &mut c,
+            )
+            .unwrap();
+            check(&c);
+            crate::lzf::decompress_into(body, raw.len(), window, |start, _| {
+                cut += usize::from(start % 2 == 1);
+            })
+            .unwrap();
+        }
+        assert!(cut > 10, "window ends at odd offsets: {cut}");
     }
 
     #[test]
