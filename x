@@ -69,6 +69,25 @@ fuzz_seeds() {
   cp robots/mico/mico.urdf $c/urdf/
   cp robots/mico/hulls/finger_distal.obj $c/mesh/
   printf 'VERSION .7\nFIELDS x y z rgb label\nSIZE 4 4 4 4 4\nTYPE F F F U U\nCOUNT 1 1 1 1 1\nWIDTH 2\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS 2\nDATA ascii\n0.1 0.2 1.0 4278190335 1\nnan nan nan 0 0\n' > $c/pcd/ascii.pcd
+  # A binary_compressed seed (as every real scan is): 64 points, field-major, LZF literal runs and
+  # one back reference (the constant colour column), so the fuzzer starts inside the decoder.
+  python3 - "$c/pcd/compressed.pcd" <<'PY'
+import struct, sys
+n = 64
+raw = b"".join(struct.pack("<f", 0.01 * i) for i in range(n))
+raw += b"".join(struct.pack("<f", -0.02 * i) for i in range(n))
+raw += b"".join(struct.pack("<f", 1.0 + 0.001 * i) for i in range(n))
+rgb = struct.pack("<I", 0xFF336699) * n
+lab = b"".join(struct.pack("<I", i % 3) for i in range(n))
+lit = lambda b: b"".join(bytes([len(b[k:k + 32]) - 1]) + b[k:k + 32] for k in range(0, len(b), 32))
+# rgb: its first value, then a back reference 4 bytes back for the other 252 bytes, in
+# references of at most 264 bytes (length byte 252 - 2 - 7 = 243, offset 3).
+packed = lit(raw) + lit(rgb[:4]) + bytes([7 << 5, 252 - 9, 3]) + lit(lab)
+data = raw + rgb + lab
+hdr = (f"VERSION .7\nFIELDS x y z rgb label\nSIZE 4 4 4 4 4\nTYPE F F F U U\nCOUNT 1 1 1 1 1\n"
+       f"WIDTH {n}\nHEIGHT 1\nVIEWPOINT 0 0 0 1 0 0 0\nPOINTS {n}\nDATA binary_compressed\n").encode()
+open(sys.argv[1], "wb").write(hdr + struct.pack("<II", len(packed), len(data)) + packed)
+PY
   printf 'ply\nformat ascii 1.0\nelement vertex 2\nproperty float x\nproperty float y\nproperty float z\nproperty uchar red\nelement face 1\nproperty list uchar int vertex_indices\nend_header\n0 0 1 255\n0.1 0 1 0\n3 0 1 1\n' > $c/ply/ascii.ply
   local plan=target/tmp/fuzz-plan.json
   if [ ! -s "$c/plan_json/plan.json" ]; then
