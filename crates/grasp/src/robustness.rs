@@ -439,15 +439,14 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
     }
     let step = 0.01;
     // The first grid angle at which the face overlaps. Closing turns every face point about the
-    // knuckle, so no point moves farther than `reach · Δq`: from an angle at which the face is
-    // `d` clear of the section, no grid angle within `d / reach` can overlap, and the scan skips
-    // them (the same angle as testing every grid step, at a fraction of the tests).
-    let reach = g
+    // knuckle, so a point r from it moves no farther than `r · Δq`: from an angle at which the
+    // face is clear of the section, no grid angle within [`clearance_angle`] can overlap, and the
+    // scan skips them (the same angle as testing every grid step, at a fraction of the tests).
+    let radius = g
         .inner_face
-        .iter()
-        .map(|[px, pz]| (px - g.knuckle[0]).hypot(pz - g.knuckle[1]))
-        .fold(0.0, f64::max)
-        .max(1e-9);
+        .map(|[px, pz]| (px - g.knuckle[0]).hypot(pz - g.knuckle[1]));
+    let reach = radius.iter().copied().fold(0.0, f64::max).max(1e-9);
+    let rates = segment_rates(&radius);
     let last = (CLOSED / step).ceil() as usize;
     let mut k = 1;
     let mut hi = loop {
@@ -459,7 +458,7 @@ fn finger_touch(poly: &[[f64; 2]], g: &Gripper, side: f64, pressed: bool) -> Opt
         if overlaps_within(poly, &hull, &face, &every) {
             break q;
         }
-        let clear = (separation(poly, &hull, &face) / (reach * step)).floor();
+        let clear = (clearance_angle(poly, &hull, &face, &rates) / step).floor();
         k += if clear.is_finite() && clear >= 1.0 {
             clear as usize
         } else {
@@ -700,44 +699,81 @@ fn point_segment_sq(p: [f64; 2], a: [f64; 2], b: [f64; 2]) -> (f64, [f64; 2]) {
     ((p[0] - f[0]).powi(2) + (p[1] - f[1]).powi(2), f)
 }
 
-/// The distance between the polyline `face` and the closed polygon `poly` when they do not
-/// overlap: the least distance of a vertex of either to a segment of the other.
+/// How fast, m/rad, the points of each segment of a finger face move as it turns (its farther
+/// end's distance from the knuckle, `radius`: along a segment the distance from a point is
+/// greatest at an end), and each vertex's as an end of either segment beside it.
+fn segment_rates(radius: &[f64; 8]) -> ([f64; 7], [f64; 8]) {
+    let seg: [f64; 7] = std::array::from_fn(|s| radius[s].max(radius[s + 1]).max(1e-9));
+    let vertex: [f64; 8] = std::array::from_fn(|j| seg[j.saturating_sub(1)].max(seg[j.min(6)]));
+    (seg, vertex)
+}
+
+/// The least angle, rad, through which the finger face `face` (clear of the convex polygon
+/// `poly`) must turn about the knuckle before it can meet it: for each face segment, its distance
+/// to the polygon over the fastest its points move ([`segment_rates`]). A segment's distance is
+/// the least of a polygon vertex's to it and of its ends' to the polygon's edges, so the least
+/// over those pairs, each over its rate, is the bound. It is at least the face's distance from
+/// the polygon over the fastest point's rate, the bound the scan took before (2026-12-25), and
+/// larger wherever the nearest part of the face is nearer the knuckle than the fingertip.
 ///
-/// A pair is measured only where the squared distance between their bounding boxes, which no
-/// pair inside them can beat, is below the least found so far: the same least distance, from
-/// the few section vertices and edges that face the finger. Both loops start at the section's
-/// vertex in the face's direction from the section's centre, so that the least found so far is
-/// small from the first pairs on (the least of the same pairs, in another order).
-fn separation(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]]) -> f64 {
+/// A pair is measured only where the distance between their bounding boxes, which no pair
+/// inside them can beat, over the rate, is below the least angle found so far. Both loops start
+/// at the section's vertex in the face's direction from the section's centre, so that the least
+/// found so far is small from the first pairs on.
+fn clearance_angle(
+    poly: &[[f64; 2]],
+    hull: &Hull,
+    face: &[[f64; 2]; 8],
+    (seg_rate, vertex_rate): &([f64; 7], [f64; 8]),
+) -> f64 {
     let (flo, fhi) = bounds(face);
     let n = poly.len();
     let first = hull.vertex_toward([(flo[0] + fhi[0]) / 2.0, (flo[1] + fhi[1]) / 2.0], n);
     let order = || (first..n).chain(0..first);
-    // The squared distance between the boxes [alo, ahi] and [flo, fhi].
-    let gap = |alo: [f64; 2], ahi: [f64; 2]| {
-        let dx = (flo[0] - ahi[0]).max(alo[0] - fhi[0]).max(0.0);
-        let dz = (flo[1] - ahi[1]).max(alo[1] - fhi[1]).max(0.0);
+    // The squared distance between the boxes [alo, ahi] and [blo, bhi].
+    let gap = |alo: [f64; 2], ahi: [f64; 2], blo: [f64; 2], bhi: [f64; 2]| {
+        let dx = (blo[0] - ahi[0]).max(alo[0] - bhi[0]).max(0.0);
+        let dz = (blo[1] - ahi[1]).max(alo[1] - bhi[1]).max(0.0);
         dx * dx + dz * dz
     };
+    let inv2 = |r: f64| 1.0 / (r * r);
+    let seg_inv2 = seg_rate.map(inv2);
+    let vertex_inv2 = vertex_rate.map(inv2);
+    // The fastest segment's: a lower bound of every pair's over the face's whole box.
+    let fastest = seg_inv2.iter().copied().fold(f64::INFINITY, f64::min);
+    let boxes: [([f64; 2], [f64; 2]); 7] = std::array::from_fn(|s| {
+        let (a, b) = (face[s], face[s + 1]);
+        (
+            [a[0].min(b[0]), a[1].min(b[1])],
+            [a[0].max(b[0]), a[1].max(b[1])],
+        )
+    });
+    // The least squared angle found so far.
     let mut best = f64::INFINITY;
     for i in order() {
-        let p = &poly[i];
-        if gap(*p, *p) >= best {
+        let p = poly[i];
+        if gap(p, p, flo, fhi) * fastest >= best {
             continue;
         }
-        for w in face.windows(2) {
-            best = best.min(point_segment_sq(*p, w[0], w[1]).0);
+        for (s, (lo, hi)) in boxes.iter().enumerate() {
+            if gap(p, p, *lo, *hi) * seg_inv2[s] >= best {
+                continue;
+            }
+            best = best.min(point_segment_sq(p, face[s], face[s + 1]).0 * seg_inv2[s]);
         }
     }
     for i in order() {
         let (a, b) = (poly[i], poly[if i + 1 == n { 0 } else { i + 1 }]);
         let lo = [a[0].min(b[0]), a[1].min(b[1])];
         let hi = [a[0].max(b[0]), a[1].max(b[1])];
-        if gap(lo, hi) >= best {
+        if gap(lo, hi, flo, fhi) * fastest >= best {
             continue;
         }
-        for p in face {
-            best = best.min(point_segment_sq(*p, a, b).0);
+        for (j, p) in face.iter().enumerate() {
+            if gap(lo, hi, *p, *p) * vertex_inv2[j] >= best {
+                continue;
+            }
+            best = best.min(point_segment_sq(*p, a, b).0 * vertex_inv2[j]);
         }
     }
     best.sqrt()
@@ -1165,6 +1201,27 @@ mod tests {
         best
     }
 
+    /// [`clearance_angle`] as first written: each face segment's distance to the polygon, over
+    /// the speed of its farther end from the knuckle, the least of those.
+    fn clearance_plain(poly: &[[f64; 2]], face: &[[f64; 2]; 8], radius: &[f64; 8]) -> f64 {
+        let mut best = f64::INFINITY;
+        for s in 0..7 {
+            let rate = radius[s].max(radius[s + 1]).max(1e-9);
+            let mut d2 = f64::INFINITY;
+            for p in poly {
+                d2 = d2.min(point_segment_sq(*p, face[s], face[s + 1]).0);
+            }
+            for i in 0..poly.len() {
+                let (a, b) = (poly[i], poly[(i + 1) % poly.len()]);
+                for p in [face[s], face[s + 1]] {
+                    d2 = d2.min(point_segment_sq(p, a, b).0);
+                }
+            }
+            best = best.min(d2 * (1.0 / (rate * rate)));
+        }
+        best.sqrt()
+    }
+
     fn contact_patch_plain(poly: &[[f64; 2]], face: &[[f64; 2]]) -> (f64, [f64; 2]) {
         const STEP: f64 = 0.0005;
         let near = |p: [f64; 2]| {
@@ -1218,8 +1275,17 @@ mod tests {
             for side in [1.0, -1.0] {
                 let face = face_at(&g, side, q);
                 proptest::prop_assert_eq!(overlaps(&poly, &face), overlaps_plain(&poly, &face));
-                let (sep, plain) = (separation(&poly, &Hull::of(&poly), &face), separation_plain(&poly, &face));
-                proptest::prop_assert!(sep.to_bits() == plain.to_bits(), "{} vs {}", sep, plain);
+                if !overlaps_plain(&poly, &face) {
+                    let radius = g.inner_face.map(|[px, pz]| (px - g.knuckle[0]).hypot(pz - g.knuckle[1]));
+                    let rates = segment_rates(&radius);
+                    let (clear, plain) = (clearance_angle(&poly, &Hull::of(&poly), &face, &rates), clearance_plain(&poly, &face, &radius));
+                    proptest::prop_assert!(clear.to_bits() == plain.to_bits(), "{} vs {}", clear, plain);
+                    // Never less than the bound the scan took before: the face's distance over
+                    // its fastest point's rate.
+                    let reach = radius.iter().copied().fold(0.0, f64::max);
+                    let before = separation_plain(&poly, &face) / reach;
+                    proptest::prop_assert!(clear >= before * (1.0 - 1e-12), "{} < {}", clear, before);
+                }
                 let (l, m) = contact_patch(&poly, &face);
                 let (lp, mp) = contact_patch_plain(&poly, &face);
                 proptest::prop_assert!(l.to_bits() == lp.to_bits(), "{} vs {}", l, lp);
