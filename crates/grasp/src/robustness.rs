@@ -860,9 +860,6 @@ fn overlaps_within(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]], edges: &[u
         }
         true
     };
-    if face.iter().any(|p| in_box(p) && inside(*p)) {
-        return true;
-    }
     let cross = |o: [f64; 2], a: [f64; 2], b: [f64; 2]| {
         (a[0] - o[0]) * (b[1] - o[1]) - (a[1] - o[1]) * (b[0] - o[0])
     };
@@ -909,7 +906,10 @@ fn overlaps_within(poly: &[[f64; 2]], hull: &Hull, face: &[[f64; 2]], edges: &[u
             }
         }
     }
-    false
+    // A face point inside (its segment reaches the box, so `segs` is not empty): tried after
+    // the crossings, which the few edges near the face decide, since it runs over every edge
+    // of the polygon for a point that is inside.
+    face.iter().any(|p| in_box(p) && inside(*p))
 }
 
 /// μ_required for the closing line `c + t x` with grip force `f`.
