@@ -199,29 +199,46 @@ impl CellGrid<'_> {
                 (k & m) as i64 - OFF,
             )
         };
-        let cell_points =
-            |c: usize| &self.order[self.starts[c] as usize..self.starts[c + 1] as usize];
+        // The points in cell order, so that a cell's points are read one after another.
+        let sorted: Vec<Point3<f64>> = self
+            .order
+            .iter()
+            .map(|&(_, i)| self.points[i as usize])
+            .collect();
+        let span = |c: usize| self.starts[c] as usize..self.starts[c + 1] as usize;
+        // One forward pointer per neighbour offset: as the cells are walked in key order, each
+        // offset's target key only grows, so its cell is found without a search (one is made if
+        // ever it does not grow: keys clamped far from the origin).
+        let mut ptr = [0usize; FORWARD.len()];
         for c in 0..self.keys.len() {
-            let own = cell_points(c);
-            for (a, &(_, i)) in own.iter().enumerate() {
-                let pi = self.points[i as usize];
-                for &(_, j) in &own[a + 1..] {
-                    if (self.points[j as usize] - pi).norm_squared() <= r2 {
+            let own = span(c);
+            for a in own.clone() {
+                let (pi, i) = (sorted[a], self.order[a].1);
+                let rest = a + 1..own.end;
+                for (q, &(_, j)) in sorted[rest.clone()].iter().zip(&self.order[rest]) {
+                    if (q - pi).norm_squared() <= r2 {
                         pairs.push((i, j));
                     }
                 }
             }
             let (ci, cj, ck) = unpack(self.keys[c]);
-            for (di, dj, dk) in FORWARD {
+            for (p, (di, dj, dk)) in ptr.iter_mut().zip(FORWARD) {
                 let key = pack(ci + di, cj + dj, ck + dk);
-                let Ok(d) = self.keys.binary_search(&key) else {
+                while *p < self.keys.len() && self.keys[*p] < key {
+                    *p += 1;
+                }
+                if *p > 0 && self.keys[*p - 1] >= key {
+                    *p = self.keys.partition_point(|&k| k < key);
+                }
+                if *p == self.keys.len() || self.keys[*p] != key {
                     continue;
-                };
-                let other = cell_points(d);
-                for &(_, i) in own {
-                    let pi = self.points[i as usize];
-                    for &(_, j) in other {
-                        if (self.points[j as usize] - pi).norm_squared() <= r2 {
+                }
+                let other = span(*p);
+                for a in own.clone() {
+                    let (pi, i) = (sorted[a], self.order[a].1);
+                    for (q, &(_, j)) in sorted[other.clone()].iter().zip(&self.order[other.clone()])
+                    {
+                        if (q - pi).norm_squared() <= r2 {
                             pairs.push((i, j));
                         }
                     }
